@@ -1,0 +1,83 @@
+"""One shape-validation helper used by every public function of frontal3d."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from frontal3d.errors import ShapeError
+
+__all__ = ["as_array"]
+
+
+def _describe(arr: NDArray) -> str:
+    flat = arr.ravel()
+    preview = np.array2string(flat[:6], precision=4, separator=", ")
+    more = "..." if flat.size > 6 else ""
+    return f"shape {arr.shape}, values {preview}{more}"
+
+
+def as_array(
+    value: ArrayLike,
+    *,
+    name: str,
+    shape: Sequence[int | str | None] | None = None,
+    finite: bool = True,
+    dtype: type = np.float64,
+) -> NDArray:
+    """Convert ``value`` to an array and check its trailing shape and finiteness.
+
+    Parameters
+    ----------
+    value : array_like
+        The input.
+    name : str
+        Name used in the error message (e.g. ``"P0"``).
+    shape : sequence of int, str or None, optional
+        Expected shape. A leading ``"..."`` admits any number of leading (batch) dimensions;
+        ``None`` or a string other than ``"..."`` in another position admits any length there
+        (strings name the dimension in the message, and equal names must have equal lengths).
+    finite : bool, default True
+        Reject NaN and infinite values.
+    dtype : type, default numpy.float64
+        Dtype of the returned array.
+
+    Returns
+    -------
+    numpy.ndarray
+        The array (a new array only when a conversion was needed; never mutated here).
+
+    Raises
+    ------
+    ShapeError
+        On a shape mismatch, a value that cannot be converted, or a non-finite value.
+    """
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(f"{name}: cannot convert {value!r:.80} to a {dtype.__name__} array") from exc
+    if shape is not None:
+        spec = list(shape)
+        batched = bool(spec) and spec[0] == "..."
+        core = spec[1:] if batched else spec
+        ok = arr.ndim >= len(core) if batched else arr.ndim == len(core)
+        named: dict[str, int] = {}
+        if ok:
+            tail = arr.shape[arr.ndim - len(core):] if core else ()
+            for want, got in zip(core, tail, strict=True):
+                if isinstance(want, int) and want != got:
+                    ok = False
+                elif isinstance(want, str):
+                    if named.setdefault(want, got) != got:
+                        ok = False
+        if not ok:
+            want_txt = "(" + ", ".join(str(s) for s in spec) + ")"
+            raise ShapeError(f"{name}: expected shape {want_txt}, got {_describe(arr)}")
+    if finite and not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))
+        raise ShapeError(
+            f"{name}: expected finite values, got non-finite at index {tuple(bad[0])} ({_describe(arr)})"
+        )
+    return arr
