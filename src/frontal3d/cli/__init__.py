@@ -1,0 +1,83 @@
+"""The ``frontal3d`` command line: typer commands that only parse arguments and call the library.
+
+Each sub-module defines ``register(app)``, adding its commands to the one :data:`app`. Errors of the
+:class:`~frontal3d.errors.Frontal3dError` family are printed as one line with a non-zero exit code;
+``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import typer
+from rich.console import Console
+
+from frontal3d.errors import Frontal3dError
+
+__all__ = ["app", "main"]
+
+app = typer.Typer(
+    name="frontal3d",
+    help="3-D tracking of frontal dynamic objects from one camera (switched SDRE filter).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+_state = {"debug": False}
+
+# Command modules, in the order their commands appear in --help.
+_COMMAND_MODULES = ("simulate", "track", "calibrate", "run", "evaluate", "demo")
+
+
+@app.callback()
+def _root(
+    debug: bool = typer.Option(False, "--debug", help="Show full tracebacks on errors."),
+) -> None:
+    """3-D tracking of frontal dynamic objects from one camera (switched SDRE filter)."""
+    _state["debug"] = debug
+
+
+for _name in _COMMAND_MODULES:
+    try:
+        _mod = importlib.import_module(f"frontal3d.cli.{_name}")
+    except ModuleNotFoundError as _exc:  # a command module not written yet
+        if _exc.name != f"frontal3d.cli.{_name}":
+            raise
+        continue
+    _mod.register(app)
+
+
+def main() -> None:
+    """Console entry point: run the app, turning library errors into one clear line."""
+    err = Console(stderr=True)
+    try:
+        app(standalone_mode=False)
+    except Frontal3dError as exc:
+        if _state["debug"]:
+            raise
+        err.print(f"[bold red]error:[/] {type(exc).__name__}: {exc}", highlight=False)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
+        sys.exit(130)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        err.print("[yellow]aborted[/]")
+        sys.exit(1)
+    except Exception as exc:  # click usage errors and the like
+        import click
+
+        if isinstance(exc, click.ClickException):
+            exc.show()
+            sys.exit(exc.exit_code)
+        if _state["debug"]:
+            raise
+        err.print(
+            f"[bold red]internal error:[/] {type(exc).__name__}: {exc} "
+            "(re-run with --debug for the traceback and please report it)",
+            highlight=False,
+        )
+        sys.exit(1)
