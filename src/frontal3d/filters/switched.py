@@ -1,0 +1,138 @@
+"""The switched SDRE filter: the SDRE step with its covariance reset on a schedule.
+
+The paper's contribution (DESIGN.md §3): ``P`` is reset to its initial value ``P(0)`` every ``N_s``
+steps (switching period ``N_s · dt_s``, the "switching frequency" of Remark 9), which keeps the
+ratio of the largest to the smallest eigenvalue of ``P`` small (Remark 10) and keeps the gain
+alive under model uncertainty. An explicit reset schedule (step indices) may be given instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from frontal3d.errors import ShapeError
+from frontal3d.filters.riccati import FilterStep
+from frontal3d.filters.sdre import SDREFilter, sdre_step
+from frontal3d.models.protocol import SDCModel
+
+__all__ = ["reset_due", "switched_sdre_step", "SwitchedSDREFilter"]
+
+
+def reset_due(
+    k_next: ArrayLike, *, period: int | None, schedule: NDArray | None = None
+) -> NDArray:
+    """True where step index ``k_next`` is a reset instant.
+
+    Parameters
+    ----------
+    k_next : int or array of int, shape (...)
+        Index of the step whose covariance is being produced (``P(k_next)``).
+    period : int or None
+        Reset when ``k_next`` is a positive multiple of ``period`` (``N_s``).
+    schedule : array of int, optional
+        Explicit step indices at which ``P`` is reset (in addition to ``period``).
+    """
+    k_next = np.asarray(k_next)
+    due = np.zeros(k_next.shape, dtype=bool)
+    if period is not None:
+        due |= (k_next > 0) & (k_next % period == 0)
+    if schedule is not None:
+        due |= np.isin(k_next, schedule)
+    return due
+
+
+def switched_sdre_step(
+    model: SDCModel,
+    x: NDArray,
+    P: NDArray,
+    y: NDArray,
+    u: NDArray,
+    Q: NDArray,
+    R: NDArray,
+    *,
+    P0: NDArray,
+    k: ArrayLike,
+    period: int | None,
+    schedule: NDArray | None = None,
+) -> tuple[FilterStep, NDArray]:
+    """One batched switched-SDRE step.
+
+    Identical to :func:`~frontal3d.filters.sdre.sdre_step`, then ``P(k+1) := P0`` where
+    ``k + 1`` is a reset instant (see :func:`reset_due`).
+
+    Parameters
+    ----------
+    model, x, P, y, u, Q, R
+        As for :func:`~frontal3d.filters.sdre.sdre_step`.
+    P0 : (n, n) or (..., n, n)
+        The covariance to reset to.
+    k : int or array of int, shape (...)
+        Index of the current step (steps taken so far); one per batch element allowed, so that
+        tracks born at different times keep their own schedule.
+    period : int or None
+        ``N_s``: reset every ``period`` steps.
+    schedule : array of int, optional
+        Explicit reset step indices.
+
+    Returns
+    -------
+    (FilterStep, numpy.ndarray of bool, shape (...))
+        The step result and where a reset happened.
+    """
+    res = sdre_step(model, x, P, y, u, Q, R)
+    due = np.broadcast_to(reset_due(np.asarray(k) + 1, period=period, schedule=schedule), res.ok.shape)
+    if due.any():
+        P_new = np.where(due[..., None, None], np.broadcast_to(P0, res.P.shape), res.P)
+        res = FilterStep(res.x, P_new, res.ok)
+    return res, due
+
+
+class SwitchedSDREFilter(SDREFilter):
+    """Stateful switched SDRE filter (see :func:`switched_sdre_step`).
+
+    Parameters
+    ----------
+    model, x0, P0, Q, R, on_singular
+        As for :class:`~frontal3d.filters.sdre.SDREFilter`.
+    period : int or None
+        ``N_s``, steps between covariance resets (must be >= 1).
+    schedule : sequence of int, optional
+        Explicit reset step indices instead of, or on top of, ``period``.
+
+    Attributes
+    ----------
+    n_resets : int
+        Number of reset instants so far.
+    """
+
+    def __init__(
+        self,
+        model: SDCModel,
+        x0: ArrayLike,
+        P0: ArrayLike,
+        Q: ArrayLike,
+        R: ArrayLike,
+        *,
+        period: int | None,
+        schedule: ArrayLike | None = None,
+        on_singular: str = "raise",
+    ) -> None:
+        super().__init__(model, x0, P0, Q, R, on_singular=on_singular)
+        if period is not None and (int(period) != period or period < 1):
+            raise ShapeError(f"period: expected a positive integer number of steps, got {period!r}")
+        if period is None and schedule is None:
+            raise ShapeError("switched filter needs a reset period or a schedule, got neither")
+        self.period = None if period is None else int(period)
+        self.schedule = None if schedule is None else np.asarray(schedule, dtype=int)
+        self.n_resets = 0
+
+    def step(self, y: ArrayLike, u: ArrayLike) -> NDArray:
+        """Take ``y(k)``, ``u(k)``; return ``x̂(k+1 | k)``, resetting ``P`` when due."""
+        y, u = self._checked(y, u)
+        res, due = switched_sdre_step(
+            self.model, self.x, self.P, y, u, self.Q, self.R,
+            P0=self.P0, k=self.k, period=self.period, schedule=self.schedule,
+        )
+        self.n_resets += int(np.any(due))
+        return self._advance(res)
