@@ -70,7 +70,9 @@ def riccati_predictor_update(
     Q: NDArray,
     R: NDArray,
 ) -> FilterStep:
-    """One step of the predictor-form Riccati filter (paper eqs 5-7)::
+    """Take one step of the predictor-form Riccati filter (paper eqs 5-7).
+
+    The recursion is::
 
         S  = C P Cᵀ + R
         L  = A P Cᵀ S⁻¹
