@@ -1,0 +1,213 @@
+"""The reduced planar car model with its contact-point and box-height observations (DESIGN.md §5).
+
+On a road the relevant motion is planar: camera forward speed ``v3``, lateral speed ``v1`` and yaw
+rate ``w2`` (about the camera's down axis). The contact point lies on the ground, so its vertical
+ratio is not a state (``s2`` follows from ``s3`` through the observation model). States, in order:
+
+=====  ==========  ===========================================================
+index  name        meaning
+=====  ==========  ===========================================================
+0      ``s1``      lateral ratio ``X/Z`` of the contact point (camera frame)
+1      ``s3``      inverse depth ``1/Z`` (1/m)
+2      ``q1``      object velocity along camera x (m/s), random walk
+3      ``q3``      object velocity along camera z (m/s), random walk
+4      ``h_obj``   object height (m), random walk — only with the ``"height"`` cue
+4/5    ``v_h``     horizon row (px), random walk — only with the ``"contact"`` cue on a
+                   :class:`~frontal3d.models.observation.GroundPlane` and ``estimate_horizon``
+=====  ==========  ===========================================================
+
+Input ``u = [v1, v2, v3, w1, w2, w3, 1]`` (the SFM model's layout; ``v2, w1, w3`` are ignored).
+Dynamics (eq. 61 with ``s2`` eliminated, ``w1 = w3 = 0``), explicit Euler with the real sample
+period ``dt_s`` (the paper's printed matrices [70]-[73] carry ``T/2`` where an Euler step carries
+``T``; here ``dt_s`` is the true frame interval)::
+
+    ds1/dt = −w2 − w2 s1² + (v3 s1 − v1) s3 + q1 s3 − s1 q3 s3
+    ds3/dt = v3 s3² − w2 s1 s3 − q3 s3²
+
+SDC factorisation of the dynamics: ``A[0] = [1 − dt w2 s1, dt (v3 s1 − v1), dt s3, −dt s1 s3]``,
+``A[1] = [0, 1 + dt (v3 s3 − w2 s1), 0, −dt s3²]``, ``B[0, w2] = −dt``. The lateral parallax term
+sits in the ``s3`` column so depth is observable from lateral camera motion as well.
+
+Measurement ``y = [u_px, v_px?, h_px?]`` (contact column, contact row, box height) in that order,
+depending on ``cues``. For the measurement we use the SDC factorisation whose ``C`` is the local
+Jacobian and whose known-input column carries the rest (``D(x)·1 = h(x) − C(x) x``; Remark 1
+allows it): it keeps every state in ``C`` (so ``h_obj`` and ``s3`` are both observable through
+``h = fy h_obj s3``) and gives the correct sensitivity. Constant offsets (``cx``, a fixed horizon)
+enter through the constant input, so ``y = C x + D u`` stays defined as ``s1 → 0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from frontal3d.errors import CalibrationError
+from frontal3d.models.observation import GroundPlane, VerticalModel
+
+__all__ = ["PlanarCarModel", "CUES"]
+
+CUES = ("contact", "height")
+_W2, _V1, _V3, _ONE = 4, 0, 2, 6
+
+
+@dataclass(frozen=True)
+class PlanarCarModel:
+    """Planar car model in SDC form with its observation model.
+
+    Parameters
+    ----------
+    dt_s : float
+        Frame interval (s), > 0.
+    fx_px, cx_px : float
+        Horizontal focal length and principal-point column (px).
+    fy_px : float
+        Vertical focal length (px), used by the box-height cue.
+    vertical : VerticalModel
+        Contact-row model (:class:`~frontal3d.models.observation.GroundPlane` or
+        :class:`~frontal3d.models.observation.DoubleExponential`).
+    cues : tuple of {"contact", "height"}, default both
+        Which vertical cues are measured.
+    estimate_horizon : bool, default True
+        With a ground plane, estimate the horizon row as a state (absorbs pitch and road slope).
+    """
+
+    dt_s: float
+    fx_px: float
+    cx_px: float
+    fy_px: float
+    vertical: VerticalModel
+    cues: tuple[str, ...] = CUES
+    estimate_horizon: bool = True
+    n_x: int = field(init=False)
+    n_u: int = field(init=False, default=7)
+    n_y: int = field(init=False)
+    index: dict = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.dt_s) and self.dt_s > 0):
+            raise CalibrationError(f"dt_s: expected a positive frame interval in s, got {self.dt_s!r}")
+        for name in ("fx_px", "fy_px"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val > 0):
+                raise CalibrationError(f"{name}: expected a positive focal length in px, got {val!r}")
+        cues = tuple(self.cues)
+        if not cues or any(c not in CUES for c in cues) or len(set(cues)) != len(cues):
+            raise CalibrationError(f"cues: expected a non-empty subset of {CUES}, got {self.cues!r}")
+        cues = tuple(c for c in CUES if c in cues)
+        object.__setattr__(self, "cues", cues)
+        index = {"s1": 0, "s3": 1, "q1": 2, "q3": 3}
+        if "height" in cues:
+            index["h_obj"] = len(index)
+        if self.has_horizon_state:
+            index["v_h"] = len(index)
+        object.__setattr__(self, "index", index)
+        object.__setattr__(self, "n_x", len(index))
+        object.__setattr__(self, "n_y", 1 + len(cues))
+
+    @property
+    def has_horizon_state(self) -> bool:
+        """True when the horizon row is a state."""
+        return "contact" in self.cues and self.estimate_horizon and isinstance(self.vertical, GroundPlane)
+
+    # -- dynamics -----------------------------------------------------------------------------
+    def _batch(self, x: NDArray, u: NDArray) -> tuple[int, ...]:
+        return np.broadcast_shapes(np.shape(x)[:-1], np.shape(u)[:-1])
+
+    def A(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
+        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+        dt = self.dt_s
+        s1, s3 = x[..., 0], x[..., 1]
+        v1, v3, w2 = u[..., _V1], u[..., _V3], u[..., _W2]
+        A = np.zeros(self._batch(x, u) + (self.n_x, self.n_x))
+        idx = np.arange(self.n_x)
+        A[..., idx, idx] = 1.0
+        A[..., 0, 0] = 1.0 - dt * w2 * s1
+        A[..., 0, 1] = dt * (v3 * s1 - v1)
+        A[..., 0, 2] = dt * s3
+        A[..., 0, 3] = -dt * s1 * s3
+        A[..., 1, 1] = 1.0 + dt * (v3 * s3 - w2 * s1)
+        A[..., 1, 3] = -dt * s3**2
+        return A
+
+    def B(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
+        B = np.zeros(self._batch(x, u) + (self.n_x, self.n_u))
+        B[..., 0, _W2] = -self.dt_s
+        return B
+
+    def step(self, x: NDArray, u: NDArray) -> NDArray:
+        """Explicit Euler step of the planar dynamics."""
+        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+        s1, s3, q1, q3 = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
+        v1, v3, w2 = u[..., _V1], u[..., _V3], u[..., _W2]
+        ds1 = -w2 - w2 * s1**2 + (v3 * s1 - v1) * s3 + q1 * s3 - s1 * q3 * s3
+        ds3 = v3 * s3**2 - w2 * s1 * s3 - q3 * s3**2
+        out = np.broadcast_to(x, self._batch(x, u) + (self.n_x,)).copy()
+        out[..., 0] += self.dt_s * ds1
+        out[..., 1] += self.dt_s * ds3
+        return out
+
+    def step_jacobian(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
+        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+        dt = self.dt_s
+        s1, s3, q1, q3 = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
+        v1, v3, w2 = u[..., _V1], u[..., _V3], u[..., _W2]
+        J = np.zeros(self._batch(x, u) + (self.n_x, self.n_x))
+        idx = np.arange(self.n_x)
+        J[..., idx, idx] = 1.0
+        J[..., 0, 0] = 1.0 + dt * (-2 * w2 * s1 + v3 * s3 - q3 * s3)
+        J[..., 0, 1] = dt * (v3 * s1 - v1 + q1 - s1 * q3)
+        J[..., 0, 2] = dt * s3
+        J[..., 0, 3] = -dt * s1 * s3
+        J[..., 1, 0] = -dt * w2 * s3
+        J[..., 1, 1] = 1.0 + dt * (2 * v3 * s3 - w2 * s1 - 2 * q3 * s3)
+        J[..., 1, 3] = -dt * s3**2
+        return J
+
+    # -- measurement --------------------------------------------------------------------------
+    def _rows(self, x: NDArray) -> tuple[NDArray, NDArray]:
+        """Contact row and its slope ``dv/ds3`` (fixed-horizon part only)."""
+        s3 = x[..., 1]
+        v = self.vertical.row(s3)
+        if self.has_horizon_state:
+            v = v - self.vertical.horizon_row_px + x[..., self.index["v_h"]]
+        return v, self.vertical.row_slope(s3)
+
+    def measure(self, x: NDArray, u: NDArray) -> NDArray:
+        """``[u_px, v_px?, h_px?]`` of state ``x``."""
+        x = np.asarray(x, dtype=float)
+        batch = self._batch(x, u)
+        cols = [np.broadcast_to(self.fx_px * x[..., 0] + self.cx_px, batch)]
+        if "contact" in self.cues:
+            cols.append(np.broadcast_to(self._rows(x)[0], batch))
+        if "height" in self.cues:
+            cols.append(np.broadcast_to(self.fy_px * x[..., self.index["h_obj"]] * x[..., 1], batch))
+        return np.stack(cols, axis=-1)
+
+    def measure_jacobian(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
+        x = np.asarray(x, dtype=float)
+        H = np.zeros(self._batch(x, u) + (self.n_y, self.n_x))
+        H[..., 0, 0] = self.fx_px
+        r = 1
+        if "contact" in self.cues:
+            H[..., r, 1] = self._rows(x)[1]
+            if self.has_horizon_state:
+                H[..., r, self.index["v_h"]] = 1.0
+            r += 1
+        if "height" in self.cues:
+            ih = self.index["h_obj"]
+            H[..., r, 1] = self.fy_px * x[..., ih]
+            H[..., r, ih] = self.fy_px * x[..., 1]
+        return H
+
+    def C(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
+        return self.measure_jacobian(x, u)
+
+    def D(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
+        x = np.asarray(x, dtype=float)
+        C = self.C(x, u)
+        rest = self.measure(x, u) - (C @ x[..., None])[..., 0]
+        D = np.zeros(self._batch(x, u) + (self.n_y, self.n_u))
+        D[..., :, _ONE] = rest
+        return D
