@@ -1,0 +1,280 @@
+"""Pinhole camera intrinsics: projection and normalisation in the camera frame.
+
+Frames and units (DESIGN.md section 1): the camera frame is right-handed with ``x`` right,
+``y`` down, ``z`` forward (optical axis), in metres. Image coordinates ``(u, v)`` are pixels,
+``u`` to the right and ``v`` down, with the KITTI/OpenCV convention that integer coordinates are
+pixel centres (so scaling an image by ``factor`` scales ``fx, fy, cx, cy`` by ``factor``, exactly
+as KITTI's "multiply the first two rows of P by the factor" does).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.validation import as_array
+
+__all__ = ["CameraIntrinsics"]
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Intrinsics of an undistorted (rectified) pinhole camera.
+
+    Parameters
+    ----------
+    fx, fy : float
+        Focal lengths (px), positive.
+    cx, cy : float
+        Principal point (px).
+    width_px, height_px : int
+        Image size (px), positive.
+
+    Notes
+    -----
+    ``u = fx * X / Z + cx`` and ``v = fy * Y / Z + cy`` for a point ``(X, Y, Z)`` in the camera
+    frame; the normalised coordinates are ``s1 = X / Z``, ``s2 = Y / Z`` (DESIGN.md section 2).
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width_px: int
+    height_px: int
+
+    def __post_init__(self) -> None:
+        for name in ("fx", "fy", "cx", "cy"):
+            value = getattr(self, name)
+            try:
+                fval = float(value)
+            except (TypeError, ValueError) as exc:
+                raise CalibrationError(f"{name}: expected a number, got {value!r}") from exc
+            if not math.isfinite(fval):
+                raise CalibrationError(f"{name}: expected a finite number, got {value!r}")
+            object.__setattr__(self, name, fval)
+        for name in ("fx", "fy"):
+            if getattr(self, name) <= 0.0:
+                raise CalibrationError(
+                    f"{name}: expected a positive focal length in px, got {getattr(self, name)!r}"
+                )
+        for name in ("width_px", "height_px"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or int(value) <= 0:
+                raise CalibrationError(f"{name}: expected a positive integer, got {value!r}")
+            object.__setattr__(self, name, int(value))
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_matrix(cls, K: ArrayLike, *, width_px: int, height_px: int) -> CameraIntrinsics:
+        """Build from a ``(3, 3)`` camera matrix, or the left ``(3, 3)`` block of a ``(3, 4)`` P.
+
+        Parameters
+        ----------
+        K : array_like, shape (3, 3) or (3, 4)
+            ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]`` (px). A skew ``s`` other than 0 is rejected.
+        width_px, height_px : int
+            Image size (px).
+
+        Raises
+        ------
+        CalibrationError
+            If the matrix is not of the upper-triangular pinhole form without skew.
+        """
+        M = as_array(K, name="K", shape=(3, None))
+        if M.shape[1] not in (3, 4):
+            raise CalibrationError(f"K: expected shape (3, 3) or (3, 4), got {M.shape}")
+        A = M[:, :3]
+        tol = 1e-9 * max(1.0, float(abs(A).max()))
+        if abs(A[0, 1]) > tol or abs(A[1, 0]) > tol or abs(A[2, 0]) > tol or abs(A[2, 1]) > tol:
+            raise CalibrationError(
+                f"K: expected a pinhole matrix without skew [[fx,0,cx],[0,fy,cy],[0,0,1]], got "
+                f"{np.array2string(A, precision=4)}"
+            )
+        if abs(A[2, 2] - 1.0) > 1e-9:
+            raise CalibrationError(f"K: expected K[2,2] == 1, got {A[2, 2]!r}")
+        return cls(
+            fx=float(A[0, 0]),
+            fy=float(A[1, 1]),
+            cx=float(A[0, 2]),
+            cy=float(A[1, 2]),
+            width_px=width_px,
+            height_px=height_px,
+        )
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def K(self) -> NDArray[np.float64]:
+        """The ``(3, 3)`` camera matrix (px); a new array on every call."""
+        return np.array(
+            [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]], dtype=np.float64
+        )
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        """``(width_px, height_px)``."""
+        return (self.width_px, self.height_px)
+
+    # ------------------------------------------------------------------ maps
+    def project(
+        self, points_cam: ArrayLike, *, behind: Literal["raise", "nan"] = "raise"
+    ) -> NDArray[np.float64]:
+        """Project camera-frame points to pixels.
+
+        Parameters
+        ----------
+        points_cam : array_like, shape (..., 3)
+            Points ``(X, Y, Z)`` in the camera frame (m).
+        behind : {"raise", "nan"}, keyword-only
+            What to do with points with ``Z <= 0`` (behind or on the camera plane): raise an
+            :class:`~frontal3d.errors.InputDataError`, or return NaN pixels for them.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 2)
+            Pixel coordinates ``(u, v)`` (px).
+        """
+        if behind not in ("raise", "nan"):
+            raise InputDataError(f"behind: expected 'raise' or 'nan', got {behind!r}")
+        p = as_array(points_cam, name="points_cam", shape=("...", 3))
+        z = p[..., 2]
+        bad = ~(z > 0.0)
+        if np.any(bad):
+            if behind == "raise":
+                idx = tuple(int(i) for i in np.argwhere(bad)[0])
+                raise InputDataError(
+                    f"points_cam: expected Z > 0 m (in front of the camera), got Z = "
+                    f"{float(z[idx])!r} at index {idx}; pass behind='nan' to get NaN pixels"
+                )
+            z = np.where(bad, np.nan, z)
+        out = np.empty(p.shape[:-1] + (2,), dtype=np.float64)
+        out[..., 0] = self.fx * p[..., 0] / z + self.cx
+        out[..., 1] = self.fy * p[..., 1] / z + self.cy
+        return out
+
+    def normalise(self, uv_px: ArrayLike) -> NDArray[np.float64]:
+        """Pixels to normalised image coordinates ``(s1, s2) = (X/Z, Y/Z)``.
+
+        Parameters
+        ----------
+        uv_px : array_like, shape (..., 2)
+            Pixel coordinates (px).
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 2)
+            ``s1 = (u - cx) / fx``, ``s2 = (v - cy) / fy`` (dimensionless).
+        """
+        uv = as_array(uv_px, name="uv_px", shape=("...", 2))
+        out = np.empty_like(uv)
+        out[..., 0] = (uv[..., 0] - self.cx) / self.fx
+        out[..., 1] = (uv[..., 1] - self.cy) / self.fy
+        return out
+
+    def denormalise(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Normalised image coordinates ``(s1, s2)`` to pixels; the inverse of :meth:`normalise`.
+
+        Parameters
+        ----------
+        s : array_like, shape (..., 2)
+            ``(X/Z, Y/Z)`` (dimensionless).
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 2)
+            ``(u, v)`` (px).
+        """
+        sv = as_array(s, name="s", shape=("...", 2))
+        out = np.empty_like(sv)
+        out[..., 0] = self.fx * sv[..., 0] + self.cx
+        out[..., 1] = self.fy * sv[..., 1] + self.cy
+        return out
+
+    def back_project(self, uv_px: ArrayLike, z_m: ArrayLike) -> NDArray[np.float64]:
+        """Pixels and depths to camera-frame points; the inverse of :meth:`project`.
+
+        Parameters
+        ----------
+        uv_px : array_like, shape (..., 2)
+            Pixel coordinates (px).
+        z_m : array_like, shape (...)
+            Depth ``Z`` (m) of each point, broadcast against ``uv_px[..., 0]``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 3)
+            ``(X, Y, Z)`` in the camera frame (m).
+        """
+        s = self.normalise(uv_px)
+        z = as_array(z_m, name="z_m")
+        try:
+            z = np.broadcast_to(z, s.shape[:-1])
+        except ValueError as exc:
+            raise InputDataError(
+                f"z_m: expected a shape broadcastable to {s.shape[:-1]}, got {z.shape}"
+            ) from exc
+        return np.stack([s[..., 0] * z, s[..., 1] * z, z], axis=-1)
+
+    def contains(self, uv_px: ArrayLike) -> NDArray[np.bool_]:
+        """Whether pixels lie inside the image, ``-0.5 <= u < width - 0.5`` (same for ``v``).
+
+        Parameters
+        ----------
+        uv_px : array_like, shape (..., 2)
+            Pixel coordinates (px); NaN is outside.
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (...)
+        """
+        uv = as_array(uv_px, name="uv_px", shape=("...", 2), finite=False)
+        with np.errstate(invalid="ignore"):
+            return (
+                (uv[..., 0] >= -0.5)
+                & (uv[..., 0] < self.width_px - 0.5)
+                & (uv[..., 1] >= -0.5)
+                & (uv[..., 1] < self.height_px - 0.5)
+            )
+
+    def scaled(
+        self, factor: float, *, image_size_px: tuple[int, int] | None = None
+    ) -> CameraIntrinsics:
+        """Intrinsics of the same camera for an image resized by ``factor``.
+
+        Parameters
+        ----------
+        factor : float
+            Resize factor, > 0 (0.5 for KITTI images halved to 621x187).
+        image_size_px : tuple of int, optional, keyword-only
+            ``(width, height)`` of the resized image. Default ``floor(size * factor)`` (with a
+            1e-6 px tolerance), which is what halving 1242x375 to 621x187 gives.
+
+        Returns
+        -------
+        CameraIntrinsics
+            ``fx, fy, cx, cy`` multiplied by ``factor``; ``self`` is unchanged.
+        """
+        try:
+            f = float(factor)
+        except (TypeError, ValueError) as exc:
+            raise InputDataError(f"factor: expected a positive number, got {factor!r}") from exc
+        if not (math.isfinite(f) and f > 0.0):
+            raise InputDataError(f"factor: expected a positive finite number, got {factor!r}")
+        if image_size_px is None:
+            w = int(math.floor(self.width_px * f + 1e-6))
+            h = int(math.floor(self.height_px * f + 1e-6))
+        else:
+            w, h = image_size_px
+        return CameraIntrinsics(
+            fx=self.fx * f,
+            fy=self.fy * f,
+            cx=self.cx * f,
+            cy=self.cy * f,
+            width_px=w,
+            height_px=h,
+        )
