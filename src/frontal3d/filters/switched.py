@@ -19,6 +19,11 @@ from frontal3d.models.protocol import SDCModel
 __all__ = ["reset_due", "switched_sdre_step", "SwitchedSDREFilter"]
 
 
+def _check_period(period: int | None) -> None:
+    if period is not None and (int(period) != period or period < 1):
+        raise ShapeError(f"period: expected a positive integer number of steps, got {period!r}")
+
+
 def reset_due(
     k_next: ArrayLike, *, period: int | None, schedule: NDArray | None = None
 ) -> NDArray:
@@ -32,7 +37,13 @@ def reset_due(
         Reset when ``k_next`` is a positive multiple of ``period`` (``N_s``).
     schedule : array of int, optional
         Explicit step indices at which ``P`` is reset (in addition to ``period``).
+
+    Raises
+    ------
+    ShapeError
+        If ``period`` is not a positive integer.
     """
+    _check_period(period)
     k_next = np.asarray(k_next)
     due = np.zeros(k_next.shape, dtype=bool)
     if period is not None:
@@ -119,8 +130,7 @@ class SwitchedSDREFilter(SDREFilter):
         on_singular: str = "raise",
     ) -> None:
         super().__init__(model, x0, P0, Q, R, on_singular=on_singular)
-        if period is not None and (int(period) != period or period < 1):
-            raise ShapeError(f"period: expected a positive integer number of steps, got {period!r}")
+        _check_period(period)
         if period is None and schedule is None:
             raise ShapeError("switched filter needs a reset period or a schedule, got neither")
         self.period = None if period is None else int(period)
@@ -134,5 +144,6 @@ class SwitchedSDREFilter(SDREFilter):
             self.model, self.x, self.P, y, u, self.Q, self.R,
             P0=self.P0, k=self.k, period=self.period, schedule=self.schedule,
         )
+        x_next = self._advance(res)  # raises before counting when the step fails
         self.n_resets += int(np.any(due))
-        return self._advance(res)
+        return x_next
