@@ -115,6 +115,9 @@ def riccati_predictor_update(
         & np.isfinite(innovation).all(axis=-1)
     )
     ok = _definite_mask(S, finite)
+    if not finite.all():
+        # the failed elements are discarded below; keep inf * 0 from raising a RuntimeWarning
+        innovation = np.where(finite[..., None], innovation, 0.0)
     eye = np.broadcast_to(np.eye(S.shape[-1]), S.shape)
     S_safe = np.where(ok[..., None, None], S, eye)
     # G = S⁻¹ Kᵀ, so that L = Gᵀ.

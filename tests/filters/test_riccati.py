@@ -1,0 +1,132 @@
+"""Tests of filters/riccati.py: the shared predictor-form Riccati update."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frontal3d.filters.riccati import SINGULAR_RTOL, FilterStep, riccati_predictor_update, symmetrize
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
+
+
+def spd(rng, batch, n, floor=0.1):
+    G = rng.normal(size=batch + (n, n))
+    return G @ np.swapaxes(G, -1, -2) / n + floor * np.eye(n)
+
+
+def problem(rng, batch=(), n=3, p=2):
+    return dict(
+        x=rng.normal(size=batch + (n,)),
+        P=spd(rng, batch, n),
+        x_pred=rng.normal(size=batch + (n,)),
+        innovation=rng.normal(size=batch + (p,)),
+        A=rng.normal(size=batch + (n, n)),
+        C=rng.normal(size=batch + (p, n)),
+        Q=spd(rng, batch, n),
+        R=spd(rng, batch, p),
+    )
+
+
+def reference(x, P, x_pred, innovation, A, C, Q, R):
+    S_inv = np.linalg.inv(C @ P @ C.T + R)
+    L = A @ P @ C.T @ S_inv
+    return x_pred + L @ innovation, A @ P @ A.T + Q - A @ P @ C.T @ S_inv @ C @ P @ A.T
+
+
+@pytest.mark.parametrize("batch", [(), (1,), (5,), (2, 3)])
+def test_update_matches_explicit_formula(rng, batch):
+    args = problem(rng, batch)
+    copies = {k: v.copy() for k, v in args.items()}
+    res = riccati_predictor_update(**args)
+    assert isinstance(res, FilterStep)
+    assert res.x.shape == batch + (3,) and res.P.shape == batch + (3, 3) and res.ok.shape == batch
+    assert res.ok.all()
+    for idx in np.ndindex(*batch):
+        x_ref, P_ref = reference(**{k: v[idx] for k, v in args.items()})
+        np.testing.assert_allclose(res.x[idx], x_ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(res.P[idx], P_ref, rtol=1e-12, atol=1e-12)
+    for k, v in args.items():
+        np.testing.assert_array_equal(v, copies[k])
+
+
+def test_covariance_is_exactly_symmetric(rng):
+    args = problem(rng, (50,))
+    args["P"] = args["P"] + 1e-9 * rng.normal(size=args["P"].shape)  # slightly asymmetric input
+    res = riccati_predictor_update(**args)
+    np.testing.assert_array_equal(res.P, np.swapaxes(res.P, -1, -2))
+
+
+def test_symmetrize(rng):
+    M = rng.normal(size=(4, 3, 3))
+    S = symmetrize(M)
+    np.testing.assert_array_equal(S, np.swapaxes(S, -1, -2))
+    np.testing.assert_allclose(S - np.swapaxes(M, -1, -2), (M - np.swapaxes(M, -1, -2)) / 2, atol=1e-15)
+
+
+def test_shared_matrices_broadcast_over_batch(rng):
+    args = problem(rng, (4,))
+    for name in ("A", "C", "Q", "R"):
+        args[name] = args[name][0]
+    res = riccati_predictor_update(**args)
+    for i in range(4):
+        one = riccati_predictor_update(**{k: (v[i] if v.ndim > (2 if k in "ACQR" else 1) else v)
+                                          for k, v in args.items()} | {"P": args["P"][i]})
+        np.testing.assert_allclose(res.x[i], one.x, rtol=1e-15, atol=1e-17)
+        np.testing.assert_allclose(res.P[i], one.P, rtol=1e-15, atol=1e-17)
+
+
+@pytest.mark.parametrize(
+    "fault",
+    ["nan_x_pred", "inf_innovation", "nan_R", "zero_S", "indefinite_S", "near_singular_S", "inf_Q"],
+)
+@pytest.mark.filterwarnings("error")  # a reported failure is not also a RuntimeWarning
+def test_faulty_element_is_flagged_and_returned_unchanged(rng, fault):
+    args = problem(rng, (4,))
+    bad = 1
+    if fault == "nan_x_pred":
+        args["x_pred"][bad, 0] = np.nan
+    elif fault == "inf_innovation":
+        args["innovation"][bad, 1] = np.inf
+        args["A"][bad, 0] = 0.0  # a zero gain row: 0 * inf would be an invalid operation
+    elif fault == "nan_R":
+        args["R"][bad, 0, 0] = np.nan
+    elif fault == "zero_S":
+        args["P"][bad] = 0.0
+        args["R"][bad] = 0.0
+    elif fault == "indefinite_S":
+        args["P"][bad] = 0.0
+        args["R"][bad] = np.diag([1.0, -1.0])
+    elif fault == "near_singular_S":
+        args["P"][bad] = 0.0
+        args["R"][bad] = np.diag([1.0, 0.1 * SINGULAR_RTOL])
+    elif fault == "inf_Q":
+        args["Q"][bad, 2, 2] = np.inf
+    res = riccati_predictor_update(**args)
+    np.testing.assert_array_equal(res.ok, [True, False, True, True])
+    np.testing.assert_array_equal(res.x[bad], args["x"][bad])
+    np.testing.assert_array_equal(res.P[bad], args["P"][bad])
+    for i in (0, 2, 3):
+        one = riccati_predictor_update(**{k: v[i] for k, v in args.items()})
+        np.testing.assert_allclose(res.x[i], one.x, rtol=1e-15, atol=1e-17)
+        np.testing.assert_allclose(res.P[i], one.P, rtol=1e-15, atol=1e-17)
+
+
+def test_well_conditioned_but_small_S_is_accepted(rng):
+    args = problem(rng)
+    args["P"] = np.zeros((3, 3))
+    args["R"] = np.diag([1.0, 1e3 * SINGULAR_RTOL])  # condition 1e9: accepted
+    assert riccati_predictor_update(**args).ok
+
+
+def test_failed_unbatched_step_returns_inputs(rng):
+    args = problem(rng)
+    args["R"] = np.zeros((2, 2))
+    args["P"] = np.zeros((3, 3))
+    res = riccati_predictor_update(**args)
+    assert res.ok.shape == () and not res.ok
+    np.testing.assert_array_equal(res.x, args["x"])
+    np.testing.assert_array_equal(res.P, args["P"])
