@@ -1,0 +1,432 @@
+"""The estimation stage of the framework: one estimator state per live track, stepped in one call.
+
+A :class:`TrackEstimatorBank` keeps, for every live track, the state of the planar car model
+(:mod:`frontal3d.models.planar`) and its covariance in stacked arrays, and steps all tracks observed
+in a frame with one batched filter call (switched SDRE, SDRE or EKF), or inverts the observation
+model per frame (``"geometry"``, the no-filter baseline). New tracks are initialised by inverting the
+observation model at their first observation; tracks whose estimate leaves the physical range are
+re-initialised from the current observation with a logged reason.
+
+The filters run in predictor form on the nominal frame interval ``dt_s``; the estimate reported at
+frame ``k`` is the filtered one, ``x(k|k) = x̂(k|k−1) + P Cᵀ S⁻¹ (y − C x̂ − D u)``. A track missing
+in a frame gets an open-loop prediction step (its covariance grows).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from frontal3d.errors import InputDataError
+from frontal3d.filters.ekf import ekf_step
+from frontal3d.filters.riccati import FilterStep, symmetrize
+from frontal3d.filters.sdre import sdre_step
+from frontal3d.filters.switched import reset_due
+from frontal3d.models.observation import GroundPlane, VerticalModel
+from frontal3d.models.planar import PlanarCarModel
+
+__all__ = ["FILTERS", "EstimatorConfig", "TrackEstimates", "TrackEstimatorBank", "HEIGHT_PRIORS_M"]
+
+log = logging.getLogger(__name__)
+
+FILTERS = ("switched_sdre", "sdre", "ekf", "geometry")
+
+#: Class priors of object height (mean, std) in metres, for the box-height cue.
+HEIGHT_PRIORS_M = MappingProxyType(
+    {
+        "car": (1.52, 0.12),
+        "van": (2.1, 0.25),
+        "truck": (3.0, 0.6),
+        "bus": (3.1, 0.3),
+        "motorcycle": (1.4, 0.2),
+        "vehicle": (1.6, 0.3),
+    }
+)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Parameters of the estimation stage (units in the names; pixels are the image's own).
+
+    Attributes
+    ----------
+    filter : {"switched_sdre", "sdre", "ekf", "geometry"}
+    cues : tuple of {"contact", "height"}
+        Vertical cues fused with the contact column.
+    estimate_horizon : bool
+        Estimate the horizon row online (ground-plane observation only).
+    switch_period_frames : int
+        ``N_s`` of the switched SDRE filter, in frames.
+    pixel_std_px : tuple of 3 float
+        Measurement noise of the contact column, contact row and box height (px).
+    accel_std_mps2 : tuple of 2 float
+        Random-walk intensity of the object's lateral and forward velocity (m/s² ~ per √s).
+    height_walk_std_m : float
+        Random walk of the object height per √s (m).
+    horizon_walk_std_px : float
+        Random walk of the horizon row per √s (px): pitch changes, road slope.
+    horizon_prior_std_px : float
+        Prior std of the horizon row around the calibrated value (px).
+    velocity_prior_std_mps : tuple of 2 float
+        Prior std of the object's lateral and forward velocity (relative velocity assumed 0).
+    min_depth_m, max_depth_m : float
+        Physical range; an estimate outside it re-initialises the track.
+    """
+
+    filter: str = "switched_sdre"
+    cues: tuple[str, ...] = ("contact", "height")
+    estimate_horizon: bool = True
+    switch_period_frames: int = 30
+    pixel_std_px: tuple[float, float, float] = (1.5, 1.5, 1.5)
+    accel_std_mps2: tuple[float, float] = (1.0, 2.0)
+    height_walk_std_m: float = 0.005
+    horizon_walk_std_px: float = 3.0
+    horizon_prior_std_px: float = 6.0
+    velocity_prior_std_mps: tuple[float, float] = (1.0, 4.0)
+    min_depth_m: float = 0.5
+    max_depth_m: float = 200.0
+    height_priors_m: MappingProxyType = field(default_factory=lambda: HEIGHT_PRIORS_M)
+
+    def __post_init__(self) -> None:
+        if self.filter not in FILTERS:
+            raise InputDataError(f"filter: expected one of {FILTERS}, got {self.filter!r}")
+        if self.switch_period_frames < 1:
+            raise InputDataError(
+                f"switch_period_frames: expected a positive number of frames, got {self.switch_period_frames}"
+            )
+
+
+@dataclass(frozen=True)
+class TrackEstimates:
+    """Per-track estimates of one frame (struct of arrays, all shape ``(N,)``).
+
+    ``z_long_m``/``x_lat_m``: contact point depth and lateral offset (camera frame, m);
+    ``vz_mps``/``vx_mps``: the object's velocity relative to the camera (m/s, camera frame);
+    ``std_z_m``/``std_x_m``: one-sigma uncertainties (m); ``reinit``: the track was (re)initialised
+    in this frame.
+    """
+
+    track_ids: NDArray
+    z_long_m: NDArray
+    x_lat_m: NDArray
+    vz_mps: NDArray
+    vx_mps: NDArray
+    std_z_m: NDArray
+    std_x_m: NDArray
+    reinit: NDArray
+    height_m: NDArray
+
+
+def _mv(M: NDArray, v: NDArray) -> NDArray:
+    return (M @ v[..., None])[..., 0]
+
+
+class TrackEstimatorBank:
+    """One estimator state per live track, all stepped in one batched call per frame.
+
+    Parameters
+    ----------
+    fx_px, fy_px, cx_px : float
+        Intrinsics of the image the observations come from (px).
+    vertical : VerticalModel
+        Contact-row model (ground plane from intrinsics and camera height, or a fitted one).
+    dt_s : float
+        Nominal frame interval (s).
+    config : EstimatorConfig
+    """
+
+    def __init__(
+        self,
+        *,
+        fx_px: float,
+        fy_px: float,
+        cx_px: float,
+        vertical: VerticalModel,
+        dt_s: float,
+        config: EstimatorConfig | None = None,
+    ) -> None:
+        self.config = config or EstimatorConfig()
+        self.model = PlanarCarModel(
+            dt_s=dt_s, fx_px=fx_px, cx_px=cx_px, fy_px=fy_px, vertical=vertical,
+            cues=self.config.cues, estimate_horizon=self.config.estimate_horizon,
+        )
+        m, c = self.model, self.config
+        n = m.n_x
+        self.ids = np.zeros(0, dtype=np.int64)
+        self.x = np.zeros((0, n))
+        self.P = np.zeros((0, n, n))
+        self.P0 = np.zeros((0, n, n))
+        self.k = np.zeros(0, dtype=np.int64)
+        self.last_frame = np.zeros(0, dtype=np.int64)
+        self.n_reinit = 0
+        q = np.zeros(n)
+        q[m.index["q1"]] = c.accel_std_mps2[0] ** 2 * dt_s
+        q[m.index["q3"]] = c.accel_std_mps2[1] ** 2 * dt_s
+        q[m.index["s1"]] = (0.002**2) * dt_s
+        q[m.index["s3"]] = (0.0005**2) * dt_s
+        if "h_obj" in m.index:
+            q[m.index["h_obj"]] = c.height_walk_std_m**2 * dt_s
+        if "v_h" in m.index:
+            q[m.index["v_h"]] = c.horizon_walk_std_px**2 * dt_s
+        self.Q = np.diag(q)
+        std = dict(zip(("u", "v", "h"), c.pixel_std_px, strict=True))
+        keys = ["u"] + (["v"] if "contact" in m.cues else []) + (["h"] if "height" in m.cues else [])
+        self.R = np.diag([std[k] ** 2 for k in keys])
+
+    def __len__(self) -> int:
+        return int(self.ids.size)
+
+    # -- observation-model inversion ----------------------------------------------------------
+    def invert(self, y: NDArray, class_names: list[str], horizon_row_px: NDArray | None = None) -> tuple:
+        """Per-frame inversion: ``(s1, s3, s3_var, prior_h, prior_h_std)`` for observations ``y``."""
+        m, c = self.model, self.config
+        y = np.asarray(y, dtype=float)
+        s1 = (y[:, 0] - m.cx_px) / m.fx_px
+        prior = np.array([c.height_priors_m.get(name.lower(), c.height_priors_m["vehicle"])
+                          for name in class_names]).reshape(-1, 2)
+        est, var = [], []
+        col = 1
+        if "contact" in m.cues:
+            vert = m.vertical
+            if isinstance(vert, GroundPlane):
+                s3c = vert.inverse_depth(y[:, col], horizon_row_px)
+                slope = vert.gain_px_m
+                extra = c.horizon_prior_std_px**2 if horizon_row_px is None else 0.0
+                var_c = (c.pixel_std_px[1] ** 2 + extra) / slope**2
+            else:
+                s3c = vert.inverse_depth(y[:, col])
+                slope = vert.row_slope(np.where(np.isfinite(s3c), s3c, 0.05))
+                var_c = c.pixel_std_px[1] ** 2 / slope**2
+            est.append(s3c)
+            var.append(np.broadcast_to(var_c, s3c.shape))
+            col += 1
+        if "height" in m.cues:
+            h = y[:, col]
+            s3h = h / (m.fy_px * prior[:, 0])
+            var_h = (c.pixel_std_px[2] / (m.fy_px * prior[:, 0])) ** 2 + (s3h * prior[:, 1] / prior[:, 0]) ** 2
+            est.append(np.where(h > 0, s3h, np.nan))
+            var.append(var_h)
+        est_a, var_a = np.array(est), np.array(var)
+        w = np.where(np.isfinite(est_a), 1.0 / var_a, 0.0)
+        wsum = w.sum(axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s3 = np.where(wsum > 0, np.nansum(np.where(w > 0, est_a, 0.0) * w, axis=0) / wsum, np.nan)
+            s3_var = np.where(wsum > 0, 1.0 / wsum, np.nan)
+        return s1, s3, s3_var, prior[:, 0], prior[:, 1]
+
+    def _init_states(self, y: NDArray, u: NDArray, class_names: list[str]) -> tuple[NDArray, NDArray]:
+        m, c = self.model, self.config
+        s1, s3, s3_var, h0, h_std = self.invert(y, class_names)
+        n = m.n_x
+        x = np.zeros((len(s1), n))
+        x[:, 0], x[:, 1] = s1, s3
+        x[:, m.index["q1"]] = u[0]
+        x[:, m.index["q3"]] = u[2]
+        P = np.zeros((len(s1), n, n))
+        P[:, 0, 0] = (c.pixel_std_px[0] / m.fx_px) ** 2 + 1e-6
+        P[:, 1, 1] = np.maximum(s3_var, (0.02 * s3) ** 2)
+        P[:, 2, 2] = c.velocity_prior_std_mps[0] ** 2
+        P[:, 3, 3] = c.velocity_prior_std_mps[1] ** 2
+        if "h_obj" in m.index:
+            i = m.index["h_obj"]
+            x[:, i], P[:, i, i] = h0, h_std**2
+        if "v_h" in m.index:
+            i = m.index["v_h"]
+            x[:, i], P[:, i, i] = m.vertical.horizon_row_px, c.horizon_prior_std_px**2
+        return x, P
+
+    # -- one frame ----------------------------------------------------------------------------
+    def update(
+        self,
+        frame_index: int,
+        track_ids: ArrayLike,
+        y: ArrayLike,
+        class_names: list[str],
+        u: ArrayLike,
+    ) -> TrackEstimates:
+        """Fuse one frame's observations of the live tracks.
+
+        Parameters
+        ----------
+        frame_index : int
+            Index of this frame (frames are ``dt_s`` apart; gaps get open-loop predictions).
+        track_ids : array_like of int, shape (N,)
+            Ids of the tracks observed in this frame (unique).
+        y : array_like, shape (N, n_y)
+            Observations ``[u_px, v_px?, h_px?]`` in the order of the model's cues.
+        class_names : list of str, length N
+            Class of each track (selects the height prior).
+        u : array_like, shape (7,)
+            Model input ``[v_cam (m/s), omega_cam (rad/s), 1]`` in the camera frame for this frame.
+
+        Returns
+        -------
+        TrackEstimates
+            Estimates of the observed tracks, in the order of ``track_ids``; tracks whose
+            observation is unusable (non-finite, above the horizon) are left out.
+        """
+        m, c = self.model, self.config
+        ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
+        y = np.asarray(y, dtype=float).reshape(-1, m.n_y)
+        u = np.asarray(u, dtype=float).reshape(m.n_u)
+        names = list(class_names)
+        if not (ids.size == y.shape[0] == len(names)):
+            raise InputDataError(
+                f"track_ids, y and class_names must have one row per track, got {ids.size}, "
+                f"{y.shape[0]} and {len(names)}"
+            )
+        if np.unique(ids).size != ids.size:
+            raise InputDataError(f"track_ids must be unique within a frame, got {ids.tolist()}")
+        if not np.all(np.isfinite(u)):
+            raise InputDataError(f"ego-motion input must be finite, got {u.tolist()}")
+        usable = np.all(np.isfinite(y), axis=1)
+        ids, y, names = ids[usable], y[usable], [n for n, ok in zip(names, usable, strict=True) if ok]
+
+        if c.filter == "geometry":
+            return self._geometry(ids, y, names, u)
+
+        pos = {int(t): i for i, t in enumerate(self.ids)}
+        known = np.array([int(t) in pos for t in ids], dtype=bool)
+        # Open-loop predictions for frames a known track missed.
+        self._catch_up(frame_index, u)
+        # New tracks.
+        new = ~known
+        reinit = np.zeros(ids.size, dtype=bool)
+        if new.any():
+            x0, P0 = self._init_states(y[new], u, [n for n, f in zip(names, new, strict=True) if f])
+            ok0 = np.isfinite(x0).all(axis=1)
+            sel = np.flatnonzero(new)[ok0]
+            self._append(ids[sel], x0[ok0], P0[ok0], frame_index)
+            reinit[sel] = True
+            pos = {int(t): i for i, t in enumerate(self.ids)}
+        rows = np.array([pos.get(int(t), -1) for t in ids], dtype=np.int64)
+        have = rows >= 0
+        ids, y, rows, reinit = ids[have], y[have], rows[have], reinit[have]
+        names = [n for n, h in zip(names, have, strict=True) if h]
+
+        x, P = self.x[rows], self.P[rows]
+        xf, Pf, res = self._filter(x, P, y, u, self.k[rows], self.P0[rows])
+        # Physical range check: re-initialise diverged tracks from this observation.
+        s3f = xf[:, 1]
+        bad = ~res.ok | ~np.isfinite(s3f) | (s3f < 1 / c.max_depth_m) | (s3f > 1 / c.min_depth_m)
+        bad &= ~reinit
+        if bad.any():
+            for t in ids[bad]:
+                log.info("track %d re-initialised: estimate left the range [%g, %g] m or was singular",
+                         t, c.min_depth_m, c.max_depth_m)
+            self.n_reinit += int(bad.sum())
+            x0, P0 = self._init_states(y[bad], u, [n for n, b in zip(names, bad, strict=True) if b])
+            xf[bad], Pf[bad] = x0, P0
+            step_bad = FilterStep(*self._predict(x0, P0, u))
+            res.x[bad], res.P[bad] = step_bad.x, step_bad.P
+            self.P0[rows[bad]] = P0
+            self.k[rows[bad]] = 0
+            reinit |= bad
+        self.x[rows], self.P[rows] = res.x, res.P
+        self.k[rows] += 1
+        self.last_frame[rows] = frame_index
+        return self._estimates(ids, xf, Pf, u, reinit)
+
+    def _filter(
+        self, x: NDArray, P: NDArray, y: NDArray, u: NDArray, k: NDArray, P0: NDArray
+    ) -> tuple[NDArray, NDArray, FilterStep]:
+        m, c = self.model, self.config
+        uu = np.broadcast_to(u, x.shape[:-1] + (m.n_u,))
+        if c.filter == "ekf":
+            C = m.measure_jacobian(x, uu)
+            innov = y - m.measure(x, uu)
+            res = ekf_step(m, x, P, y, uu, self.Q, self.R)
+        else:
+            C = m.C(x, uu)
+            innov = y - _mv(C, x) - _mv(m.D(x, uu), uu)
+            res = sdre_step(m, x, P, y, uu, self.Q, self.R)
+        # Filtered estimate x(k|k) for the report.
+        PCT = P @ np.swapaxes(C, -1, -2)
+        S = symmetrize(C @ PCT + self.R)
+        S = np.where(res.ok[:, None, None], S, np.eye(S.shape[-1]))
+        G = np.linalg.solve(S, np.swapaxes(PCT, -1, -2))
+        xf = x + _mv(np.swapaxes(G, -1, -2), innov)
+        Pf = symmetrize(P - PCT @ G)
+        if c.filter == "switched_sdre":
+            due = reset_due(k + 1, period=c.switch_period_frames)
+            rows = np.flatnonzero(due)
+            if rows.size:
+                P_new = res.P.copy()
+                P_new[rows] = P0[rows]
+                res = FilterStep(res.x, P_new, res.ok)
+        return xf, Pf, res
+
+    def _predict(self, x: NDArray, P: NDArray, u: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        m = self.model
+        uu = np.broadcast_to(u, x.shape[:-1] + (m.n_u,))
+        if self.config.filter == "ekf":
+            F = m.step_jacobian(x, uu)
+            xn = m.step(x, uu)
+        else:
+            F = m.A(x, uu)
+            xn = _mv(F, x) + _mv(m.B(x, uu), uu)
+        Pn = symmetrize(F @ P @ np.swapaxes(F, -1, -2) + self.Q)
+        return xn, Pn, np.isfinite(xn).all(axis=-1)
+
+    def _catch_up(self, frame_index: int, u: NDArray) -> None:
+        gap = frame_index - self.last_frame - 1
+        rows = np.flatnonzero(gap > 0)
+        for _ in range(int(gap.max()) if rows.size else 0):
+            rows = rows[gap[rows] > 0]
+            if rows.size == 0:
+                break
+            xn, Pn, ok = self._predict(self.x[rows], self.P[rows], u)
+            self.x[rows], self.P[rows] = xn, Pn
+            self.last_frame[rows] += 1
+            self.k[rows] += 1
+            gap = frame_index - self.last_frame - 1
+
+    def _append(self, ids: NDArray, x0: NDArray, P0: NDArray, frame_index: int) -> None:
+        self.ids = np.concatenate([self.ids, ids])
+        self.x = np.concatenate([self.x, x0])
+        self.P = np.concatenate([self.P, P0])
+        self.P0 = np.concatenate([self.P0, P0])
+        self.k = np.concatenate([self.k, np.zeros(ids.size, dtype=np.int64)])
+        self.last_frame = np.concatenate([self.last_frame, np.full(ids.size, frame_index - 1)])
+
+    def remove(self, track_ids: ArrayLike) -> None:
+        """Finalise ended tracks: drop their states."""
+        keep = ~np.isin(self.ids, np.asarray(track_ids, dtype=np.int64))
+        for name in ("ids", "x", "P", "P0", "k", "last_frame"):
+            setattr(self, name, getattr(self, name)[keep])
+
+    # -- outputs ------------------------------------------------------------------------------
+    def _estimates(self, ids: NDArray, x: NDArray, P: NDArray, u: NDArray, reinit: NDArray) -> TrackEstimates:
+        m = self.model
+        s1, s3 = x[:, 0], x[:, 1]
+        z = 1.0 / s3
+        xl = s1 * z
+        # Delta method: z = 1/s3, x = s1/s3.
+        var_z = P[:, 1, 1] / s3**4
+        jx = np.stack([1.0 / s3, -s1 / s3**2], axis=1)
+        Pxs = P[:, :2, :2]
+        var_x = np.einsum("ni,nij,nj->n", jx, Pxs, jx)
+        vz = x[:, m.index["q3"]] - u[2]
+        vx = x[:, m.index["q1"]] - u[0]
+        hgt = x[:, m.index["h_obj"]] if "h_obj" in m.index else np.full(ids.size, np.nan)
+        return TrackEstimates(ids, z, xl, vz, vx, np.sqrt(np.maximum(var_z, 0)),
+                              np.sqrt(np.maximum(var_x, 0)), reinit, hgt)
+
+    def _geometry(self, ids: NDArray, y: NDArray, names: list[str], u: NDArray) -> TrackEstimates:
+        s1, s3, s3_var, h0, _ = self.invert(y, names)
+        ok = np.isfinite(s3) & (s3 > 1 / self.config.max_depth_m) & (s3 < 1 / self.config.min_depth_m)
+        ids, s1, s3, s3_var, h0 = ids[ok], s1[ok], s3[ok], s3_var[ok], h0[ok]
+        n = ids.size
+        x = np.zeros((n, self.model.n_x))
+        x[:, 0], x[:, 1] = s1, s3
+        x[:, self.model.index["q1"]] = np.nan + u[0]
+        x[:, self.model.index["q3"]] = np.nan + u[2]
+        P = np.zeros((n, self.model.n_x, self.model.n_x))
+        P[:, 0, 0] = (self.config.pixel_std_px[0] / self.model.fx_px) ** 2
+        P[:, 1, 1] = s3_var
+        est = self._estimates(ids, x, P, u, np.ones(n, dtype=bool))
+        return est
