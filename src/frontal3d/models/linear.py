@@ -45,6 +45,7 @@ class LinearModel:
         C = as_array(self.C_, name="C", shape=(None, n))
         D = as_array(self.D_, name="D", shape=(C.shape[0], B.shape[1]))
         for k, v in {"A_": A, "B_": B, "C_": C, "D_": D}.items():
+            v = v.copy()  # freeze a private copy, never the caller's array
             v.setflags(write=False)
             object.__setattr__(self, k, v)
         object.__setattr__(self, "n_x", n)

@@ -207,7 +207,9 @@ class TrackEstimatorBank:
         if "height" in m.cues:
             h = y[:, col]
             s3h = h / (m.fy_px * prior[:, 0])
-            var_h = (c.pixel_std_px[2] / (m.fy_px * prior[:, 0])) ** 2 + (s3h * prior[:, 1] / prior[:, 0]) ** 2
+            var_h = (c.pixel_std_px[2] / (m.fy_px * prior[:, 0])) ** 2 + (
+                s3h * prior[:, 1] / prior[:, 0]
+            ) ** 2
             est.append(np.where(h > 0, s3h, np.nan))
             var.append(var_h)
         est_a, var_a = np.array(est), np.array(var)
