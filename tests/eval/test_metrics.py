@@ -1,0 +1,122 @@
+"""Tests of frontal3d.eval.metrics: known values, bins, empty bins, errors, JSON form."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from frontal3d.errors import InputDataError, ShapeError
+from frontal3d.eval.metrics import (
+    METRIC_KEYS,
+    RANGE_BINS_M,
+    binned_metrics,
+    depth_metrics,
+    json_float,
+)
+
+
+def test_known_values_by_hand():
+    # errors +1, -2, +3 m at 10, 20, 30 m; lateral errors 0.5, 0.1, 0.3 m
+    z_true = np.array([10.0, 20.0, 30.0])
+    z_est = np.array([11.0, 18.0, 33.0])
+    x_true = np.array([1.0, -1.0, 0.0])
+    x_est = np.array([1.5, -1.1, -0.3])
+    m = depth_metrics(z_est, z_true, x_est, x_true)
+    assert m.n == 3
+    assert m.long_mae_m == pytest.approx(2.0)
+    assert m.long_abs_rel == pytest.approx((0.1 + 0.1 + 0.1) / 3)
+    assert m.lat_mae_m == pytest.approx(0.3)
+    assert m.long_rmse_m == pytest.approx(math.sqrt((1 + 4 + 9) / 3))
+    assert m.delta_1_25 == pytest.approx(1.0)
+
+
+def test_delta_counts_ratio_both_ways_and_rejects_non_positive_estimates():
+    z_true = np.full(5, 10.0)
+    # ratios 1.2 (pass), 1/1.3 (fail), 1.25 exactly (fail: strict), 0 m and -5 m (fail)
+    z_est = np.array([12.0, 10.0 / 1.3, 12.5, 0.0, -5.0])
+    m = depth_metrics(z_est, z_true, np.zeros(5), np.zeros(5))
+    assert m.delta_1_25 == pytest.approx(0.2)
+    assert m.long_abs_rel == pytest.approx(np.mean(np.abs(z_est - 10.0) / 10.0))
+
+
+def test_bins_are_half_open_and_overall_covers_everything():
+    z_true = np.array([5.0, 10.0, 19.999, 45.0, 150.0])
+    z_est = z_true * 1.1
+    b = binned_metrics(z_est, z_true, np.zeros(5), np.full(5, 0.2))
+    assert [r for r, _ in b.bins] == [tuple(map(float, r)) for r in RANGE_BINS_M]
+    counts = {r: m.n for r, m in b.bins}
+    assert counts[(0.0, 10.0)] == 1
+    assert counts[(10.0, 20.0)] == 2
+    assert counts[(40.0, 50.0)] == 1
+    assert counts[(70.0, 100.0)] == 0
+    assert b.overall.n == 5  # 150 m is in no bin but in the overall record
+    assert b.bin(10, 20).long_abs_rel == pytest.approx(0.1)
+    assert b.bin(10, 20).long_mae_m == pytest.approx(0.1 * (10.0 + 19.999) / 2)
+    assert b.overall.lat_mae_m == pytest.approx(0.2)
+    empty = b.bin(70, 100)
+    assert math.isnan(empty.long_mae_m) and math.isnan(empty.delta_1_25)
+
+
+def test_json_form_has_the_schema_keys_and_no_nan():
+    b = binned_metrics([11.0], [10.0], [0.0], [0.0])
+    d = b.to_dict()
+    text = json.dumps(d, allow_nan=False)  # NaN would raise here
+    back = json.loads(text)
+    assert len(back["bins"]) == len(RANGE_BINS_M)
+    for rec in back["bins"]:
+        assert set(rec) == {"range_m", *METRIC_KEYS}
+    assert back["bins"][1]["n"] == 1 and back["bins"][1]["range_m"] == [10.0, 20.0]
+    assert back["bins"][0]["long_mae_m"] is None
+    assert back["overall"]["long_abs_rel"] == pytest.approx(0.1)
+    assert json_float(float("inf")) is None
+
+
+def test_empty_input_gives_empty_metrics():
+    m = depth_metrics([], [], [], [])
+    assert m.n == 0 and math.isnan(m.long_abs_rel)
+    assert m.to_dict()["long_abs_rel"] is None
+
+
+def test_custom_bins_and_bad_bins():
+    b = binned_metrics([1.0, 3.0], [1.0, 2.0], [0, 0], [0, 0], bins=[(0, 1.5), (1.5, 5)])
+    assert [m.n for _, m in b.bins] == [1, 1]
+    with pytest.raises(InputDataError, match="lo < hi"):
+        binned_metrics([1.0], [1.0], [0], [0], bins=[(5, 5)])
+    with pytest.raises(InputDataError, match="no range bin"):
+        b.bin(0, 2)
+
+
+def test_errors_quote_the_bad_input():
+    with pytest.raises(ShapeError, match="same length"):
+        depth_metrics([1.0, 2.0], [1.0], [0.0], [0.0])
+    with pytest.raises(ShapeError, match="finite"):
+        depth_metrics([np.nan], [1.0], [0.0], [0.0])
+    with pytest.raises(InputDataError, match="> 0 m"):
+        depth_metrics([1.0], [0.0], [0.0], [0.0])
+    with pytest.raises(ShapeError, match="expected shape"):
+        depth_metrics([[1.0]], [[1.0]], [[0.0]], [[0.0]])
+
+
+def test_inputs_are_not_modified():
+    z = np.array([10.0, 20.0])
+    z.setflags(write=False)
+    binned_metrics(z, z, z, z)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(st.floats(0.5, 99.0), min_size=1, max_size=30),
+    st.floats(0.5, 2.0),
+)
+def test_scaled_estimates_have_known_relative_error(z_true, factor):
+    zt = np.array(z_true)
+    b = binned_metrics(zt * factor, zt, zt, zt)
+    assert b.overall.long_abs_rel == pytest.approx(abs(factor - 1.0), rel=1e-9, abs=1e-12)
+    assert b.overall.lat_mae_m == 0.0
+    assert b.overall.delta_1_25 == (1.0 if max(factor, 1 / factor) < 1.25 else 0.0)
+    assert sum(m.n for _, m in b.bins) == zt.size
