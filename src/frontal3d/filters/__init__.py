@@ -8,9 +8,20 @@ from frontal3d.filters.ekf import ExtendedKalmanFilter, ekf_step
 from frontal3d.filters.riccati import FilterStep
 from frontal3d.filters.sdre import SDREFilter, sdre_step
 from frontal3d.filters.switched import SwitchedSDREFilter, switched_sdre_step
+from frontal3d.filters.uio import (
+    D_Q1,
+    D_Q1Q2,
+    D_Q2,
+    UIODesign,
+    UIOStep,
+    UnknownInputObserver,
+    design_uio,
+    uio_step,
+    uio_update,
+)
 
-# UIO baseline (filters/uio.py, written separately): import and list its public names here once
-# the module exists.
+# The UIO's lower-level pieces (sfm_uio_gain, sfm_uio_design, discrete_poles, the DEFAULT_*
+# constants) stay in frontal3d.filters.uio.
 
 __all__ = [
     "FilterStep",
@@ -20,4 +31,13 @@ __all__ = [
     "SwitchedSDREFilter",
     "ekf_step",
     "ExtendedKalmanFilter",
+    "uio_step",
+    "UnknownInputObserver",
+    "UIOStep",
+    "design_uio",
+    "uio_update",
+    "UIODesign",
+    "D_Q1",
+    "D_Q2",
+    "D_Q1Q2",
 ]
