@@ -286,6 +286,11 @@ def test_uio_step_broadcasts_a_shared_input(rng) -> None:
     z, y, u = random_sfm_batch(rng, (5,))
     res = uio_step(model, z, y, u[0])
     np.testing.assert_allclose(res.z, uio_step(model, z, y, np.broadcast_to(u[0], u.shape)).z, rtol=0, atol=0)
+    # one observer state and measurement, a batch of inputs (e.g. Monte Carlo over v_c scalings)
+    shared = uio_step(model, z[0], y[0], u)
+    assert shared.z.shape == (5, 3) and shared.x_hat.shape == (5, 3) and shared.ok.shape == (5,)
+    for k in range(5):
+        np.testing.assert_array_equal(shared.z[k], uio_step(model, z[0], y[0], u[k]).z)
 
 
 @pytest.mark.parametrize("D_dir", [D_Q1, D_Q2, D_Q1Q2])

@@ -95,6 +95,7 @@ __all__ = [
     "DEFAULT_PARALLAX_FLOOR_MPS",
     "UIODesign",
     "UIOStep",
+    "SFMGain",
     "discrete_poles",
     "design_uio",
     "uio_update",
@@ -611,9 +612,8 @@ def _step(
     model: SDCModel, z: NDArray, y: NDArray, u: NDArray, plan: _Plan, coeffs: NDArray, a_floor: float
 ) -> tuple[UIOStep, NDArray]:
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        x_hat = z.copy() if z.shape == np.broadcast_shapes(z.shape, y.shape[:-1] + (3,)) else (
-            np.broadcast_to(z, y.shape[:-1] + (3,)).copy()
-        )
+        batch = np.broadcast_shapes(z.shape[:-1], y.shape[:-1], u.shape[:-1])
+        x_hat = np.broadcast_to(z, batch + (3,)).copy()
         for j in plan.cancelled:  # x̂ = z − E y with E = −Σ e_j e_jᵀ
             x_hat[..., j] += y[..., j]
         A = model.A(x_hat, u)
