@@ -22,12 +22,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError, ShapeError
 from frontal3d.validation import as_array
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 __all__ = [
     "RANGE_BINS_M",
@@ -38,6 +42,7 @@ __all__ = [
     "depth_metrics",
     "binned_metrics",
     "json_float",
+    "metrics_table",
 ]
 
 #: Range bins ``[lo, hi)`` of the true longitudinal distance (m), DESIGN.md §7.
@@ -239,3 +244,51 @@ def binned_metrics(
         m = (zt >= lo) & (zt < hi)
         out.append(((lo, hi), _metrics(z[m], zt[m], x[m], xt[m])))
     return BinnedMetrics(bins=tuple(out), overall=_metrics(z, zt, x, xt))
+
+
+def _fmt(value: float, scale: float = 1.0, digits: int = 2) -> str:
+    return "-" if not math.isfinite(value) else f"{value * scale:.{digits}f}"
+
+
+def metrics_table(
+    rows: Sequence[tuple[str, BinnedMetrics]], *, title: str, by: str = "bin"
+) -> Table:
+    """A rich table of binned metrics (abs-rel and δ in %, errors in m).
+
+    Parameters
+    ----------
+    rows : sequence of (str, BinnedMetrics)
+        Labelled results. With ``by="bin"`` there must be exactly one and the table has a row per
+        non-empty bin plus ``overall``; with ``by="label"`` a row per label of the overall values.
+    title : str, keyword-only
+    by : {"bin", "label"}, keyword-only
+
+    Returns
+    -------
+    rich.table.Table
+    """
+    from rich.table import Table
+
+    if by not in ("bin", "label"):
+        raise InputDataError(f"by: expected 'bin' or 'label', got {by!r}")
+    if by == "bin" and len(rows) != 1:
+        raise InputDataError(f"by='bin' needs exactly one result, got {len(rows)}")
+    table = Table(title=title)
+    table.add_column("range (m)" if by == "bin" else "", justify="right")
+    for name in ("n", "long MAE m", "long abs-rel %", "lat MAE m", "long RMSE m", "δ<1.25 %"):
+        table.add_column(name, justify="right")
+
+    def add(label: str, m: DepthMetrics) -> None:
+        table.add_row(label, str(m.n), _fmt(m.long_mae_m), _fmt(m.long_abs_rel, 100, 1),
+                      _fmt(m.lat_mae_m), _fmt(m.long_rmse_m), _fmt(m.delta_1_25, 100, 1))
+
+    if by == "bin":
+        b = rows[0][1]
+        for (lo, hi), m in b.bins:
+            if m.n:
+                add(f"{lo:g}-{hi:g}", m)
+        add("overall", b.overall)
+    else:
+        for label, b in rows:
+            add(label, b.overall)
+    return table

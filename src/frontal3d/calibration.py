@@ -1,0 +1,651 @@
+"""Calibration of the contact-row observation models from ground truth (DESIGN.md §5), and its file.
+
+Two vertical models map the contact row ``v`` (px) of an object's ground-contact point to its
+depth ``Z`` (m, camera z axis; camera frame x right, y down, z forward):
+
+- the fitted double exponential ``v = c0 + a1 exp(−b1 Z) + a2 exp(−b2 Z)`` (paper eq. 76), fitted by
+  :func:`~frontal3d.models.observation.fit_double_exponential`; it absorbs pitch, lens and road
+  shape, but is only trustworthy inside the depth range of its data (it extrapolates freely);
+- the pinhole ground plane ``v = g s3 + v_h`` with ``g = fy H / cos θ`` and ``v_h = cy − fy tan θ``
+  (``s3 = 1/Z``), whose only free parameter given the camera height ``H`` is the pitch ``θ``
+  (positive looking down), fitted by :func:`fit_ground_plane` to the same pairs.
+
+The pairs come from ground truth (:func:`contact_pairs`): the bottom row of each object's 2-D box and
+the depth of the midpoint of its footprint edge nearest the camera, over unoccluded, untruncated,
+unclipped objects. The result is written as JSON (:func:`save_calibration`) and read back by
+:func:`load_calibration`, which rejects malformed files with a :class:`CalibrationError` naming
+the key. Schema (version 1)::
+
+    {"format": "frontal3d-calibration", "version": 1,
+     "intrinsics": {"fx_px", "fy_px", "cx_px", "cy_px", "width_px", "height_px"},
+     "camera_height_m": float > 0,
+     "ground_plane": {"pitch_rad": float, "horizon_row_px"?: float, "gain_px_m"?: float},
+     "double_exponential": null | {"a1_px", "b1_per_m", "a2_px", "b2_per_m", "c0_px"},
+     "depth_range_m": null | [lo, hi],     # depths of the data the fit saw
+     "source": str, "report"?: {...}}      # free-form fit report, not read back
+
+``horizon_row_px`` and ``gain_px_m`` are derived from the pitch and written for readers; when
+present they must agree with it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import minimize_scalar
+
+from frontal3d.camera import CameraIntrinsics
+from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.eval.metrics import BinnedMetrics, binned_metrics
+from frontal3d.models.observation import (
+    DoubleExponential,
+    FitReport,
+    GroundPlane,
+    VerticalModel,
+    fit_double_exponential,
+)
+
+if TYPE_CHECKING:
+    from frontal3d.io.kitti import KittiSequence
+
+__all__ = [
+    "CALIBRATION_FORMAT",
+    "CALIBRATION_VERSION",
+    "ContactPairs",
+    "GroundPlaneFit",
+    "Calibration",
+    "CalibrationResult",
+    "contact_pairs",
+    "fit_ground_plane",
+    "implied_depth_metrics",
+    "calibrate_from_pairs",
+    "calibrate_kitti",
+    "calibration_to_dict",
+    "calibration_from_dict",
+    "save_calibration",
+    "load_calibration",
+]
+
+CALIBRATION_FORMAT = "frontal3d-calibration"
+CALIBRATION_VERSION = 1
+#: Largest |pitch| the ground-plane fit searches (rad), the range GroundPlane accepts.
+_MAX_PITCH_RAD = 0.5
+VerticalKind = Literal["fitted", "ground_plane"]
+
+
+# ====================================================================== pairs
+@dataclass(frozen=True)
+class ContactPairs:
+    """(contact point in the image, true position) pairs of ground-truth objects.
+
+    Attributes
+    ----------
+    u_px, v_px : numpy.ndarray, shape (N,)
+        Column of the box's bottom centre and row of its bottom edge (px of the image).
+    z_m, x_m : numpy.ndarray, shape (N,)
+        Depth and lateral offset of the midpoint of the footprint edge nearest the camera (m,
+        camera frame).
+    frame, track_id : numpy.ndarray of int, shape (N,)
+        Where each pair comes from.
+    """
+
+    u_px: NDArray[np.float64]
+    v_px: NDArray[np.float64]
+    z_m: NDArray[np.float64]
+    x_m: NDArray[np.float64]
+    frame: NDArray[np.int64]
+    track_id: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return int(self.v_px.shape[0])
+
+
+def contact_pairs(gt: pd.DataFrame, *, max_occluded: int = 0) -> ContactPairs:
+    """Calibration pairs from a ground-truth table (:func:`frontal3d.io.kitti.ground_truth`).
+
+    Keeps rows with ``occluded <= max_occluded``, ``truncated == 0``, a 2-D box not clipped by the
+    image border (``box2d_clipped`` False) and finite values; the class filter is the caller's
+    (``ground_truth`` keeps vehicles by default).
+
+    Parameters
+    ----------
+    gt : pandas.DataFrame
+        Columns ``frame, track_id, occluded, truncated, box2d_clipped, box2d_x1_px, box2d_x2_px,
+        box2d_y2_px, z_near_m, x_near_m``.
+    max_occluded : int, default 0, keyword-only
+        Largest occlusion level kept (KITTI: 0 fully visible, 1 partly occluded).
+
+    Returns
+    -------
+    ContactPairs
+
+    Raises
+    ------
+    InputDataError
+        When a column is missing.
+    """
+    need = ("frame", "track_id", "occluded", "truncated", "box2d_clipped", "box2d_x1_px",
+            "box2d_x2_px", "box2d_y2_px", "z_near_m", "x_near_m")  # fmt: skip
+    missing = [c for c in need if c not in gt.columns]
+    if missing:
+        raise InputDataError(f"ground truth: missing columns {missing}; found {list(gt.columns)}")
+    sel = gt[(gt["occluded"] <= max_occluded) & (gt["truncated"] == 0) & ~gt["box2d_clipped"].astype(bool)]
+    u = 0.5 * (sel["box2d_x1_px"].to_numpy(float) + sel["box2d_x2_px"].to_numpy(float))
+    v = sel["box2d_y2_px"].to_numpy(float)
+    z = sel["z_near_m"].to_numpy(float)
+    x = sel["x_near_m"].to_numpy(float)
+    ok = np.isfinite(u) & np.isfinite(v) & np.isfinite(z) & np.isfinite(x) & (z > 0)
+    return ContactPairs(
+        u_px=u[ok], v_px=v[ok], z_m=z[ok], x_m=x[ok],
+        frame=sel["frame"].to_numpy(np.int64)[ok], track_id=sel["track_id"].to_numpy(np.int64)[ok],
+    )  # fmt: skip
+
+
+# ====================================================================== ground-plane fit
+@dataclass(frozen=True)
+class GroundPlaneFit:
+    """Result of :func:`fit_ground_plane`.
+
+    Attributes
+    ----------
+    model : GroundPlane
+        With the fitted pitch and the given camera height.
+    residuals_px : numpy.ndarray, shape (N,)
+        Observed minus modelled row (px).
+    rmse_px : float
+    n_points : int
+    free_gain_px_m, free_horizon_row_px : float
+        The unconstrained straight-line fit ``v = g s3 + v_h`` (px·m, px), a diagnostic.
+    implied_camera_height_m : float
+        ``g cos θ / fy`` of the free fit at the fitted pitch: the camera height (m) the rows
+        imply; far from the given height means the height or the rows are off.
+    """
+
+    model: GroundPlane
+    residuals_px: NDArray[np.float64]
+    rmse_px: float
+    n_points: int
+    free_gain_px_m: float
+    free_horizon_row_px: float
+    implied_camera_height_m: float
+
+
+def _finite_pairs(v_px: ArrayLike, z_m: ArrayLike) -> tuple[NDArray, NDArray]:
+    v = np.asarray(v_px, dtype=float).ravel()
+    z = np.asarray(z_m, dtype=float).ravel()
+    if v.shape != z.shape:
+        raise CalibrationError(f"v_px and z_m must pair up, got {v.shape} and {z.shape}")
+    good = np.isfinite(v) & np.isfinite(z) & (z > 0)
+    return v[good], z[good]
+
+
+def fit_ground_plane(
+    v_px: ArrayLike, z_m: ArrayLike, *, fy_px: float, cy_px: float, camera_height_m: float
+) -> GroundPlaneFit:
+    """Fit the camera pitch of the pinhole ground plane to (contact row, depth) pairs.
+
+    Minimises ``sum (v − g(θ) / Z − v_h(θ))²`` over ``|θ| < 0.5`` rad with
+    ``g = fy H / cos θ``, ``v_h = cy − fy tan θ`` (bounded scalar minimisation).
+
+    Parameters
+    ----------
+    v_px : array_like, shape (N,)
+        Contact rows (px).
+    z_m : array_like, shape (N,)
+        True depths (m), > 0.
+    fy_px, cy_px : float, keyword-only
+        Vertical focal length and principal-point row (px).
+    camera_height_m : float, keyword-only
+        Height of the optical centre above the road (m), > 0.
+
+    Returns
+    -------
+    GroundPlaneFit
+
+    Raises
+    ------
+    CalibrationError
+        Fewer than 2 finite pairs, all at one depth, or a bad height or focal length.
+    """
+    GroundPlane(fy_px=fy_px, cy_px=cy_px, camera_height_m=camera_height_m)  # validates
+    v, z = _finite_pairs(v_px, z_m)
+    if v.size < 2 or np.ptp(z) <= 0:
+        raise CalibrationError(
+            f"ground-plane fit needs at least 2 finite pairs at different depths, got {v.size}"
+        )
+    s3 = 1.0 / z
+
+    def cost(theta: float) -> float:
+        g = fy_px * camera_height_m / math.cos(theta)
+        return float(np.sum((v - g * s3 - (cy_px - fy_px * math.tan(theta))) ** 2))
+
+    opt = minimize_scalar(cost, bounds=(-_MAX_PITCH_RAD + 1e-6, _MAX_PITCH_RAD - 1e-6),
+                          method="bounded", options={"xatol": 1e-10})
+    if not opt.success:
+        raise CalibrationError(f"ground-plane pitch fit did not converge: {opt.message}")
+    model = GroundPlane(fy_px=fy_px, cy_px=cy_px, camera_height_m=camera_height_m,
+                        pitch_rad=float(opt.x))
+    res = v - model.row(s3)
+    g_free, vh_free = np.polyfit(s3, v, 1)
+    return GroundPlaneFit(
+        model=model,
+        residuals_px=res,
+        rmse_px=float(np.sqrt(np.mean(res**2))),
+        n_points=int(v.size),
+        free_gain_px_m=float(g_free),
+        free_horizon_row_px=float(vh_free),
+        implied_camera_height_m=float(g_free * math.cos(model.pitch_rad) / fy_px),
+    )
+
+
+# ====================================================================== calibration value
+@dataclass(frozen=True)
+class Calibration:
+    """A camera's calibration for distance estimation.
+
+    Parameters
+    ----------
+    intrinsics : CameraIntrinsics
+        Of the images the observations come from (px).
+    camera_height_m : float
+        Height of the optical centre above the road (m), > 0.
+    pitch_rad : float
+        Camera pitch, positive looking down (rad), ``|pitch| < 0.5``.
+    double_exponential : DoubleExponential or None
+        The fitted contact-row model, if any.
+    depth_range_m : (float, float) or None
+        Depth range (m) of the pairs the fits saw; the fitted model extrapolates outside it.
+    source : str
+        Where it came from (free text).
+    """
+
+    intrinsics: CameraIntrinsics
+    camera_height_m: float
+    pitch_rad: float = 0.0
+    double_exponential: DoubleExponential | None = None
+    depth_range_m: tuple[float, float] | None = None
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.intrinsics, CameraIntrinsics):
+            raise CalibrationError(
+                f"intrinsics: expected a CameraIntrinsics, got {type(self.intrinsics).__name__}"
+            )
+        # GroundPlane validates height and pitch with clear messages.
+        self.ground_plane  # noqa: B018
+        if self.double_exponential is not None:
+            _check_double_exponential(self.double_exponential, "double_exponential")
+        if self.depth_range_m is not None:
+            lo, hi = (float(v) for v in self.depth_range_m)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+                raise CalibrationError(
+                    f"depth_range_m: expected 0 < lo <= hi (m), got {self.depth_range_m!r}"
+                )
+            object.__setattr__(self, "depth_range_m", (lo, hi))
+
+    @property
+    def ground_plane(self) -> GroundPlane:
+        """The pinhole ground plane with the calibrated pitch."""
+        return GroundPlane(
+            fy_px=self.intrinsics.fy, cy_px=self.intrinsics.cy,
+            camera_height_m=self.camera_height_m, pitch_rad=self.pitch_rad,
+        )  # fmt: skip
+
+    def vertical_model(self, kind: VerticalKind) -> VerticalModel:
+        """The contact-row model ``"fitted"`` (double exponential) or ``"ground_plane"``.
+
+        Raises
+        ------
+        CalibrationError
+            ``"fitted"`` without a fitted model, or an unknown kind.
+        """
+        if kind == "ground_plane":
+            return self.ground_plane
+        if kind == "fitted":
+            if self.double_exponential is None:
+                raise CalibrationError(
+                    "this calibration has no fitted double-exponential model; use the ground plane"
+                )
+            return self.double_exponential
+        raise CalibrationError(f"kind: expected 'fitted' or 'ground_plane', got {kind!r}")
+
+
+def _check_double_exponential(m: DoubleExponential, where: str) -> None:
+    vals = {"a1": m.a1, "b1": m.b1, "a2": m.a2, "b2": m.b2, "c0": m.c0}
+    for k, val in vals.items():
+        if not math.isfinite(float(val)):
+            raise CalibrationError(f"{where}.{k}: expected a finite number, got {val!r}")
+    for k in ("a1", "b1", "a2", "b2"):
+        if vals[k] < 0:
+            raise CalibrationError(f"{where}.{k}: expected >= 0 (a row falling with depth), got {vals[k]!r}")
+    if m.a1 * m.b1 + m.a2 * m.b2 <= 0:
+        raise CalibrationError(
+            f"{where}: the row does not change with depth (a1 b1 + a2 b2 = 0); not invertible"
+        )
+
+
+# ====================================================================== fitting
+@dataclass(frozen=True)
+class CalibrationResult:
+    """Everything :func:`calibrate_from_pairs` computes.
+
+    Attributes
+    ----------
+    calibration : Calibration
+    pairs : ContactPairs
+    fitted : FitReport
+        The double-exponential fit (residuals in px).
+    ground_plane : GroundPlaneFit
+        The pitch fit.
+    level_residuals_px : numpy.ndarray, shape (N,)
+        Residuals (px) of the level pinhole (pitch 0), the uncalibrated reference.
+    depth_metrics : dict of str to BinnedMetrics
+        Depth and lateral errors the models imply when inverted at the observed rows, keyed
+        ``"fitted"``, ``"ground_plane"``, ``"level"``.
+    n_invalid : dict of str to int
+        Pairs whose row a model could not invert (above its horizon or out of its range).
+    """
+
+    calibration: Calibration
+    pairs: ContactPairs
+    fitted: FitReport
+    ground_plane: GroundPlaneFit
+    level_residuals_px: NDArray[np.float64]
+    depth_metrics: dict[str, BinnedMetrics]
+    n_invalid: dict[str, int]
+
+    def report(self) -> dict[str, Any]:
+        """A JSON-ready summary of the fits and their implied errors."""
+        gp = self.ground_plane
+        return {
+            "n_pairs": len(self.pairs),
+            "n_tracks": int(np.unique(self.pairs.track_id).size),
+            "fitted_rmse_px": self.fitted.rmse_px,
+            "ground_plane_rmse_px": gp.rmse_px,
+            "level_rmse_px": float(np.sqrt(np.mean(self.level_residuals_px**2))),
+            "free_line_gain_px_m": gp.free_gain_px_m,
+            "free_line_horizon_row_px": gp.free_horizon_row_px,
+            "implied_camera_height_m": gp.implied_camera_height_m,
+            "n_invalid": dict(self.n_invalid),
+            "implied_depth_errors": {k: m.to_dict() for k, m in self.depth_metrics.items()},
+        }
+
+
+def implied_depth_metrics(
+    model: VerticalModel, pairs: ContactPairs, intrinsics: CameraIntrinsics
+) -> tuple[BinnedMetrics, int]:
+    """Errors of depth and lateral offset obtained by inverting ``model`` at the observed rows.
+
+    ``Z = 1 / model.inverse_depth(v)`` and ``X = (u − cx) / fx · Z``, scored against the pairs'
+    true ``z_m``, ``x_m`` per range bin.
+
+    Returns
+    -------
+    (BinnedMetrics, int)
+        The metrics over the invertible pairs and the number of pairs that were not invertible.
+    """
+    s3 = np.asarray(model.inverse_depth(pairs.v_px), dtype=float)
+    ok = np.isfinite(s3) & (s3 > 0)
+    z = 1.0 / s3[ok]
+    x = (pairs.u_px[ok] - intrinsics.cx) / intrinsics.fx * z
+    return binned_metrics(z, pairs.z_m[ok], x, pairs.x_m[ok]), int((~ok).sum())
+
+
+def calibrate_from_pairs(
+    pairs: ContactPairs,
+    intrinsics: CameraIntrinsics,
+    *,
+    camera_height_m: float,
+    source: str = "",
+) -> CalibrationResult:
+    """Fit both contact-row models to ground-truth pairs.
+
+    Parameters
+    ----------
+    pairs : ContactPairs
+        At least 8 pairs (the double exponential has 5 parameters).
+    intrinsics : CameraIntrinsics
+        Of the image the rows are in.
+    camera_height_m : float, keyword-only
+        Height of the optical centre above the road (m).
+    source : str, keyword-only
+        Stored in the calibration.
+
+    Returns
+    -------
+    CalibrationResult
+
+    Raises
+    ------
+    CalibrationError
+        Too few pairs, a fit that does not converge, or a bad height.
+    """
+    fitted = fit_double_exponential(pairs.v_px, pairs.z_m)
+    gp = fit_ground_plane(pairs.v_px, pairs.z_m, fy_px=intrinsics.fy, cy_px=intrinsics.cy,
+                          camera_height_m=camera_height_m)
+    level = GroundPlane(fy_px=intrinsics.fy, cy_px=intrinsics.cy, camera_height_m=camera_height_m)
+    cal = Calibration(
+        intrinsics=intrinsics,
+        camera_height_m=float(camera_height_m),
+        pitch_rad=gp.model.pitch_rad,
+        double_exponential=fitted.model,
+        depth_range_m=(float(pairs.z_m.min()), float(pairs.z_m.max())),
+        source=source,
+    )
+    metrics: dict[str, BinnedMetrics] = {}
+    invalid: dict[str, int] = {}
+    for name, model in (("fitted", fitted.model), ("ground_plane", gp.model), ("level", level)):
+        metrics[name], invalid[name] = implied_depth_metrics(model, pairs, intrinsics)
+    return CalibrationResult(
+        calibration=cal,
+        pairs=pairs,
+        fitted=fitted,
+        ground_plane=gp,
+        level_residuals_px=pairs.v_px - level.row(1.0 / pairs.z_m),
+        depth_metrics=metrics,
+        n_invalid=invalid,
+    )
+
+
+def calibrate_kitti(seq: KittiSequence, *, camera_height_m: float) -> CalibrationResult:
+    """Calibrate from a KITTI tracking sequence's labels (vehicles, see :func:`contact_pairs`).
+
+    Parameters
+    ----------
+    seq : frontal3d.io.kitti.KittiSequence
+        With labels; rows are in the pixels of its images, depths in its camera's frame.
+    camera_height_m : float, keyword-only
+        Height of the camera above the road (m).
+
+    Returns
+    -------
+    CalibrationResult
+    """
+    from frontal3d.io.kitti import ground_truth
+
+    pairs = contact_pairs(ground_truth(seq))
+    return calibrate_from_pairs(
+        pairs, seq.intrinsics, camera_height_m=camera_height_m,
+        source=f"kitti:{seq.root.name}:camera{seq.camera}:{len(pairs)} pairs",
+    )  # fmt: skip
+
+
+# ====================================================================== JSON
+def calibration_to_dict(cal: Calibration, *, report: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The JSON document of ``cal`` (schema in the module docstring)."""
+    intr = cal.intrinsics
+    gp = cal.ground_plane
+    de = cal.double_exponential
+    out: dict[str, Any] = {
+        "format": CALIBRATION_FORMAT,
+        "version": CALIBRATION_VERSION,
+        "intrinsics": {
+            "fx_px": intr.fx, "fy_px": intr.fy, "cx_px": intr.cx, "cy_px": intr.cy,
+            "width_px": intr.width_px, "height_px": intr.height_px,
+        },
+        "camera_height_m": cal.camera_height_m,
+        "ground_plane": {
+            "pitch_rad": cal.pitch_rad,
+            "horizon_row_px": float(gp.horizon_row_px),
+            "gain_px_m": float(gp.gain_px_m),
+        },
+        "double_exponential": None if de is None else {
+            "a1_px": de.a1, "b1_per_m": de.b1, "a2_px": de.a2, "b2_per_m": de.b2, "c0_px": de.c0,
+        },
+        "depth_range_m": None if cal.depth_range_m is None else list(cal.depth_range_m),
+        "source": cal.source,
+    }  # fmt: skip
+    if report is not None:
+        out["report"] = dict(report)
+    return out
+
+
+def _get(d: Mapping[str, Any], key: str, where: str) -> Any:
+    if key not in d:
+        raise CalibrationError(f"{where}: missing key {key!r}; found {sorted(d)}")
+    return d[key]
+
+
+def _number(d: Mapping[str, Any], key: str, where: str) -> float:
+    val = _get(d, key, where)
+    if isinstance(val, bool) or not isinstance(val, int | float):
+        raise CalibrationError(f"{where}.{key}: expected a number, got {val!r}")
+    if not math.isfinite(val):
+        raise CalibrationError(f"{where}.{key}: expected a finite number, got {val!r}")
+    return float(val)
+
+
+def _integer(d: Mapping[str, Any], key: str, where: str) -> int:
+    val = _get(d, key, where)
+    if isinstance(val, bool) or not isinstance(val, int):
+        raise CalibrationError(f"{where}.{key}: expected an integer, got {val!r}")
+    return int(val)
+
+
+def _object(d: Mapping[str, Any], key: str, where: str, *, nullable: bool = False) -> Any:
+    val = _get(d, key, where)
+    if val is None and nullable:
+        return None
+    if not isinstance(val, dict):
+        raise CalibrationError(
+            f"{where}.{key}: expected an object{' or null' if nullable else ''}, got {val!r:.80}"
+        )
+    return val
+
+
+def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibration:
+    """Parse and validate a calibration JSON document.
+
+    Parameters
+    ----------
+    doc : object
+        The parsed JSON.
+    where : str, keyword-only
+        Prefix of error messages (e.g. the file name).
+
+    Raises
+    ------
+    CalibrationError
+        On a wrong format or version, a missing key, a wrong type, a non-finite value, a focal
+        length or camera height that is not positive, an inconsistent derived value.
+    """
+    if not isinstance(doc, dict):
+        raise CalibrationError(f"{where}: expected a JSON object, got {type(doc).__name__}")
+    fmt = _get(doc, "format", where)
+    if fmt != CALIBRATION_FORMAT:
+        raise CalibrationError(f"{where}.format: expected {CALIBRATION_FORMAT!r}, got {fmt!r}")
+    version = _integer(doc, "version", where)
+    if version != CALIBRATION_VERSION:
+        raise CalibrationError(f"{where}.version: expected {CALIBRATION_VERSION}, got {version}")
+    wi = f"{where}.intrinsics"
+    intr_d = _object(doc, "intrinsics", where)
+    fx, fy = _number(intr_d, "fx_px", wi), _number(intr_d, "fy_px", wi)
+    for name, val in (("fx_px", fx), ("fy_px", fy)):
+        if val <= 0:
+            raise CalibrationError(f"{wi}.{name}: expected a positive focal length in px, got {val!r}")
+    w, h = _integer(intr_d, "width_px", wi), _integer(intr_d, "height_px", wi)
+    if w <= 0 or h <= 0:
+        raise CalibrationError(f"{wi}: expected a positive image size, got {w}x{h} px")
+    intr = CameraIntrinsics(fx=fx, fy=fy, cx=_number(intr_d, "cx_px", wi),
+                            cy=_number(intr_d, "cy_px", wi), width_px=w, height_px=h)
+    height = _number(doc, "camera_height_m", where)
+    if height <= 0:
+        raise CalibrationError(f"{where}.camera_height_m: expected a positive height in m, got {height!r}")
+    wg = f"{where}.ground_plane"
+    gp_d = _object(doc, "ground_plane", where)
+    pitch = _number(gp_d, "pitch_rad", wg)
+    if abs(pitch) >= _MAX_PITCH_RAD:
+        raise CalibrationError(f"{wg}.pitch_rad: expected |pitch| < {_MAX_PITCH_RAD} rad, got {pitch!r}")
+    de_d = _object(doc, "double_exponential", where, nullable=True)
+    de = None
+    if de_d is not None:
+        wd = f"{where}.double_exponential"
+        de = DoubleExponential(
+            a1=_number(de_d, "a1_px", wd), b1=_number(de_d, "b1_per_m", wd),
+            a2=_number(de_d, "a2_px", wd), b2=_number(de_d, "b2_per_m", wd),
+            c0=_number(de_d, "c0_px", wd),
+        )  # fmt: skip
+        _check_double_exponential(de, wd)
+    rng = _get(doc, "depth_range_m", where)
+    depth_range = None
+    if rng is not None:
+        if not (isinstance(rng, list) and len(rng) == 2 and all(
+                isinstance(r, int | float) and not isinstance(r, bool) for r in rng)):
+            raise CalibrationError(f"{where}.depth_range_m: expected null or [lo, hi] in m, got {rng!r:.80}")
+        depth_range = (float(rng[0]), float(rng[1]))
+    source = doc.get("source", "")
+    if not isinstance(source, str):
+        raise CalibrationError(f"{where}.source: expected a string, got {source!r:.80}")
+    try:
+        cal = Calibration(intrinsics=intr, camera_height_m=height, pitch_rad=pitch,
+                          double_exponential=de, depth_range_m=depth_range, source=source)
+    except CalibrationError as exc:
+        raise CalibrationError(f"{where}: {exc}") from exc
+    gp = cal.ground_plane
+    for key, derived in (("horizon_row_px", gp.horizon_row_px), ("gain_px_m", gp.gain_px_m)):
+        if key in gp_d:
+            val = _number(gp_d, key, wg)
+            if abs(val - float(derived)) > 1e-6 * max(1.0, abs(float(derived))):
+                raise CalibrationError(
+                    f"{wg}.{key}: {val!r} disagrees with the value {float(derived)!r} derived from "
+                    "pitch_rad, camera_height_m and the intrinsics; remove it or make it consistent"
+                )
+    return cal
+
+
+def save_calibration(
+    cal: Calibration, path: str | Path, *, report: Mapping[str, Any] | None = None
+) -> Path:
+    """Write ``cal`` (and an optional free-form ``report``) as JSON; returns the path."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps(calibration_to_dict(cal, report=report), indent=2, allow_nan=False) + "\n")
+    return p
+
+
+def load_calibration(path: str | Path) -> Calibration:
+    """Read a calibration JSON file written by :func:`save_calibration`.
+
+    Raises
+    ------
+    InputDataError
+        If the file does not exist.
+    CalibrationError
+        If it is not valid JSON or not a valid calibration (the message names the key).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputDataError(f"calibration: file not found: {str(p)!r}")
+    try:
+        doc = json.loads(p.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise CalibrationError(f"{p}: not valid JSON: {exc}") from exc
+    return calibration_from_dict(doc, where=str(p))
