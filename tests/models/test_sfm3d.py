@@ -50,7 +50,8 @@ def test_sdc_form_is_the_euler_step(s, u, dt):
     sdc = model.A(s, u) @ s + model.B(s, u) @ u
     euler = s + dt * sfm_rhs(s, u)
     scale = np.abs(s) + dt * rhs_term_magnitudes(s, u)
-    assert np.all(np.abs(sdc - euler) <= 1e-15 * scale)
+    # relative to the size of the terms; the 1e-300 floor only admits subnormal rounding (absolute)
+    assert np.all(np.abs(sdc - euler) <= 1e-15 * scale + 1e-300)
     np.testing.assert_array_equal(model.step(s, u), euler)
 
 
