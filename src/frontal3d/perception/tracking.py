@@ -1,0 +1,369 @@
+"""Multi-object 2-D tracking: a detector every ``n`` frames, Median-flow in between.
+
+Lifecycle of a track (all counts at *detector frames*):
+
+* born **tentative** from a detection no track claimed; **confirmed** once it has ``confirm_hits``
+  detector hits; a tentative track that misses a detection is dropped;
+* a detector hit (IoU association, :func:`~frontal3d.perception.association.associate_iou`)
+  snaps the box to the detection and re-initialises the box tracker on it (corrects drift);
+* a confirmed track ends after ``max_misses`` consecutive misses, or at the first detector frame
+  that does not confirm it after its box tracker reported a failure (failed tracks are not output
+  in between: their box is unknown);
+* a track whose box leaves the image (visible fraction below ``min_visible_fraction``) ends at once.
+
+Track ids are consecutive integers from 0, owned by the tracker instance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from frontal3d.errors import InputDataError
+from frontal3d.perception.association import associate_iou
+from frontal3d.perception.box_trackers import BoxTracker, make_box_tracker
+from frontal3d.perception.detections import Detections
+from frontal3d.perception.detectors.base import Detector, check_frame
+
+__all__ = ["MultiObjectTracker", "TrackState", "TrackStates"]
+
+Source = Literal["detector", "tracker"]
+
+
+@dataclass(frozen=True)
+class TrackState:
+    """One track in one frame (a row of :class:`TrackStates`).
+
+    Attributes
+    ----------
+    frame_index : int
+    t_s : float
+        Frame time, s.
+    track_id : int
+    class_id : int
+        Class of the last detection associated with the track (detector's numbering).
+    box_xyxy : numpy.ndarray, shape (4,)
+        Box in px, clipped to the image.
+    contact_uv_px : numpy.ndarray, shape (2,)
+        Ground-contact point, bottom centre of ``box_xyxy``, px.
+    score : float
+        Confidence of the last associated detection.
+    truncated : bool
+        The box touches the image border (within the tracker's margin).
+    source : {"detector", "tracker"}
+        Whether the box comes from a detection in this frame or from the box tracker.
+    confirmed : bool
+    """
+
+    frame_index: int
+    t_s: float
+    track_id: int
+    class_id: int
+    box_xyxy: NDArray[np.float64]
+    contact_uv_px: NDArray[np.float64]
+    score: float
+    truncated: bool
+    source: Source
+    confirmed: bool
+
+
+def _ro(arr: NDArray) -> NDArray:
+    arr = np.array(arr, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class TrackStates:
+    """The tracks output in one frame, as a struct of arrays over ``K`` tracks.
+
+    Attributes
+    ----------
+    frame_index : int
+    t_s : float
+        Frame time, s.
+    track_id : numpy.ndarray of int, shape (K,)
+    class_id : numpy.ndarray of int, shape (K,)
+    box_xyxy : numpy.ndarray, shape (K, 4)
+        Boxes in px, clipped to the image.
+    contact_uv_px : numpy.ndarray, shape (K, 2)
+        Bottom centre of each box, px.
+    score : numpy.ndarray, shape (K,)
+    truncated : numpy.ndarray of bool, shape (K,)
+    source : numpy.ndarray of str, shape (K,)
+        ``"detector"`` or ``"tracker"``.
+    confirmed : numpy.ndarray of bool, shape (K,)
+    class_names : mapping of int to str
+        Names of the class ids (from the detector).
+    """
+
+    frame_index: int
+    t_s: float
+    track_id: NDArray[np.int64]
+    class_id: NDArray[np.int64]
+    box_xyxy: NDArray[np.float64]
+    contact_uv_px: NDArray[np.float64]
+    score: NDArray[np.float64]
+    truncated: NDArray[np.bool_]
+    source: NDArray[np.str_]
+    confirmed: NDArray[np.bool_]
+    class_names: Mapping[int, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("track_id", "class_id", "box_xyxy", "contact_uv_px", "score", "truncated",
+                     "source", "confirmed"):  # fmt: skip
+            object.__setattr__(self, name, _ro(getattr(self, name)))
+        object.__setattr__(self, "class_names", MappingProxyType(dict(self.class_names)))
+
+    def __len__(self) -> int:
+        return int(self.track_id.shape[0])
+
+    def __iter__(self) -> Iterator[TrackState]:
+        for i in range(len(self)):
+            yield TrackState(
+                frame_index=self.frame_index,
+                t_s=self.t_s,
+                track_id=int(self.track_id[i]),
+                class_id=int(self.class_id[i]),
+                box_xyxy=self.box_xyxy[i],
+                contact_uv_px=self.contact_uv_px[i],
+                score=float(self.score[i]),
+                truncated=bool(self.truncated[i]),
+                source=str(self.source[i]),  # type: ignore[arg-type]
+                confirmed=bool(self.confirmed[i]),
+            )
+
+    def select(self, mask: NDArray[np.bool_]) -> TrackStates:
+        """Return the tracks where ``mask`` ``(K,)`` is true (e.g. ``states.confirmed``)."""
+        m = np.asarray(mask, dtype=bool)
+        return TrackStates(
+            self.frame_index, self.t_s, self.track_id[m], self.class_id[m], self.box_xyxy[m],
+            self.contact_uv_px[m], self.score[m], self.truncated[m], self.source[m],
+            self.confirmed[m], dict(self.class_names),
+        )  # fmt: skip
+
+
+@dataclass
+class _Track:
+    track_id: int
+    box_xyxy: NDArray[np.float64]
+    class_id: int
+    score: float
+    box_tracker: BoxTracker
+    hits: int = 1
+    misses: int = 0
+    confirmed: bool = False
+    lost: bool = False
+    source: Source = "detector"
+
+
+class MultiObjectTracker:
+    """Detector every ``detect_every`` frames, one box tracker per object in between.
+
+    Parameters
+    ----------
+    detector : Detector, optional
+        Run on detector frames when :meth:`update` gets no ``detections``. Without a detector the
+        tracker is driven only by the ``detections`` passed to :meth:`update` (e.g. simulated).
+    detect_every : int, default 5
+        The detector runs on the first frame and then every ``detect_every``-th update.
+    iou_gate : float, default 0.3
+        Minimum IoU for a detection to be associated with a track.
+    confirm_hits : int, default 2
+        Detector hits for a tentative track to become confirmed.
+    max_misses : int, default 2
+        Consecutive detector frames without a hit after which a confirmed track ends.
+    flow : {"auto", "medianflow", "klt"}, default "auto"
+        Box tracker between detector frames (see :func:`~frontal3d.perception.box_trackers.make_box_tracker`).
+    border_margin_px : float, default 2.0
+        A box closer than this to the image border is flagged ``truncated``.
+    min_visible_fraction : float, default 0.3
+        A track ends when less than this fraction of its box area is inside the image.
+    box_tracker_factory : callable, optional
+        Overrides ``flow`` with a zero-argument factory returning a
+        :class:`~frontal3d.perception.box_trackers.BoxTracker`.
+    """
+
+    def __init__(
+        self,
+        detector: Detector | None = None,
+        *,
+        detect_every: int = 5,
+        iou_gate: float = 0.3,
+        confirm_hits: int = 2,
+        max_misses: int = 2,
+        flow: Literal["auto", "medianflow", "klt"] = "auto",
+        border_margin_px: float = 2.0,
+        min_visible_fraction: float = 0.3,
+        box_tracker_factory: Callable[[], BoxTracker] | None = None,
+    ) -> None:
+        for name, value in (("detect_every", detect_every), ("confirm_hits", confirm_hits),
+                            ("max_misses", max_misses)):  # fmt: skip
+            if int(value) != value or value < 1:
+                raise InputDataError(f"{name}: expected an integer >= 1, got {value!r}")
+        if not 0.0 < min_visible_fraction <= 1.0:
+            raise InputDataError(
+                f"min_visible_fraction: expected a value in (0, 1], got {min_visible_fraction!r}"
+            )
+        self.detector = detector
+        self.detect_every = int(detect_every)
+        self.iou_gate = float(iou_gate)
+        self.confirm_hits = int(confirm_hits)
+        self.max_misses = int(max_misses)
+        self.border_margin_px = float(border_margin_px)
+        self.min_visible_fraction = float(min_visible_fraction)
+        if box_tracker_factory is None:
+            make_box_tracker(flow)  # fail now on a bad option or a missing cv2.legacy
+
+            def box_tracker_factory() -> BoxTracker:
+                return make_box_tracker(flow)
+
+        self._new_box_tracker = box_tracker_factory
+        self._tracks: list[_Track] = []
+        self._next_id = 0
+        self._since_detection: int | None = None
+        self._class_names: dict[int, str] = dict(getattr(detector, "class_names", {}) or {})
+        self._last_frame_index: int | None = None
+
+    @property
+    def n_tracks(self) -> int:
+        """Number of live tracks (tentative, confirmed and temporarily lost)."""
+        return len(self._tracks)
+
+    def is_detector_frame(self) -> bool:
+        """Whether the next :meth:`update` without ``detections`` runs the detector."""
+        if self.detector is None:
+            return False
+        return self._since_detection is None or self._since_detection >= self.detect_every - 1
+
+    def update(
+        self,
+        frame_bgr: NDArray[np.uint8],
+        frame_index: int,
+        t_s: float,
+        *,
+        detections: Detections | None = None,
+    ) -> TrackStates:
+        """Advance all tracks to a new frame.
+
+        Parameters
+        ----------
+        frame_bgr : numpy.ndarray of uint8, shape (H, W, 3)
+            The frame.
+        frame_index : int
+            Index of the frame in its sequence (increasing).
+        t_s : float
+            Frame time, s.
+        detections : Detections, optional
+            Detections of this frame from an external feed; when given, this is a detector frame
+            and the internal detector is not run.
+
+        Returns
+        -------
+        TrackStates
+            The tentative and confirmed tracks with a known box in this frame (``confirmed``
+            tells them apart); lost tracks are not included.
+        """
+        img = check_frame(frame_bgr)
+        if self._last_frame_index is not None and frame_index <= self._last_frame_index:
+            raise InputDataError(
+                f"frame_index: expected more than the previous {self._last_frame_index}, got {frame_index}"
+            )
+        self._last_frame_index = int(frame_index)
+        h, w = img.shape[:2]
+        self._predict(img, w, h)
+        if detections is None and self.detector is not None and self.is_detector_frame():
+            detections = self.detector.detect(img)
+        if detections is not None:
+            if not isinstance(detections, Detections):
+                raise InputDataError(
+                    f"detections: expected a Detections value, got {type(detections).__name__}"
+                )
+            self._class_names.update(detections.class_names)
+            self._correct(img, detections)
+            self._since_detection = 0
+        elif self._since_detection is not None:
+            self._since_detection += 1
+        return self._states(int(frame_index), float(t_s), w, h)
+
+    def _visible_fraction(self, box: NDArray[np.float64], w: int, h: int) -> float:
+        area = (box[2] - box[0]) * (box[3] - box[1])
+        cw = min(box[2], w) - max(box[0], 0.0)
+        ch = min(box[3], h) - max(box[1], 0.0)
+        if area <= 0.0 or cw <= 0.0 or ch <= 0.0:
+            return 0.0
+        return float(cw * ch / area)
+
+    def _predict(self, img: NDArray[np.uint8], w: int, h: int) -> None:
+        alive: list[_Track] = []
+        for tr in self._tracks:
+            if not tr.lost:
+                ok, box = tr.box_tracker.update(img)
+                if ok:
+                    tr.box_xyxy, tr.source = box, "tracker"
+                else:
+                    tr.lost = True
+            if self._visible_fraction(tr.box_xyxy, w, h) >= self.min_visible_fraction:
+                alive.append(tr)
+        self._tracks = alive
+
+    def _correct(self, img: NDArray[np.uint8], dets: Detections) -> None:
+        boxes = np.array([t.box_xyxy for t in self._tracks]).reshape(-1, 4)
+        a = associate_iou(boxes, dets.boxes_xyxy, iou_gate=self.iou_gate)
+        for ti, di in a.matches:
+            tr = self._tracks[ti]
+            tr.box_xyxy = dets.boxes_xyxy[di].copy()
+            tr.class_id, tr.score = int(dets.class_ids[di]), float(dets.scores[di])
+            tr.hits += 1
+            tr.misses = 0
+            tr.lost = False
+            tr.source = "detector"
+            tr.confirmed = tr.confirmed or tr.hits >= self.confirm_hits
+            tr.box_tracker.init(img, tr.box_xyxy)
+        ended = set()
+        for ti in a.unmatched_tracks:
+            tr = self._tracks[ti]
+            tr.misses += 1
+            if not tr.confirmed or tr.lost or tr.misses >= self.max_misses:
+                ended.add(int(ti))
+        self._tracks = [t for i, t in enumerate(self._tracks) if i not in ended]
+        for di in a.unmatched_detections:
+            box = dets.boxes_xyxy[di].copy()
+            if box[2] - box[0] < 1.0 or box[3] - box[1] < 1.0:
+                continue  # a degenerate detection cannot seed a box tracker
+            bt = self._new_box_tracker()
+            bt.init(img, box)
+            self._tracks.append(
+                _Track(
+                    track_id=self._next_id, box_xyxy=box, class_id=int(dets.class_ids[di]),
+                    score=float(dets.scores[di]), box_tracker=bt,
+                    confirmed=self.confirm_hits <= 1,
+                )  # fmt: skip
+            )
+            self._next_id += 1
+
+    def _states(self, frame_index: int, t_s: float, w: int, h: int) -> TrackStates:
+        shown = [t for t in self._tracks if not t.lost]
+        raw = np.array([t.box_xyxy for t in shown], dtype=np.float64).reshape(-1, 4)
+        box = np.clip(raw, 0.0, [w, h, w, h])
+        m = self.border_margin_px
+        truncated = (box[:, 0] <= m) | (box[:, 1] <= m) | (box[:, 2] >= w - m) | (box[:, 3] >= h - m)
+        contact = np.stack([0.5 * (box[:, 0] + box[:, 2]), box[:, 3]], axis=1)
+        return TrackStates(
+            frame_index=frame_index,
+            t_s=t_s,
+            track_id=np.array([t.track_id for t in shown], dtype=np.int64),
+            class_id=np.array([t.class_id for t in shown], dtype=np.int64),
+            box_xyxy=box,
+            contact_uv_px=contact,
+            score=np.array([t.score for t in shown], dtype=np.float64),
+            truncated=truncated,
+            source=np.array([t.source for t in shown], dtype="<U8"),
+            confirmed=np.array([t.confirmed for t in shown], dtype=bool),
+            class_names=self._class_names,
+        )

@@ -1,0 +1,210 @@
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from frontal3d.errors import InputDataError, ShapeError
+from frontal3d.perception.detections import Detections
+from frontal3d.perception.tracking import MultiObjectTracker, TrackState, TrackStates
+
+W, H = 320, 200
+BLANK = np.zeros((H, W, 3), np.uint8)
+
+
+class StubBoxTracker:
+    """Holds its box still; fails on demand (a shared switch)."""
+
+    fail_next: list[bool] = []
+
+    def init(self, frame_bgr, box_xyxy):
+        self.box = np.asarray(box_xyxy, float).copy()
+
+    def update(self, frame_bgr):
+        if StubBoxTracker.fail_next and StubBoxTracker.fail_next.pop(0):
+            return False, self.box.copy()
+        return True, self.box.copy()
+
+
+def stub_mot(**kw) -> MultiObjectTracker:
+    StubBoxTracker.fail_next = []
+    return MultiObjectTracker(box_tracker_factory=StubBoxTracker, **kw)
+
+
+def dets(*boxes, score=0.8, cls=3) -> Detections:
+    if not boxes:
+        return Detections.empty({3: "car"})
+    return Detections(np.array(boxes, float), [score] * len(boxes), [cls] * len(boxes), {3: "car"})
+
+
+def run(mot: MultiObjectTracker, feed: dict[int, Detections], n_frames: int) -> list[TrackStates]:
+    return [mot.update(BLANK, k, 0.1 * k, detections=feed.get(k)) for k in range(n_frames)]
+
+
+BOX_A = (50, 60, 90, 90)
+BOX_B = (200, 70, 240, 100)
+
+
+def test_birth_tentative_then_confirmed_after_k_hits():
+    mot = stub_mot(detect_every=5, confirm_hits=2)
+    out = run(mot, {0: dets(BOX_A), 5: dets(BOX_A)}, 7)
+    assert [len(s) for s in out] == [1] * 7
+    assert not any(s.confirmed[0] for s in out[:5])
+    assert all(s.confirmed[0] for s in out[5:])
+    assert [str(s.source[0]) for s in out] == ["detector"] + ["tracker"] * 4 + ["detector", "tracker"]
+    assert {int(s.track_id[0]) for s in out} == {0}
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_confirm_hits_parameter(k):
+    mot = stub_mot(confirm_hits=k)
+    out = run(mot, {i: dets(BOX_A) for i in range(4)}, 4)
+    assert [bool(s.confirmed[0]) for s in out] == [i + 1 >= k for i in range(4)]
+
+
+def test_confirmed_track_ends_after_m_misses():
+    mot = stub_mot(max_misses=2)
+    feed = {0: dets(BOX_A), 5: dets(BOX_A), 10: dets(), 15: dets()}
+    out = run(mot, feed, 17)
+    assert all(len(s) == 1 for s in out[:15])  # one miss at 10: still alive, from the tracker
+    assert str(out[10].source[0]) == "tracker"
+    assert len(out[15]) == 0 and len(out[16]) == 0
+    assert mot.n_tracks == 0
+
+
+def test_tentative_track_dropped_at_first_miss():
+    mot = stub_mot()
+    out = run(mot, {0: dets(BOX_A), 5: dets()}, 6)
+    assert len(out[4]) == 1 and len(out[5]) == 0
+
+
+def test_ids_stable_unique_and_not_reused():
+    mot = stub_mot(max_misses=1)
+    feed = {}
+    for k in range(0, 30, 5):
+        shift = k * 0.8  # slow drift, associated by IoU
+        boxes = [(BOX_A[0] + shift, BOX_A[1], BOX_A[2] + shift, BOX_A[3])]
+        if k < 15:
+            boxes.append(BOX_B)
+        feed[k] = dets(*boxes)
+    feed[20] = dets(feed[20].boxes_xyxy[0], BOX_B)  # B comes back after ending: a new id
+    out = run(mot, feed, 30)
+    ids_a = {int(s.track_id[np.argmin(s.box_xyxy[:, 0])]) for s in out}
+    assert ids_a == {0}
+    assert {int(i) for i in out[10].track_id} == {0, 1}
+    assert {int(i) for i in out[20].track_id} == {0, 2}
+
+
+def test_id_counters_belong_to_the_instance():
+    a, b = stub_mot(), stub_mot()
+    run(a, {0: dets(BOX_A, BOX_B)}, 1)
+    s = run(b, {0: dets(BOX_B)}, 1)[0]
+    assert s.track_id.tolist() == [0]
+
+
+def test_failed_tracker_hidden_then_ended_unless_redetected():
+    mot = stub_mot(max_misses=3)
+    run(mot, {0: dets(BOX_A, BOX_B), 5: dets(BOX_A, BOX_B)}, 6)  # both confirmed
+    # frame 6: the first track's box tracker fails, the second's succeeds
+    StubBoxTracker.fail_next = [True, False]
+    s6 = mot.update(BLANK, 6, 0.6)
+    assert s6.track_id.tolist() == [1]  # the failed track has no box: not output
+    for k in range(7, 10):
+        assert mot.update(BLANK, k, 0.1 * k).track_id.tolist() == [1]
+    s10 = mot.update(BLANK, 10, 1.0, detections=dets(BOX_B))  # A not confirmed: ended
+    assert s10.track_id.tolist() == [1] and mot.n_tracks == 1
+
+
+def test_failed_tracker_revived_by_detection_keeps_id():
+    mot = stub_mot()
+    run(mot, {0: dets(BOX_A), 5: dets(BOX_A)}, 6)
+    StubBoxTracker.fail_next = [True]
+    assert len(mot.update(BLANK, 6, 0.6)) == 0
+    s = mot.update(BLANK, 7, 0.7, detections=dets(BOX_A))
+    assert s.track_id.tolist() == [0] and bool(s.confirmed[0]) and str(s.source[0]) == "detector"
+
+
+class CountingDetector:
+    class_names = {3: "car"}
+
+    def __init__(self):
+        self.calls = 0
+
+    def detect(self, frame_bgr):
+        self.calls += 1
+        return dets(BOX_A)
+
+
+@pytest.mark.parametrize("n", [1, 3, 5])
+def test_internal_detector_runs_every_n_frames(n):
+    det = CountingDetector()
+    mot = MultiObjectTracker(det, detect_every=n, box_tracker_factory=StubBoxTracker)
+    out = [mot.update(BLANK, k, 0.1 * k) for k in range(12)]
+    assert det.calls == len(range(0, 12, n))
+    srcs = [str(s.source[0]) for s in out]
+    assert [i for i, v in enumerate(srcs) if v == "detector"] == list(range(0, 12, n))
+    assert out[0].class_names[3] == "car"
+
+
+def test_state_fields_truncation_and_records():
+    mot = stub_mot(border_margin_px=2.0)
+    s = run(mot, {0: dets((0, 50, 40, 80), (100, 50, 140, 199), (150, 40, 200, 90))}, 1)[0]
+    assert s.truncated.tolist() == [True, True, False]
+    np.testing.assert_allclose(s.contact_uv_px, [[20, 80], [120, 199], [175, 90]])
+    recs = list(s)
+    assert isinstance(recs[0], TrackState) and recs[2].track_id == 2 and recs[2].score == 0.8
+    assert s.frame_index == 0 and s.t_s == 0.0
+    sub = s.select(s.truncated)
+    assert len(sub) == 2 and sub.track_id.tolist() == [0, 1]
+
+
+def test_errors():
+    with pytest.raises(InputDataError, match="detect_every: expected an integer >= 1"):
+        MultiObjectTracker(detect_every=0)
+    with pytest.raises(InputDataError, match="flow: expected"):
+        MultiObjectTracker(flow="sift")  # type: ignore[arg-type]
+    mot = stub_mot()
+    mot.update(BLANK, 3, 0.3)
+    with pytest.raises(InputDataError, match="frame_index: expected more than the previous 3"):
+        mot.update(BLANK, 3, 0.3)
+    with pytest.raises(ShapeError, match=r"uint8 BGR image of shape \(H, W, 3\)"):
+        mot.update(np.zeros((H, W)), 4, 0.4)
+    with pytest.raises(InputDataError, match="expected a Detections value"):
+        mot.update(BLANK, 5, 0.5, detections=[[0, 0, 1, 1]])  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------- real box trackers, rendered scene
+def _textured_scene(x: float) -> np.ndarray:
+    rng = np.random.default_rng(11)
+    tex = cv2.GaussianBlur(rng.integers(0, 256, (40, 60, 3), dtype=np.uint8), (3, 3), 0)
+    img = np.full((H, W, 3), 80, np.uint8)
+    x0 = int(round(x))
+    a, b = max(0, x0), min(W, x0 + 60)
+    if b > a:
+        img[80:120, a:b] = tex[:, a - x0 : b - x0]
+    return img
+
+
+@pytest.mark.parametrize("flow", ["klt", "medianflow"])
+def test_object_leaving_image_ends_cleanly(flow):
+    if flow == "medianflow":
+        from frontal3d.perception.box_trackers import has_median_flow
+
+        if not has_median_flow():
+            pytest.skip("cv2.legacy absent")
+    mot = MultiObjectTracker(detect_every=100, flow=flow, confirm_hits=1)
+    x, v = 200.0, 6.0
+    seen_until = None
+    for k in range(40):
+        d = dets((x, 80, x + 60, 120)) if k == 0 else None
+        s = mot.update(_textured_scene(x), k, 0.1 * k, detections=d)
+        assert np.all(s.box_xyxy[:, [0, 2]] >= 0) and np.all(s.box_xyxy[:, [0, 2]] <= W)
+        if len(s):
+            seen_until = k
+            assert s.track_id.tolist() == [0]
+            if x + 60 <= W - 3:  # fully inside: tracked within 1.5 px, not truncated
+                assert abs(s.box_xyxy[0, 0] - x) < 1.5 and not s.truncated[0]
+        x += v
+    # the box leaves at x = 320 (k = 20); the track must end before the object is gone
+    assert seen_until is not None and 12 <= seen_until < 20
+    assert mot.n_tracks == 0
