@@ -78,6 +78,6 @@ def as_array(
     if finite and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))
         raise ShapeError(
-            f"{name}: expected finite values, got non-finite at index {tuple(bad[0])} ({_describe(arr)})"
+            f"{name}: expected finite values, got non-finite at index {tuple(int(i) for i in bad[0])} ({_describe(arr)})"
         )
     return arr
