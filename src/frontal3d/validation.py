@@ -76,8 +76,6 @@ def as_array(
             want_txt = "(" + ", ".join(str(s) for s in spec) + ")"
             raise ShapeError(f"{name}: expected shape {want_txt}, got {_describe(arr)}")
     if finite and not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))
-        raise ShapeError(
-            f"{name}: expected finite values, got non-finite at index {tuple(int(i) for i in bad[0])} ({_describe(arr)})"
-        )
+        where = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise ShapeError(f"{name}: expected finite values, got non-finite at {where} ({_describe(arr)})")
     return arr
