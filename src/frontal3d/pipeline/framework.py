@@ -1,0 +1,1368 @@
+"""The concurrent framework: frames -> observations -> batched estimation -> outputs.
+
+Two stages joined by one bounded :class:`queue.Queue` (paper §V, "a main thread responsible for
+producing observations"; Remarks 16-17):
+
+* the **producer** thread iterates an observation source -- the perception front end
+  (:func:`perception_observations`: decode a frame, run the detector every ``n`` frames and
+  Median-flow in between) or any external iterator of :class:`ObservationBatch` (KITTI oracle
+  boxes, :func:`kitti_oracle_observations`; a synthetic drive) -- and puts one batch per frame
+  into the queue;
+* the **estimation** stage runs in the calling thread: it holds the
+  :class:`~frontal3d.pipeline.estimation.TrackEstimatorBank`, steps every track of a frame in one
+  batched call with the ego-motion input of that frame's time (``EgoMotion.at(t_s)``), finalises
+  the tracks the batch reports as ended (``bank.remove``) and hands a :class:`FrameResult` to each
+  sink (CSV, Parquet, MP4, plots: :mod:`frontal3d.pipeline.outputs`).
+
+Where the paper starts one thread per object, the bank steps all objects in one vectorised call:
+the cost of a frame grows with the number of objects, the number of threads does not.
+
+Shutdown. :func:`run_pipeline` ends when the source is exhausted, when ``stop_event`` is set, on
+Ctrl-C, or on an exception in either stage. In every case it stops the producer (an internal stop
+event it checks before each frame and while waiting on the full queue), drains the queue, joins
+the thread and closes every sink, so the CSV holds exactly the frames estimated so far and the MP4
+is closed playable. A first Ctrl-C while :func:`run_pipeline` runs in the main thread finishes the
+frame being estimated and stops (status ``"interrupted"``); a second one raises
+:class:`KeyboardInterrupt` in the estimation stage at once, which ends the run the same way (a
+KeyboardInterrupt raised by a callback too); only one arriving while the sinks close aborts that.
+Batches already queued but not yet estimated at a stop are discarded; batches queued before a
+producer error are estimated first, then :class:`PipelineError` is raised.
+
+Frames and units: pixels of the image the observations come from; ``t_s`` in seconds on the
+ego-motion's clock; estimates in the camera frame (x right, y down, z forward, m).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import TYPE_CHECKING, Any, Literal, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from frontal3d.camera import CameraIntrinsics
+from frontal3d.egomotion import EgoMotion
+from frontal3d.errors import CalibrationError, Frontal3dError, InputDataError
+from frontal3d.models.observation import GroundPlane
+from frontal3d.pipeline.estimation import EstimatorConfig, TrackEstimates, TrackEstimatorBank
+
+if TYPE_CHECKING:
+    from frontal3d.io.kitti import KittiSequence
+    from frontal3d.perception.tracking import MultiObjectTracker
+
+__all__ = [
+    "Frame",
+    "ObservationBatch",
+    "FrameResult",
+    "ResultSink",
+    "RunSummary",
+    "PipelineError",
+    "Status",
+    "run_pipeline",
+    "make_bank",
+    "ego_input",
+    "perception_observations",
+    "kitti_oracle_observations",
+    "iter_image_files",
+    "iter_video_frames",
+    "list_image_files",
+    "video_info",
+    "read_calib_json",
+    "OpenedSource",
+    "open_source",
+    "resolve_ego",
+    "run_source",
+    "is_kitti_sequence_dir",
+    "IMAGE_SUFFIXES",
+]
+
+log = logging.getLogger(__name__)
+
+#: Suffixes of the image files an image folder may hold (case-insensitive).
+IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+Status = Literal["completed", "stopped", "interrupted"]
+
+
+class PipelineError(Frontal3dError, RuntimeError):
+    """The producer (perception) stage failed; the outputs hold every frame estimated before.
+
+    Attributes
+    ----------
+    summary : RunSummary
+        What was estimated and written before the failure.
+    """
+
+    def __init__(self, message: str, summary: RunSummary) -> None:
+        super().__init__(message)
+        self.summary = summary
+
+
+# ====================================================================== value types
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """One decoded frame.
+
+    Attributes
+    ----------
+    frame_index : int
+        Index in its sequence (increasing).
+    t_s : float
+        Frame time (s), on the clock of the ego-motion.
+    image_bgr : numpy.ndarray of uint8, shape (H, W, 3)
+        The image, BGR (OpenCV order).
+    """
+
+    frame_index: int
+    t_s: float
+    image_bgr: NDArray[np.uint8]
+
+
+def _ro(a: ArrayLike, dtype: Any, shape: tuple[int, ...] | None = None) -> NDArray:
+    out = np.array(a, dtype=dtype, copy=True)
+    if shape is not None:
+        out = out.reshape(shape)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class ObservationBatch:
+    """The observations of one frame: a checked struct of arrays over ``N`` tracks.
+
+    Parameters
+    ----------
+    frame_index : int
+        Frame index (increasing from batch to batch; gaps get open-loop predictions).
+    t_s : float
+        Frame time (s), on the ego-motion's clock.
+    track_ids : array_like of int, shape (N,)
+        Unique ids of the tracks observed in this frame.
+    class_names : sequence of str, length N
+        Class of each track (``"car"``, ``"van"``, ``"truck"``...: selects the height prior).
+    contact_uv_px : array_like, shape (N, 2)
+        Ground-contact point ``(u, v)`` of each track, bottom centre of its box (px).
+    box_height_px : array_like, shape (N,)
+        Box height (px), the height cue; NaN leaves the track out of this frame's update when the
+        estimator uses the height cue.
+    box_xyxy : array_like, shape (N, 4), optional
+        Boxes (px), only for drawing.
+    ended_track_ids : array_like of int, shape (M,), optional
+        Tracks that ended at or before this frame (not among ``track_ids``); their estimator state
+        is dropped after this frame's update.
+    image_bgr : numpy.ndarray of uint8, shape (H, W, 3), optional
+        The frame image, only when an annotated video is written (kept by reference, not copied).
+    sources : sequence of str, length N, optional
+        Where each box came from (``"detector"``, ``"tracker"``, ``"oracle"``...).
+
+    Raises
+    ------
+    InputDataError
+        On inconsistent lengths, duplicate ids, ended ids among the observed ones, or a
+        non-finite contact point.
+    """
+
+    frame_index: int
+    t_s: float
+    track_ids: NDArray[np.int64]
+    class_names: tuple[str, ...]
+    contact_uv_px: NDArray[np.float64]
+    box_height_px: NDArray[np.float64]
+    box_xyxy: NDArray[np.float64] | None = None
+    ended_track_ids: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    image_bgr: NDArray[np.uint8] | None = None
+    sources: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        ids = np.asarray(self.track_ids)
+        if ids.size and not np.issubdtype(ids.dtype, np.integer):
+            if not np.all(np.isfinite(ids)) or not np.all(ids == np.round(ids)):
+                raise InputDataError(f"track_ids: expected integers, got {ids.tolist()!r:.120}")
+        ids = _ro(ids, np.int64, (-1,))
+        n = ids.size
+        names = tuple(str(c) for c in self.class_names)
+        uv = np.asarray(self.contact_uv_px, dtype=np.float64)
+        if uv.size == 0:
+            uv = uv.reshape(0, 2)
+        h = np.asarray(self.box_height_px, dtype=np.float64).reshape(-1)
+        if uv.shape != (n, 2) or h.shape != (n,) or len(names) != n:
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): expected one row per track: "
+                f"{n} track_ids, {len(names)} class_names, contact_uv_px of shape {uv.shape} "
+                f"(expected ({n}, 2)), box_height_px of shape {h.shape} (expected ({n},))"
+            )
+        if np.unique(ids).size != n:
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): track_ids must be unique, got "
+                f"{ids.tolist()}"
+            )
+        if not np.all(np.isfinite(uv)):
+            k = int(np.flatnonzero(~np.isfinite(uv).all(axis=1))[0])
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): contact_uv_px of track "
+                f"{int(ids[k])} is not finite: {uv[k].tolist()}"
+            )
+        if not (isinstance(self.t_s, int | float | np.floating | np.integer) and math.isfinite(self.t_s)):
+            raise InputDataError(f"ObservationBatch: t_s must be a finite number of s, got {self.t_s!r}")
+        ended = _ro(self.ended_track_ids, np.int64, (-1,))
+        both = np.intersect1d(ended, ids)
+        if both.size:
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): tracks {both.tolist()} are both "
+                "observed and ended"
+            )
+        object.__setattr__(self, "frame_index", int(self.frame_index))
+        object.__setattr__(self, "t_s", float(self.t_s))
+        object.__setattr__(self, "track_ids", ids)
+        object.__setattr__(self, "class_names", names)
+        object.__setattr__(self, "contact_uv_px", _ro(uv, np.float64))
+        object.__setattr__(self, "box_height_px", _ro(h, np.float64))
+        object.__setattr__(self, "ended_track_ids", ended)
+        if self.box_xyxy is not None:
+            b = np.asarray(self.box_xyxy, dtype=np.float64)
+            if b.size == 0:
+                b = b.reshape(0, 4)
+            if b.shape != (n, 4):
+                raise InputDataError(
+                    f"ObservationBatch (frame {self.frame_index}): box_xyxy of shape {b.shape}, "
+                    f"expected ({n}, 4)"
+                )
+            object.__setattr__(self, "box_xyxy", _ro(b, np.float64))
+        if self.sources is not None:
+            src = tuple(str(s) for s in self.sources)
+            if len(src) != n:
+                raise InputDataError(
+                    f"ObservationBatch (frame {self.frame_index}): {len(src)} sources for {n} tracks"
+                )
+            object.__setattr__(self, "sources", src)
+        if self.image_bgr is not None:
+            img = self.image_bgr
+            if not (isinstance(img, np.ndarray) and img.ndim == 3 and img.shape[2] == 3
+                    and img.dtype == np.uint8):  # fmt: skip
+                raise InputDataError(
+                    f"ObservationBatch (frame {self.frame_index}): image_bgr must be a uint8 "
+                    f"(H, W, 3) array, got {getattr(img, 'shape', type(img).__name__)}"
+                )
+
+    def __len__(self) -> int:
+        return int(self.track_ids.size)
+
+    def measurements(self, cues: Sequence[str]) -> NDArray[np.float64]:
+        """Observation rows ``[u_px, v_px?, h_px?]`` in the order the estimator's ``cues`` ask.
+
+        Parameters
+        ----------
+        cues : sequence of {"contact", "height"}
+            ``model.cues`` of the estimator bank.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 1 + len(cues))
+        """
+        cols = [self.contact_uv_px[:, 0]]
+        if "contact" in cues:
+            cols.append(self.contact_uv_px[:, 1])
+        if "height" in cues:
+            cols.append(self.box_height_px)
+        return np.stack(cols, axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class FrameResult:
+    """The estimates of one frame, one row per estimated track (struct of arrays over ``K``).
+
+    Attributes
+    ----------
+    batch : ObservationBatch
+        The observations the estimates come from (image, boxes, ended tracks).
+    filter : str
+        Estimator name (``EstimatorConfig.filter``).
+    track_ids : numpy.ndarray of int, shape (K,)
+    class_names : tuple of str, length K
+    rows : numpy.ndarray of int, shape (K,)
+        Row of each estimate in ``batch`` (``batch.track_ids[rows] == track_ids``).
+    u_px, v_px : numpy.ndarray, shape (K,)
+        Observed contact point (px).
+    z_long_m, x_lat_m : numpy.ndarray, shape (K,)
+        Longitudinal and lateral distance of the contact point (m, camera frame), finite.
+    vz_mps, vx_mps : numpy.ndarray, shape (K,)
+        Object velocity relative to the camera (m/s, camera frame); NaN when the estimator has
+        none (``"geometry"``).
+    std_z_m, std_x_m : numpy.ndarray, shape (K,)
+        One-sigma uncertainties (m); NaN when unknown.
+    reinit : numpy.ndarray of bool, shape (K,)
+        The track's estimator was (re)initialised in this frame.
+    """
+
+    batch: ObservationBatch
+    filter: str
+    track_ids: NDArray[np.int64]
+    class_names: tuple[str, ...]
+    rows: NDArray[np.int64]
+    u_px: NDArray[np.float64]
+    v_px: NDArray[np.float64]
+    z_long_m: NDArray[np.float64]
+    x_lat_m: NDArray[np.float64]
+    vz_mps: NDArray[np.float64]
+    vx_mps: NDArray[np.float64]
+    std_z_m: NDArray[np.float64]
+    std_x_m: NDArray[np.float64]
+    reinit: NDArray[np.bool_]
+
+    @property
+    def frame_index(self) -> int:
+        """Frame index of the batch."""
+        return self.batch.frame_index
+
+    @property
+    def t_s(self) -> float:
+        """Frame time (s)."""
+        return self.batch.t_s
+
+    def __len__(self) -> int:
+        return int(self.track_ids.size)
+
+    @classmethod
+    def from_estimates(cls, batch: ObservationBatch, est: TrackEstimates, filter_name: str) -> FrameResult:
+        """Align the bank's estimates with the batch rows; drop estimates with non-finite z or x."""
+        pos = {int(t): i for i, t in enumerate(batch.track_ids)}
+        ids = np.asarray(est.track_ids, dtype=np.int64)
+        rows = np.array([pos[int(t)] for t in ids], dtype=np.int64)
+        z = np.asarray(est.z_long_m, dtype=np.float64)
+        x = np.asarray(est.x_lat_m, dtype=np.float64)
+        ok = np.isfinite(z) & np.isfinite(x)
+        if not ok.all():
+            log.warning("frame %d: %d estimate(s) with non-finite distance left out (tracks %s)",
+                        batch.frame_index, int((~ok).sum()), ids[~ok].tolist())
+        r = rows[ok]
+        return cls(
+            batch=batch,
+            filter=filter_name,
+            track_ids=ids[ok],
+            class_names=tuple(batch.class_names[i] for i in r),
+            rows=r,
+            u_px=batch.contact_uv_px[r, 0],
+            v_px=batch.contact_uv_px[r, 1],
+            z_long_m=z[ok],
+            x_lat_m=x[ok],
+            vz_mps=np.asarray(est.vz_mps, dtype=np.float64)[ok],
+            vx_mps=np.asarray(est.vx_mps, dtype=np.float64)[ok],
+            std_z_m=np.asarray(est.std_z_m, dtype=np.float64)[ok],
+            std_x_m=np.asarray(est.std_x_m, dtype=np.float64)[ok],
+            reinit=np.asarray(est.reinit, dtype=bool)[ok],
+        )
+
+
+class ResultSink(Protocol):
+    """Anything the estimation stage hands results to (CSV, Parquet, MP4, plots)."""
+
+    def write(self, result: FrameResult) -> None:
+        """Take the estimates of one frame (called once per frame, in frame order)."""
+        ...
+
+    def close(self) -> None:
+        """Finish the output; called exactly once, also after an interruption or an error."""
+        ...
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What one :func:`run_pipeline` call did.
+
+    Attributes
+    ----------
+    status : {"completed", "stopped", "interrupted"}
+        Source exhausted; ``stop_event`` set; Ctrl-C / KeyboardInterrupt.
+    n_frames : int
+        Frames estimated and handed to the sinks.
+    last_frame_index : int or None
+        Index of the last such frame.
+    n_rows : int
+        Estimates (rows) written.
+    n_tracks : int
+        Distinct track ids among the rows.
+    wall_s : float
+        Wall time from the producer's start to the end of the last frame (s), sinks' close not
+        included.
+    fps : float
+        ``n_frames / wall_s``.
+    estimator_s : float
+        Time spent in ``bank.update`` and ``bank.remove`` (s).
+    n_object_steps : int
+        Sum over frames of the tracks passed to ``bank.update``.
+    sink_s : float
+        Time spent in the sinks' ``write`` (s).
+    close_s : float
+        Time spent closing the sinks (Parquet, plots, MP4 trailer) (s).
+    producer_wait_s : float
+        Time the estimation stage waited for the producer (s).
+    max_live_tracks : int
+        Largest number of estimator states held at once.
+    thread_joined : bool
+        The producer thread had ended when :func:`run_pipeline` returned.
+    error : str or None
+        The producer's error, if any (then :class:`PipelineError` is raised with this summary).
+    """
+
+    status: Status
+    n_frames: int
+    last_frame_index: int | None
+    n_rows: int
+    n_tracks: int
+    wall_s: float
+    fps: float
+    estimator_s: float
+    n_object_steps: int
+    sink_s: float
+    close_s: float
+    producer_wait_s: float
+    max_live_tracks: int
+    thread_joined: bool
+    error: str | None = None
+
+    @property
+    def estimator_us_per_object_step(self) -> float:
+        """Mean estimator cost per object and frame (µs); NaN without object steps."""
+        return 1e6 * self.estimator_s / self.n_object_steps if self.n_object_steps else math.nan
+
+
+# ====================================================================== helpers
+def ego_input(ego: EgoMotion, t_s: float) -> NDArray[np.float64]:
+    """The estimator input ``u = [v_cam (m/s), omega_cam (rad/s), 1]`` at time ``t_s`` (s).
+
+    Zero-order hold: the ego-motion sample whose interval contains ``t_s`` (the motion from this
+    frame to the next one for pose-derived samples), camera frame.
+
+    Returns
+    -------
+    numpy.ndarray, shape (7,)
+    """
+    v, w = ego.at(t_s)
+    return np.concatenate([np.asarray(v, float).reshape(3), np.asarray(w, float).reshape(3), [1.0]])
+
+
+def make_bank(
+    intrinsics: CameraIntrinsics,
+    *,
+    dt_s: float,
+    camera_height_m: float = 1.65,
+    pitch_rad: float = 0.0,
+    config: EstimatorConfig | None = None,
+) -> TrackEstimatorBank:
+    """An estimator bank on the pinhole ground plane of a camera.
+
+    Parameters
+    ----------
+    intrinsics : CameraIntrinsics
+        Of the image the observations come from (px).
+    dt_s : float, keyword-only
+        Nominal frame interval (s).
+    camera_height_m : float, default 1.65, keyword-only
+        Height of the optical centre above the road (m).
+    pitch_rad : float, default 0, keyword-only
+        Camera pitch, positive looking down (rad).
+    config : EstimatorConfig, optional, keyword-only
+        Filter and noise settings (default :class:`EstimatorConfig`).
+
+    Returns
+    -------
+    TrackEstimatorBank
+    """
+    if not (math.isfinite(dt_s) and dt_s > 0):
+        raise InputDataError(f"dt_s: expected a positive frame interval in s, got {dt_s!r}")
+    vertical = GroundPlane(
+        fy_px=intrinsics.fy, cy_px=intrinsics.cy, camera_height_m=camera_height_m, pitch_rad=pitch_rad
+    )
+    return TrackEstimatorBank(
+        fx_px=intrinsics.fx, fy_px=intrinsics.fy, cx_px=intrinsics.cx, vertical=vertical,
+        dt_s=dt_s, config=config,
+    )  # fmt: skip
+
+
+# ====================================================================== the two stages
+class _End:
+    """Queue sentinel: the producer is done (``error`` set when it failed)."""
+
+    def __init__(self, error: BaseException | None = None, at_frame: int | None = None) -> None:
+        self.error = error
+        self.at_frame = at_frame
+
+
+@dataclass
+class _ProducerState:
+    error: BaseException | None = None
+    error_after_frame: int | None = None
+    n_put: int = 0
+
+
+def _put(q: queue.Queue, item: object, stop: threading.Event, poll_s: float) -> bool:
+    """Put ``item``, waiting while the queue is full; give up (False) once ``stop`` is set."""
+    while not stop.is_set():
+        try:
+            q.put(item, timeout=poll_s)
+            return True
+        except queue.Full:
+            continue
+    return False
+
+
+def _produce(
+    source: Iterable[ObservationBatch],
+    q: queue.Queue,
+    stop: threading.Event,
+    state: _ProducerState,
+    poll_s: float,
+) -> None:
+    last: int | None = None
+    it: Iterator[ObservationBatch] | None = None
+    try:
+        it = iter(source)
+        while not stop.is_set():
+            try:
+                batch = next(it)
+            except StopIteration:
+                break
+            if not isinstance(batch, ObservationBatch):
+                raise InputDataError(
+                    f"observation source: expected ObservationBatch items, got {type(batch).__name__}"
+                )
+            if last is not None and batch.frame_index <= last:
+                raise InputDataError(
+                    f"observation source: frame_index must increase, got {batch.frame_index} after {last}"
+                )
+            if not _put(q, batch, stop, poll_s):
+                break
+            last = batch.frame_index
+            state.n_put += 1
+    except BaseException as exc:  # noqa: BLE001 - handed to the estimation stage, re-raised there
+        state.error, state.error_after_frame = exc, last
+    finally:
+        close = getattr(it, "close", None)
+        if callable(close):
+            try:
+                close()  # a generator's finally: releases a VideoCapture
+            except Exception as exc:  # noqa: BLE001
+                log.warning("observation source did not close cleanly: %s", exc)
+        end = _End(state.error, last)
+        if stop.is_set():
+            try:
+                q.put_nowait(end)
+            except queue.Full:
+                pass
+        else:
+            _put(q, end, stop, poll_s)
+
+
+class _SigintFlag:
+    """While active in the main thread: the first Ctrl-C sets a flag, the next one raises."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.hit = threading.Event()
+        self._old: Any = None
+        self._installed = False
+        self._enabled = enabled
+
+    def __enter__(self) -> _SigintFlag:
+        if self._enabled and threading.current_thread() is threading.main_thread():
+            try:
+                self._old = signal.signal(signal.SIGINT, self._handle)
+                self._installed = True
+            except ValueError:  # not the main interpreter
+                self._installed = False
+        return self
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.hit.is_set():
+            raise KeyboardInterrupt
+        self.hit.set()
+        log.warning("interrupt: finishing the current frame and closing the outputs "
+                    "(press Ctrl-C again to abort at once)")
+
+    def __exit__(self, *exc: object) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._old)
+            self._installed = False
+
+
+def run_pipeline(
+    source: Iterable[ObservationBatch],
+    *,
+    bank: TrackEstimatorBank,
+    ego: EgoMotion,
+    sinks: Sequence[ResultSink] = (),
+    queue_size: int = 8,
+    stop_event: threading.Event | None = None,
+    progress: Callable[[FrameResult], None] | None = None,
+    handle_sigint: bool = True,
+    poll_s: float = 0.05,
+    join_timeout_s: float = 30.0,
+) -> RunSummary:
+    """Run the producer thread over ``source`` and estimate every frame in the calling thread.
+
+    Parameters
+    ----------
+    source : iterable of ObservationBatch
+        One batch per frame, frame indices increasing: :func:`perception_observations`,
+        :func:`kitti_oracle_observations` or any external iterator. It is iterated (and closed, if
+        it has ``close``) in the producer thread only.
+    bank : TrackEstimatorBank, keyword-only
+        The estimation stage; stepped once per frame with all the frame's tracks.
+    ego : EgoMotion, keyword-only
+        Camera twist; the frame at ``t_s`` uses ``ego.at(t_s)`` (camera frame).
+    sinks : sequence of ResultSink, keyword-only
+        Outputs; each gets every :class:`FrameResult` in order and is closed exactly once.
+    queue_size : int, default 8, keyword-only
+        Capacity of the queue between the stages (batches; each may hold a frame image).
+    stop_event : threading.Event, optional, keyword-only
+        Set it (from any thread) to stop after the frame being estimated (status ``"stopped"``).
+    progress : callable, optional, keyword-only
+        Called with each :class:`FrameResult` after the sinks wrote it.
+    handle_sigint : bool, default True, keyword-only
+        In the main thread, turn the first Ctrl-C into a clean stop (status ``"interrupted"``).
+    poll_s : float, default 0.05, keyword-only
+        How often a waiting stage checks the stop events (s).
+    join_timeout_s : float, default 30, keyword-only
+        How long to wait for the producer to finish its current item at shutdown (s).
+
+    Returns
+    -------
+    RunSummary
+
+    Raises
+    ------
+    PipelineError
+        When the producer failed (the original exception is its ``__cause__``); every batch it
+        produced before was estimated and written, the sinks are closed.
+    Exception
+        An error of the estimation stage or of a sink, after the same clean shutdown.
+    KeyboardInterrupt
+        On a second Ctrl-C, or a KeyboardInterrupt raised while closing; outputs closed as far
+        as possible.
+    """
+    if int(queue_size) != queue_size or queue_size < 1:
+        raise InputDataError(f"queue_size: expected an integer >= 1, got {queue_size!r}")
+    q: queue.Queue = queue.Queue(maxsize=int(queue_size))
+    halt = threading.Event()
+    state = _ProducerState()
+    thread = threading.Thread(
+        target=_produce, args=(source, q, halt, state, poll_s), name="frontal3d-producer", daemon=True
+    )
+    ext_stop = stop_event if stop_event is not None else threading.Event()
+    filter_name = bank.config.filter
+    cues = bank.model.cues
+
+    status: Status = "completed"
+    n_frames = n_rows = n_steps = max_live = 0
+    last_frame: int | None = None
+    seen: set[int] = set()
+    est_s = sink_s = wait_s = 0.0
+    failure: BaseException | None = None
+    producer_end: _End | None = None
+    t0 = time.perf_counter()
+    t_last = t0
+    with _SigintFlag(handle_sigint) as sigint:
+        try:
+            thread.start()
+            while True:
+                if ext_stop.is_set():
+                    status = "stopped"
+                    break
+                if sigint.hit.is_set():
+                    status = "interrupted"
+                    break
+                tw = time.perf_counter()
+                try:
+                    item = q.get(timeout=poll_s)
+                except queue.Empty:
+                    wait_s += time.perf_counter() - tw
+                    if not thread.is_alive() and q.empty():
+                        break
+                    continue
+                wait_s += time.perf_counter() - tw
+                if isinstance(item, _End):
+                    producer_end = item
+                    break
+                batch: ObservationBatch = item
+                te = time.perf_counter()
+                u = ego_input(ego, batch.t_s)
+                est = bank.update(batch.frame_index, batch.track_ids, batch.measurements(cues),
+                                  list(batch.class_names), u)  # fmt: skip
+                max_live = max(max_live, len(bank))
+                if batch.ended_track_ids.size:
+                    bank.remove(batch.ended_track_ids)
+                est_s += time.perf_counter() - te
+                n_steps += len(batch)
+                result = FrameResult.from_estimates(batch, est, filter_name)
+                ts = time.perf_counter()
+                for sink in sinks:
+                    sink.write(result)
+                sink_s += time.perf_counter() - ts
+                n_frames += 1
+                n_rows += len(result)
+                seen.update(int(t) for t in result.track_ids)
+                last_frame = batch.frame_index
+                t_last = time.perf_counter()
+                if progress is not None:
+                    progress(result)
+        except KeyboardInterrupt:
+            status = "interrupted"
+        except BaseException as exc:  # noqa: BLE001 - re-raised after the clean shutdown
+            failure = exc
+        finally:
+            halt.set()
+            _drain(q)
+            thread.join(timeout=join_timeout_s)
+            if thread.is_alive():
+                log.warning("producer thread still busy after %.1f s; left as a daemon", join_timeout_s)
+            tc = time.perf_counter()
+            close_error = _close_all(sinks)
+            close_s = time.perf_counter() - tc
+        if producer_end is None and state.error is not None and failure is None and status == "completed":
+            producer_end = _End(state.error, state.error_after_frame)
+    wall = t_last - t0
+    perr = producer_end.error if producer_end is not None else None
+    summary = RunSummary(
+        status=status,
+        n_frames=n_frames,
+        last_frame_index=last_frame,
+        n_rows=n_rows,
+        n_tracks=len(seen),
+        wall_s=wall,
+        fps=n_frames / wall if wall > 0 else math.nan,
+        estimator_s=est_s,
+        n_object_steps=n_steps,
+        sink_s=sink_s,
+        close_s=close_s,
+        producer_wait_s=wait_s,
+        max_live_tracks=max_live,
+        thread_joined=not thread.is_alive(),
+        error=None if perr is None else f"{type(perr).__name__}: {perr}",
+    )
+    if failure is not None:
+        raise failure
+    if close_error is not None:
+        raise close_error
+    if perr is not None:
+        after = producer_end.at_frame if producer_end is not None else None
+        where = "before the first frame" if after is None else f"after frame {after}"
+        raise PipelineError(
+            f"the observation stage failed {where}: {type(perr).__name__}: {perr}; outputs hold the "
+            f"{n_frames} frame(s) estimated before"
+            + ("" if last_frame is None else f" (up to frame {last_frame})"),
+            summary,
+        ) from perr
+    return summary
+
+
+def _drain(q: queue.Queue) -> None:
+    while True:
+        try:
+            q.get_nowait()
+        except queue.Empty:
+            return
+
+
+def _close_all(sinks: Sequence[ResultSink]) -> BaseException | None:
+    first: BaseException | None = None
+    for sink in sinks:
+        try:
+            sink.close()
+        except Exception as exc:  # noqa: BLE001 - close the others, report the first
+            log.error("closing %s failed: %s", type(sink).__name__, exc)
+            first = first or exc
+    return first
+
+
+# ====================================================================== observation sources
+def perception_observations(
+    frames: Iterable[Frame],
+    tracker: MultiObjectTracker,
+    *,
+    keep_images: bool = False,
+    include_tentative: bool = False,
+    end_after_frames: int | None = None,
+    bottom_margin_px: float = 2.0,
+) -> Iterator[ObservationBatch]:
+    """The perception front end: frames -> 2-D tracks -> observation batches.
+
+    Parameters
+    ----------
+    frames : iterable of Frame
+        Decoded frames (e.g. :func:`iter_image_files`, :func:`iter_video_frames`).
+    tracker : MultiObjectTracker
+        Detector every ``detect_every`` frames, Median-flow in between.
+    keep_images : bool, default False, keyword-only
+        Put the frame image into each batch (needed for the annotated video).
+    include_tentative : bool, default False, keyword-only
+        Also observe tracks that are not confirmed yet (default: confirmed tracks only).
+    end_after_frames : int, optional, keyword-only
+        A track not output by the tracker for more than this many frames is reported ended.
+        Default ``detect_every * max_misses`` of the tracker: a live track is never hidden longer.
+    bottom_margin_px : float, default 2, keyword-only
+        A box whose bottom is this close to the image's lower border has no visible ground contact;
+        it is left out of that frame (the estimator predicts it open loop).
+
+    Yields
+    ------
+    ObservationBatch
+        One per frame; ``sources`` are the tracker's (``"detector"`` or ``"tracker"``).
+    """
+    if end_after_frames is None:
+        end_after_frames = int(tracker.detect_every) * int(tracker.max_misses)
+    if end_after_frames < 1:
+        raise InputDataError(f"end_after_frames: expected >= 1, got {end_after_frames!r}")
+    last_seen: dict[int, int] = {}
+    for frame in frames:
+        st = tracker.update(frame.image_bgr, frame.frame_index, frame.t_s)
+        h_img = frame.image_bgr.shape[0]
+        keep = np.ones(len(st), dtype=bool) if include_tentative else np.asarray(st.confirmed, bool)
+        for t in st.track_id:  # the tracker still knows them, even if not shown below
+            last_seen[int(t)] = frame.frame_index
+        keep &= st.box_xyxy[:, 3] < h_img - bottom_margin_px
+        ended = [t for t, k in last_seen.items() if frame.frame_index - k > end_after_frames]
+        for t in ended:
+            del last_seen[t]
+        boxes = st.box_xyxy[keep]
+        names = st.class_names
+        yield ObservationBatch(
+            frame_index=frame.frame_index,
+            t_s=frame.t_s,
+            track_ids=st.track_id[keep],
+            class_names=tuple(names.get(int(c), "vehicle") for c in st.class_id[keep]),
+            contact_uv_px=st.contact_uv_px[keep],
+            box_height_px=boxes[:, 3] - boxes[:, 1],
+            box_xyxy=boxes,
+            ended_track_ids=np.array(sorted(ended), dtype=np.int64),
+            image_bgr=frame.image_bgr if keep_images else None,
+            sources=tuple(str(s) for s in st.source[keep]),
+        )
+
+
+def kitti_oracle_observations(
+    seq: KittiSequence,
+    *,
+    classes: Iterable[str] | None = ("Car", "Van", "Truck"),
+    max_frames: int | None = None,
+    keep_images: bool = False,
+    bottom_margin_px: float = 2.0,
+) -> Iterator[ObservationBatch]:
+    """Observation batches from KITTI label boxes (an oracle detector and tracker).
+
+    Boxes are the label 2-D boxes moved to the sequence's camera
+    (:func:`frontal3d.io.kitti.ground_truth`, ``box2d_*`` columns), contact point their bottom
+    centre; a track ends after the last frame it is labelled in. Boxes whose bottom touches the
+    lower image border are left out (no visible ground contact).
+
+    Parameters
+    ----------
+    seq : KittiSequence
+        With labels.
+    classes : iterable of str or None, keyword-only
+        Label types to use (None: all but DontCare).
+    max_frames : int, optional, keyword-only
+        Only the first frames.
+    keep_images : bool, default False, keyword-only
+        Load each frame image into its batch (for the annotated video).
+    bottom_margin_px : float, default 2, keyword-only
+
+    Yields
+    ------
+    ObservationBatch
+        One per frame, ``t_s`` from the sequence's timestamps, ``sources`` ``"oracle"``.
+    """
+    from frontal3d.io.kitti import BOX2D_XYXY_COLUMNS, ground_truth
+
+    n = seq.n_frames if max_frames is None else min(seq.n_frames, int(max_frames))
+    gt = ground_truth(seq, classes=classes, frames=range(n))
+    last = gt.groupby("track_id")["frame"].max()
+    ends_at: dict[int, list[int]] = {}
+    for tid, f in last.items():
+        ends_at.setdefault(int(f) + 1, []).append(int(tid))
+    by_frame = {int(f): g for f, g in gt.groupby("frame")}
+    h_img = seq.image_size[1]
+    for k in range(n):
+        g = by_frame.get(k)
+        if g is None:
+            ids = np.zeros(0, np.int64)
+            boxes = np.zeros((0, 4))
+            names: tuple[str, ...] = ()
+        else:
+            boxes = g[list(BOX2D_XYXY_COLUMNS)].to_numpy(np.float64)
+            ok = boxes[:, 3] < h_img - bottom_margin_px
+            boxes = boxes[ok]
+            ids = g["track_id"].to_numpy(np.int64)[ok]
+            names = tuple(str(t).lower() for t in g["type"].to_numpy()[ok])
+        yield ObservationBatch(
+            frame_index=k,
+            t_s=float(seq.timestamps_s[k]),
+            track_ids=ids,
+            class_names=names,
+            contact_uv_px=np.stack([0.5 * (boxes[:, 0] + boxes[:, 2]), boxes[:, 3]], axis=1),
+            box_height_px=boxes[:, 3] - boxes[:, 1],
+            box_xyxy=boxes,
+            ended_track_ids=np.array(sorted(ends_at.get(k, [])), dtype=np.int64),
+            image_bgr=seq.image(k) if keep_images else None,
+            sources=("oracle",) * ids.size,
+        )
+
+
+# ====================================================================== frame readers
+def list_image_files(folder: str | Path) -> list[Path]:
+    """The image files of a folder (:data:`IMAGE_SUFFIXES`), sorted by name.
+
+    Raises
+    ------
+    InputDataError
+        When the folder does not exist or holds no images.
+    """
+    d = Path(folder)
+    if not d.is_dir():
+        raise InputDataError(f"image folder not found: {str(d)!r}")
+    files = sorted(p for p in d.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
+    if not files:
+        raise InputDataError(f"{str(d)!r} holds no images ({', '.join(IMAGE_SUFFIXES)})")
+    return files
+
+
+def iter_image_files(
+    paths: Sequence[str | Path], t_s: ArrayLike, *, max_frames: int | None = None
+) -> Iterator[Frame]:
+    """Decode image files one by one (``cv2.imread``, BGR).
+
+    Parameters
+    ----------
+    paths : sequence of path
+        One image per frame, in order; frame ``k`` is ``paths[k]``.
+    t_s : array_like, shape (len(paths),)
+        Frame times (s).
+    max_frames : int, optional, keyword-only
+        Stop after this many frames.
+
+    Yields
+    ------
+    Frame
+
+    Raises
+    ------
+    InputDataError
+        On a length mismatch or an image that cannot be decoded.
+    """
+    import cv2
+
+    t = np.asarray(t_s, dtype=np.float64).reshape(-1)
+    if t.size != len(paths):
+        raise InputDataError(f"iter_image_files: {t.size} times for {len(paths)} images")
+    n = len(paths) if max_frames is None else min(len(paths), int(max_frames))
+    for k in range(n):
+        img = cv2.imread(str(paths[k]), cv2.IMREAD_COLOR)
+        if img is None:
+            raise InputDataError(f"cannot decode image {str(paths[k])!r} (frame {k})")
+        yield Frame(k, float(t[k]), img)
+
+
+def _open_video(path: Path) -> Any:
+    import cv2
+
+    if not path.is_file():
+        raise InputDataError(f"video file not found: {str(path)!r}")
+    cap = cv2.VideoCapture(str(path))
+    if not cap.isOpened():
+        raise InputDataError(f"cannot open video {str(path)!r} with OpenCV")
+    return cap
+
+
+def video_info(path: str | Path) -> tuple[float, int, tuple[int, int]]:
+    """``(fps, n_frames, (width, height))`` of a video file as OpenCV reports them.
+
+    ``fps`` is NaN and ``n_frames`` -1 when the container does not say.
+    """
+    import cv2
+
+    cap = _open_video(Path(path))
+    try:
+        fps = float(cap.get(cv2.CAP_PROP_FPS))
+        n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        size = (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
+    finally:
+        cap.release()
+    return (fps if fps > 0 else math.nan), (n if n > 0 else -1), size
+
+
+def iter_video_frames(
+    path: str | Path, *, fps: float | None = None, max_frames: int | None = None
+) -> Iterator[Frame]:
+    """Decode a video file frame by frame (``cv2.VideoCapture``, BGR).
+
+    Parameters
+    ----------
+    path : path
+        The video.
+    fps : float, optional, keyword-only
+        Frame rate giving ``t_s = k / fps``; default the container's.
+    max_frames : int, optional, keyword-only
+        Stop after this many frames.
+
+    Yields
+    ------
+    Frame
+
+    Raises
+    ------
+    InputDataError
+        When the file cannot be opened or has no usable frame rate.
+    """
+    p = Path(path)
+    if fps is None:
+        fps = video_info(p)[0]
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputDataError(f"{str(p)!r}: the container gives no frame rate; pass fps=")
+    cap = _open_video(p)
+    try:
+        k = 0
+        while max_frames is None or k < max_frames:
+            ok, img = cap.read()
+            if not ok:
+                break
+            yield Frame(k, k / float(fps), img)
+            k += 1
+    finally:
+        cap.release()
+
+
+# ====================================================================== calibration file
+def read_calib_json(path: str | Path) -> dict[str, Any]:
+    """Read a camera JSON: intrinsics and optional mounting.
+
+    The file holds ``fx, fy, cx, cy`` (px) -- or ``K``, a 3x3 matrix -- and optionally
+    ``width_px, height_px`` (px), ``camera_height_m`` (m), ``pitch_rad`` (rad, positive down) and
+    ``fps`` (frames per second, for image folders)::
+
+        {"fx": 721.5, "fy": 721.5, "cx": 609.6, "cy": 172.9, "camera_height_m": 1.65}
+
+    Returns
+    -------
+    dict
+        ``fx, fy, cx, cy`` as floats and the optional keys present.
+
+    Raises
+    ------
+    CalibrationError
+        Missing file, malformed JSON, missing or non-numeric intrinsics.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise CalibrationError(f"calibration file not found: {str(p)!r}")
+    try:
+        raw = json.loads(p.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise CalibrationError(f"{p}: not valid JSON: {exc}") from exc
+    if not isinstance(raw, dict):
+        raise CalibrationError(f"{p}: expected a JSON object with fx, fy, cx, cy, got {type(raw).__name__}")
+    out: dict[str, Any] = {}
+    if "K" in raw and not all(k in raw for k in ("fx", "fy", "cx", "cy")):
+        K = np.asarray(raw["K"], dtype=float)
+        if K.shape != (3, 3):
+            raise CalibrationError(f"{p}: K must be a 3x3 matrix, got shape {K.shape}")
+        out.update(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
+    else:
+        missing = [k for k in ("fx", "fy", "cx", "cy") if k not in raw]
+        if missing:
+            raise CalibrationError(
+                f"{p}: missing intrinsics {missing}; expected keys fx, fy, cx, cy (px) or K "
+                f"(3x3), found {sorted(raw)}"
+            )
+        out.update({k: raw[k] for k in ("fx", "fy", "cx", "cy")})
+    for key in ("width_px", "height_px", "camera_height_m", "pitch_rad", "fps"):
+        if key in raw:
+            out[key] = raw[key]
+    for key, val in out.items():
+        try:
+            out[key] = float(val)
+        except (TypeError, ValueError) as exc:
+            raise CalibrationError(f"{p}: {key}: expected a number, got {val!r}") from exc
+        if not math.isfinite(out[key]):
+            raise CalibrationError(f"{p}: {key}: expected a finite number, got {val!r}")
+    return out
+
+
+# ====================================================================== sources of the run command
+SourceKind = Literal["kitti", "video", "images"]
+
+
+@dataclass(frozen=True, eq=False)
+class OpenedSource:
+    """A frame source resolved for a run: frames, their times, the camera.
+
+    Attributes
+    ----------
+    kind : {"kitti", "video", "images"}
+    path : pathlib.Path
+    intrinsics : CameraIntrinsics
+        Of the frames as decoded (px).
+    t_s : numpy.ndarray, shape (n_frames,)
+        Frame times (s); for a video ``k / fps`` over the frames the container announces.
+    dt_s : float
+        Nominal frame interval (s): the median of the time steps.
+    camera_height_m, pitch_rad : float or None
+        From the calibration JSON, when it gives them.
+    kitti : KittiSequence or None
+        The sequence, for a KITTI source.
+    """
+
+    kind: SourceKind
+    path: Path
+    intrinsics: CameraIntrinsics
+    t_s: NDArray[np.float64]
+    dt_s: float
+    camera_height_m: float | None = None
+    pitch_rad: float | None = None
+    kitti: KittiSequence | None = None
+    _images: tuple[Path, ...] = ()
+
+    @property
+    def n_frames(self) -> int:
+        """Frames known to the source (a video may end earlier than its container says)."""
+        return int(self.t_s.size)
+
+    def frames(self, *, max_frames: int | None = None) -> Iterator[Frame]:
+        """A fresh iterator over the decoded frames (BGR)."""
+        if self.kind == "video":
+            return iter_video_frames(self.path, fps=1.0 / self.dt_s, max_frames=max_frames)
+        return iter_image_files(self._images, self.t_s, max_frames=max_frames)
+
+
+def is_kitti_sequence_dir(path: str | Path) -> bool:
+    """Whether ``path`` looks like a KITTI tracking sequence folder (``calib/`` and ``image_0C/``)."""
+    p = Path(path)
+    return p.is_dir() and (p / "calib").is_dir() and any((p / f"image_0{c}").is_dir() for c in range(4))
+
+
+def open_source(
+    path: str | Path,
+    *,
+    calib: str | Path | None = None,
+    fps: float | None = None,
+    camera: int | None = None,
+) -> OpenedSource:
+    """Resolve a ``frontal3d run`` source: a KITTI sequence folder, a video file or an image folder.
+
+    Parameters
+    ----------
+    path : path
+        KITTI sequence folder (intrinsics from its ``calib/``, times from its ``raw_*_meta``
+        timestamps), a video file, or a folder of images (sorted by name).
+    calib : path, optional, keyword-only
+        Camera JSON (:func:`read_calib_json`); required for a video or an image folder, ignored
+        (with a log warning) for a KITTI folder.
+    fps : float, optional, keyword-only
+        Frame rate of a video (default the container's) or an image folder (default the JSON's
+        ``fps``).
+    camera : int, optional, keyword-only
+        KITTI camera 0..3; default the first of 3, 2, 0, 1 with images.
+
+    Returns
+    -------
+    OpenedSource
+
+    Raises
+    ------
+    InputDataError
+        A missing source, an unknown kind, no frame rate for an image folder.
+    CalibrationError
+        No ``calib`` for a video or an image folder, a malformed one, or an image size that does
+        not match it.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputDataError(f"source not found: {str(p)!r}")
+    if is_kitti_sequence_dir(p):
+        from frontal3d.io.kitti import KittiSequence
+
+        if calib is not None:
+            log.warning("--calib %s ignored: the KITTI sequence has its own calibration", calib)
+        if camera is None:
+            camera = next(c for c in (3, 2, 0, 1) if (p / f"image_0{c}").is_dir())
+        seq = KittiSequence.open(p, camera=camera)
+        t = np.asarray(seq.timestamps_s, dtype=np.float64)
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.1
+        return OpenedSource("kitti", p, seq.intrinsics, t, dt, kitti=seq, _images=tuple(seq.image_paths))
+    kind: SourceKind = "images" if p.is_dir() else "video"
+    if calib is None:
+        raise CalibrationError(
+            f"{str(p)!r} is a {'folder of images' if kind == 'images' else 'video'}, not a KITTI "
+            "sequence: pass --calib FILE, a JSON with the intrinsics, e.g. "
+            '{"fx": 721.5, "fy": 721.5, "cx": 609.6, "cy": 172.9}'
+        )
+    cal = read_calib_json(calib)
+    images: tuple[Path, ...] = ()
+    if kind == "images":
+        images = tuple(list_image_files(p))
+        import cv2
+
+        first = cv2.imread(str(images[0]), cv2.IMREAD_COLOR)
+        if first is None:
+            raise InputDataError(f"cannot decode image {str(images[0])!r}")
+        size = (first.shape[1], first.shape[0])
+        rate = fps if fps is not None else cal.get("fps")
+        if rate is None:
+            raise InputDataError(f"{str(p)!r}: an image folder needs a frame rate: pass --fps or put "
+                                 '"fps" into the calibration JSON')  # fmt: skip
+        n = len(images)
+    else:
+        vfps, n, size = video_info(p)
+        rate = fps if fps is not None else vfps
+        if not (rate is not None and math.isfinite(rate) and rate > 0):
+            raise InputDataError(f"{str(p)!r}: the video gives no frame rate; pass --fps")
+        if n < 0:
+            n = 0
+    if not (math.isfinite(float(rate)) and float(rate) > 0):
+        raise InputDataError(f"fps: expected a positive frame rate, got {rate!r}")
+    for key, got in (("width_px", size[0]), ("height_px", size[1])):
+        if key in cal and int(cal[key]) != got:
+            raise CalibrationError(
+                f"{calib}: {key} = {int(cal[key])} but the frames of {str(p)!r} are "
+                f"{size[0]}x{size[1]} px; scale the intrinsics to the frames"
+            )
+    intr = CameraIntrinsics(fx=cal["fx"], fy=cal["fy"], cx=cal["cx"], cy=cal["cy"],
+                            width_px=size[0], height_px=size[1])  # fmt: skip
+    t = np.arange(n, dtype=np.float64) / float(rate)
+    return OpenedSource(kind, p, intr, t, 1.0 / float(rate), cal.get("camera_height_m"),
+                        cal.get("pitch_rad"), None, images)  # fmt: skip
+
+
+def resolve_ego(
+    source: OpenedSource,
+    *,
+    twist_csv: str | Path | None = None,
+    kitti_poses: str | Path | None = None,
+    no_ego: bool = False,
+) -> tuple[EgoMotion, str | None]:
+    """The camera ego-motion of a run, and a warning to show (or None).
+
+    At most one of ``twist_csv`` (:func:`~frontal3d.egomotion.read_twist_csv`), ``kitti_poses``
+    (a pose file in the KITTI odometry format, one pose per frame, differentiated at the frame
+    times; for a KITTI source, camera-0 poses moved to its camera) and ``no_ego``. By default a
+    KITTI source uses its ORB-SLAM3 poses; any other source, or ``no_ego``, runs without
+    ego-motion, with a warning that the object-velocity states then carry the relative motion.
+    """
+    from frontal3d.egomotion import (
+        from_kitti_sequence,
+        from_poses,
+        none_egomotion,
+        read_pose_file,
+        read_twist_csv,
+    )
+
+    if sum((twist_csv is not None, kitti_poses is not None, bool(no_ego))) > 1:
+        raise InputDataError("give at most one of --ego, --ego-kitti-poses and --no-ego")
+    relative = ("without ego-motion the object-velocity states carry the relative motion "
+                "(object minus camera) and the camera's rotation is not compensated")  # fmt: skip
+    t0 = float(source.t_s[0]) if source.n_frames else 0.0
+    if no_ego:
+        return none_egomotion([t0]), f"--no-ego: {relative}"
+    if twist_csv is not None:
+        return read_twist_csv(twist_csv), None
+    if kitti_poses is not None:
+        T = read_pose_file(kitti_poses)
+        n = min(T.shape[0], source.n_frames)
+        if n < 2:
+            raise InputDataError(f"{kitti_poses}: need at least 2 poses matching frames, got {n}")
+        ego = from_poses(T[:n], source.t_s[:n], source=f"poses:{Path(kitti_poses).name}")
+        if source.kitti is not None:
+            ego = ego.to_camera(-source.kitti.calib.translation_m(source.kitti.camera))
+        note = None
+        if T.shape[0] != source.n_frames:
+            note = (f"{kitti_poses}: {T.shape[0]} poses for {source.n_frames} frames; the last twist is "
+                    "held after the last pose")  # fmt: skip
+        return ego, note
+    if source.kitti is not None and source.kitti.pose_path is not None:
+        return from_kitti_sequence(source.kitti), None
+    return none_egomotion([t0]), f"no ego-motion given (--ego, --ego-kitti-poses): {relative}"
+
+
+def run_source(
+    source: OpenedSource,
+    *,
+    ego: EgoMotion,
+    out_dir: str | Path,
+    config: EstimatorConfig | None = None,
+    detect_every: int = 5,
+    camera_height_m: float | None = None,
+    max_frames: int | None = None,
+    video: bool = True,
+    plots: bool = True,
+    parquet: bool = True,
+    queue_size: int = 8,
+    detector: Any = None,
+    stop_event: threading.Event | None = None,
+    progress: Callable[[FrameResult], None] | None = None,
+    handle_sigint: bool = True,
+) -> tuple[RunSummary, Any]:
+    """Detector + Median-flow front end, batched estimation and the standard outputs on a source.
+
+    Parameters
+    ----------
+    source : OpenedSource
+        From :func:`open_source`.
+    ego : EgoMotion, keyword-only
+        From :func:`resolve_ego`.
+    out_dir : path, keyword-only
+        Output folder (:func:`frontal3d.pipeline.outputs.make_output_sinks`).
+    config : EstimatorConfig, optional, keyword-only
+        Estimator (default switched SDRE).
+    detect_every : int, default 5, keyword-only
+        The detector runs every ``detect_every`` frames; Median-flow in between.
+    camera_height_m : float, optional, keyword-only
+        Default: the calibration JSON's, else 1.65 m.
+    max_frames : int, optional, keyword-only
+    video, plots, parquet : bool, keyword-only
+        Which outputs besides ``tracks.csv``.
+    queue_size : int, default 8, keyword-only
+    detector : Detector, optional, keyword-only
+        Default :class:`~frontal3d.perception.detectors.ssd_mobilenet.SsdMobilenetDetector`.
+    stop_event, progress, handle_sigint : keyword-only
+        As :func:`run_pipeline`.
+
+    Returns
+    -------
+    (RunSummary, frontal3d.pipeline.outputs.OutputPaths)
+
+    Raises
+    ------
+    PipelineError
+        When decoding, detection or tracking failed (outputs hold the frames estimated before).
+    """
+    from frontal3d.perception.tracking import MultiObjectTracker
+    from frontal3d.pipeline.outputs import make_output_sinks
+
+    if max_frames is not None and (int(max_frames) != max_frames or max_frames < 1):
+        raise InputDataError(f"max_frames: expected an integer >= 1, got {max_frames!r}")
+    if detector is None:
+        from frontal3d.perception.detectors.ssd_mobilenet import SsdMobilenetDetector
+
+        detector = SsdMobilenetDetector()
+    height = camera_height_m if camera_height_m is not None else (source.camera_height_m or 1.65)
+    bank = make_bank(source.intrinsics, dt_s=source.dt_s, camera_height_m=height,
+                     pitch_rad=source.pitch_rad or 0.0, config=config)  # fmt: skip
+    tracker = MultiObjectTracker(detector, detect_every=detect_every)
+    sinks, paths = make_output_sinks(out_dir, video_fps=1.0 / source.dt_s if video else None,
+                                     parquet=parquet, plots=plots)  # fmt: skip
+    try:
+        obs = perception_observations(source.frames(max_frames=max_frames), tracker, keep_images=video)
+    except BaseException:
+        for s in sinks:
+            s.close()
+        raise
+    summary = run_pipeline(obs, bank=bank, ego=ego, sinks=sinks, queue_size=queue_size,
+                           stop_event=stop_event, progress=progress, handle_sigint=handle_sigint)  # fmt: skip
+    return summary, paths

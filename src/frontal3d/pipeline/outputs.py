@@ -1,0 +1,506 @@
+"""The outputs of a run: ``tracks.csv``, ``tracks.parquet``, an annotated MP4, per-track plots.
+
+Every writer is a :class:`~frontal3d.pipeline.framework.ResultSink`: the estimation stage calls
+``write(result)`` once per frame and ``close()`` exactly once, also after an interruption.
+
+``tracks.csv`` / ``tracks.parquet`` columns (:data:`TRACK_COLUMNS`), one row per track and frame:
+
+=============  ======  ==============================================================
+column         unit    meaning
+=============  ======  ==============================================================
+``frame``      --      frame index
+``t_s``        s       frame time
+``track_id``   --      track id (of the 2-D tracker, or of the external source)
+``class``      --      object class (``car``, ``van``, ``truck``...)
+``u_px``       px      observed ground-contact column (bottom centre of the box)
+``v_px``       px      observed ground-contact row
+``z_long_m``   m       longitudinal distance: ``z`` of the contact point, camera frame
+``x_lat_m``    m       lateral distance: ``x`` of the contact point, positive right
+``vz_mps``     m/s     object velocity relative to the camera along ``z`` (empty: none)
+``vx_mps``     m/s     object velocity relative to the camera along ``x`` (empty: none)
+``std_z_m``    m       one-sigma uncertainty of ``z_long_m`` (empty: unknown)
+``std_x_m``    m       one-sigma uncertainty of ``x_lat_m`` (empty: unknown)
+``filter``     --      estimator (``switched_sdre``, ``sdre``, ``ekf``, ``geometry``)
+=============  ======  ==============================================================
+
+No file ever holds a NaN: a value that does not exist (the velocity of the ``geometry``
+estimator, which has none) is an empty CSV field and a Parquet null; ``pandas.read_csv`` reads
+both back as NaN. The CSV is written incrementally, one flushed write per frame, so after an
+interruption it is complete up to the last frame estimated; the Parquet file is written at the end.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from frontal3d.errors import InputDataError
+from frontal3d.eval.birdseye import BirdseyeView, TrailBuffer, track_color_bgr
+from frontal3d.pipeline.framework import FrameResult, ResultSink
+
+__all__ = [
+    "TRACK_COLUMNS",
+    "TracksCsvWriter",
+    "TracksParquetWriter",
+    "TrackPlotWriter",
+    "AnnotatedVideoWriter",
+    "OutputPaths",
+    "make_output_sinks",
+    "read_tracks_csv",
+    "result_columns",
+    "plot_track",
+]
+
+log = logging.getLogger(__name__)
+
+#: Columns of ``tracks.csv`` and ``tracks.parquet``, in this order (units in the module docstring).
+TRACK_COLUMNS: tuple[str, ...] = (
+    "frame", "t_s", "track_id", "class", "u_px", "v_px", "z_long_m", "x_lat_m", "vz_mps",
+    "vx_mps", "std_z_m", "std_x_m", "filter",
+)  # fmt: skip
+
+_FLOAT_DECIMALS = {
+    "t_s": 6, "u_px": 2, "v_px": 2, "z_long_m": 4, "x_lat_m": 4, "vz_mps": 4, "vx_mps": 4,
+    "std_z_m": 4, "std_x_m": 4,
+}  # fmt: skip
+_INT_COLUMNS = ("frame", "track_id")
+_STR_COLUMNS = ("class", "filter")
+
+
+def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
+    """The rows of one frame as columns :data:`TRACK_COLUMNS` (NaN marks a missing value)."""
+    k = len(result)
+    return {
+        "frame": np.full(k, result.frame_index, dtype=np.int64),
+        "t_s": np.full(k, result.t_s, dtype=np.float64),
+        "track_id": result.track_ids.astype(np.int64),
+        "class": np.array(result.class_names, dtype=object),
+        "u_px": result.u_px,
+        "v_px": result.v_px,
+        "z_long_m": result.z_long_m,
+        "x_lat_m": result.x_lat_m,
+        "vz_mps": result.vz_mps,
+        "vx_mps": result.vx_mps,
+        "std_z_m": result.std_z_m,
+        "std_x_m": result.std_x_m,
+        "filter": np.full(k, result.filter, dtype=object),
+    }
+
+
+def _fmt(value: float, decimals: int) -> str:
+    return f"{value:.{decimals}f}" if math.isfinite(value) else ""
+
+
+class TracksCsvWriter:
+    """``tracks.csv``, written incrementally: one flushed write per frame.
+
+    Parameters
+    ----------
+    path : path
+        The file (its folder must exist); overwritten.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._f = self.path.open("w", newline="", encoding="utf-8")
+        self._f.write(",".join(TRACK_COLUMNS) + "\n")
+        self._f.flush()
+        self.n_rows = 0
+
+    def write(self, result: FrameResult) -> None:
+        """Append the rows of one frame (all of them in one write, then flush)."""
+        if len(result) == 0:
+            return
+        cols = result_columns(result)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        for i in range(len(result)):
+            row = []
+            for c in TRACK_COLUMNS:
+                v = cols[c][i]
+                if c in _INT_COLUMNS:
+                    row.append(str(int(v)))
+                elif c in _STR_COLUMNS:
+                    row.append(str(v))
+                else:
+                    row.append(_fmt(float(v), _FLOAT_DECIMALS[c]))
+            w.writerow(row)
+        self._f.write(buf.getvalue())
+        self._f.flush()
+        self.n_rows += len(result)
+
+    def close(self) -> None:
+        """Close the file."""
+        if not self._f.closed:
+            self._f.close()
+
+
+@dataclass
+class _Columns:
+    parts: dict[str, list[np.ndarray]] = field(default_factory=lambda: {c: [] for c in TRACK_COLUMNS})
+
+    def add(self, result: FrameResult) -> None:
+        if len(result):
+            for c, v in result_columns(result).items():
+                self.parts[c].append(v)
+
+    def frame(self) -> pd.DataFrame:
+        data = {}
+        for c in TRACK_COLUMNS:
+            if self.parts[c]:
+                data[c] = np.concatenate(self.parts[c])
+            elif c in _INT_COLUMNS:
+                data[c] = np.zeros(0, np.int64)
+            elif c in _STR_COLUMNS:
+                data[c] = np.zeros(0, object)
+            else:
+                data[c] = np.zeros(0, np.float64)
+        return pd.DataFrame(data, columns=list(TRACK_COLUMNS))
+
+
+class TracksParquetWriter:
+    """``tracks.parquet`` (pyarrow), written at :meth:`close`; missing values are nulls.
+
+    Parameters
+    ----------
+    path : path
+        The file; overwritten.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._cols = _Columns()
+
+    def write(self, result: FrameResult) -> None:
+        """Collect the rows of one frame."""
+        self._cols.add(result)
+
+    def close(self) -> None:
+        """Write the file (also with zero rows: the schema is fixed)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        df = self._cols.frame()
+        arrays, fields = [], []
+        for c in TRACK_COLUMNS:
+            v = df[c].to_numpy()
+            if c in _INT_COLUMNS:
+                arrays.append(pa.array(v.astype(np.int64), type=pa.int64()))
+            elif c in _STR_COLUMNS:
+                arrays.append(pa.array([str(s) for s in v], type=pa.string()))
+            else:
+                f = v.astype(np.float64)
+                arrays.append(pa.array(f, type=pa.float64(), mask=~np.isfinite(f)))
+            fields.append(pa.field(c, arrays[-1].type, nullable=c not in _INT_COLUMNS + _STR_COLUMNS))
+        meta = {b"frontal3d.units": b"t_s s; u_px,v_px px; z_long_m,x_lat_m,std_z_m,std_x_m m; "
+                                    b"vz_mps,vx_mps m/s; camera frame x right, z forward"}  # fmt: skip
+        table = pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
+        pq.write_table(table, self.path)
+
+
+def plot_track(df: pd.DataFrame, path: str | Path, *, title: str) -> None:
+    """Plot ``z_long_m`` and ``x_lat_m`` of one track over time with ±1σ bands (matplotlib, PNG).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Rows of one track with columns ``t_s, z_long_m, x_lat_m, std_z_m, std_x_m``.
+    path : path
+        The PNG.
+    title : str, keyword-only
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.8), dpi=100)
+    FigureCanvasAgg(fig)
+    ax_z, ax_x = fig.subplots(2, 1, sharex=True)
+    t = df["t_s"].to_numpy(float)
+    for ax, col, sd, label in ((ax_z, "z_long_m", "std_z_m", "longitudinal z (m)"),
+                               (ax_x, "x_lat_m", "std_x_m", "lateral x (m)")):  # fmt: skip
+        y = df[col].to_numpy(float)
+        s = df[sd].to_numpy(float)
+        ok = np.isfinite(s)
+        ax.plot(t, y, "-o", ms=2, lw=1.2, color="C0", label="estimate")
+        if ok.any():
+            ax.fill_between(t, np.where(ok, y - s, np.nan), np.where(ok, y + s, np.nan), color="C0",
+                            alpha=0.25, lw=0, label="±1σ")  # fmt: skip
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    ax_z.legend(loc="best", fontsize=8)
+    ax_x.set_xlabel("time (s)")
+    ax_z.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(str(path))
+
+
+class TrackPlotWriter:
+    """Per-track PNG plots of ``z`` and ``x`` over time with ±1σ bands, written at :meth:`close`.
+
+    Parameters
+    ----------
+    out_dir : path
+        Folder for ``track_NNNN.png`` (created).
+    min_rows : int, default 2
+        Tracks with fewer estimates get no plot.
+    max_tracks : int, default 200
+        Plot at most this many tracks (the longest ones).
+    """
+
+    def __init__(self, out_dir: str | Path, *, min_rows: int = 2, max_tracks: int = 200) -> None:
+        self.out_dir = Path(out_dir)
+        self.min_rows = int(min_rows)
+        self.max_tracks = int(max_tracks)
+        self._cols = _Columns()
+        self.paths: list[Path] = []
+
+    def write(self, result: FrameResult) -> None:
+        """Collect the rows of one frame."""
+        self._cols.add(result)
+
+    def close(self) -> None:
+        """Render the plots."""
+        df = self._cols.frame()
+        if df.empty:
+            return
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        counts = df.groupby("track_id").size()
+        counts = counts[counts >= self.min_rows].sort_values(ascending=False, kind="stable")
+        if counts.size > self.max_tracks:
+            log.info("plotting the %d longest of %d tracks", self.max_tracks, counts.size)
+        for tid in sorted(int(t) for t in counts.index[: self.max_tracks]):
+            g = df[df["track_id"] == tid]
+            path = self.out_dir / f"track_{tid:04d}.png"
+            cls = g["class"].iloc[-1]
+            plot_track(g, path, title=f"track {tid} ({cls}), {g['filter'].iloc[0]}")
+            self.paths.append(path)
+
+
+class AnnotatedVideoWriter:
+    """An MP4 of the frames with per-box distance labels and a bird's-eye inset (OpenCV).
+
+    Each estimated track gets its box, a label ``"id 3  z 23.4 m  x -1.2 m"`` and a dot at its
+    contact point; observed tracks without an estimate are drawn in grey. The inset (top right)
+    shows the road from above, ego at the bottom, tracks as dots with their last ``trail_s``
+    seconds of trail over a metric grid.
+
+    Parameters
+    ----------
+    path : path
+        The ``.mp4`` file; overwritten. Opened at the first frame (its size fixes the video's).
+    fps : float
+        Frame rate written into the container.
+    scale : float, optional, keyword-only
+        Resize factor of the frames; default the smallest integer making them at least 360 px tall
+        (2 for 187-px KITTI halves).
+    birdseye : bool, default True, keyword-only
+    trail_s : float, default 3.0, keyword-only
+    z_max_m : float, default 60, keyword-only
+        Range of the inset (m).
+    codec : str, default "mp4v", keyword-only
+        FourCC.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        fps: float,
+        *,
+        scale: float | None = None,
+        birdseye: bool = True,
+        trail_s: float = 3.0,
+        z_max_m: float = 60.0,
+        codec: str = "mp4v",
+    ) -> None:
+        if not (math.isfinite(fps) and fps > 0):
+            raise InputDataError(f"fps: expected a positive frame rate, got {fps!r}")
+        self.path = Path(path)
+        self.fps = float(fps)
+        self.scale = scale
+        self.birdseye = birdseye
+        self.z_max_m = float(z_max_m)
+        self.codec = codec
+        self._trails = TrailBuffer(window_s=trail_s)
+        self._writer: cv2.VideoWriter | None = None
+        self._size: tuple[int, int] | None = None
+        self._view: BirdseyeView | None = None
+        self._bg: NDArray[np.uint8] | None = None
+        self._scale = 1.0
+        self.n_frames = 0
+
+    def _open(self, h: int, w: int) -> None:
+        s = self.scale if self.scale is not None else float(max(1, math.ceil(360 / h)))
+        if not (math.isfinite(s) and s > 0):
+            raise InputDataError(f"scale: expected a positive factor, got {s!r}")
+        self._scale = s
+        W, H = round(w * s), round(h * s)
+        W, H = W + W % 2, H + H % 2  # even sizes for the encoder
+        self._size = (W, H)
+        self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*self.codec), self.fps, (W, H))
+        if not self._writer.isOpened():
+            raise InputDataError(f"cannot open {str(self.path)!r} for writing with codec {self.codec!r}")
+        if self.birdseye:
+            ph = max(60, round(0.55 * H))
+            pw = min(max(60, round(0.8 * ph)), W // 2)
+            self._view = BirdseyeView(width_px=pw, height_px=ph, z_max_m=self.z_max_m,
+                                      x_range_m=(-0.4 * self.z_max_m, 0.4 * self.z_max_m))  # fmt: skip
+            self._bg = self._view.background()
+
+    def write(self, result: FrameResult) -> None:
+        """Draw and encode one frame."""
+        img = result.batch.image_bgr
+        if img is None:
+            raise InputDataError(
+                f"AnnotatedVideoWriter: frame {result.frame_index} has no image; produce the batches "
+                "with keep_images=True"
+            )
+        if self._writer is None:
+            self._open(*img.shape[:2])
+        assert self._size is not None and self._writer is not None
+        frame = self.draw(result)
+        self._writer.write(frame)
+        self.n_frames += 1
+
+    def draw(self, result: FrameResult) -> NDArray[np.uint8]:
+        """The annotated frame of ``result`` (BGR, the video's size)."""
+        img = result.batch.image_bgr
+        assert img is not None
+        if self._size is None:
+            self._open(*img.shape[:2])
+        assert self._size is not None
+        W, H = self._size
+        s = self._scale
+        out = np.zeros((H, W, 3), np.uint8)
+        size = (round(img.shape[1] * s), round(img.shape[0] * s))
+        rs = cv2.resize(img, size, interpolation=cv2.INTER_LINEAR)
+        out[: rs.shape[0], : rs.shape[1]] = rs[:H, :W]
+        batch = result.batch
+        font = cv2.FONT_HERSHEY_SIMPLEX
+        fs = 0.45 if H < 500 else 0.6
+        estimated = set(int(t) for t in result.track_ids)
+        if batch.box_xyxy is not None:
+            for i, tid in enumerate(batch.track_ids):
+                if int(tid) not in estimated:
+                    b = np.round(batch.box_xyxy[i] * s).astype(int)
+                    cv2.rectangle(out, (b[0], b[1]), (b[2], b[3]), (150, 150, 150), 1, cv2.LINE_AA)
+        for k in range(len(result)):
+            tid = int(result.track_ids[k])
+            col = track_color_bgr(tid)
+            u, v = result.u_px[k] * s, result.v_px[k] * s
+            if batch.box_xyxy is not None:
+                b = np.round(batch.box_xyxy[result.rows[k]] * s).astype(int)
+                cv2.rectangle(out, (b[0], b[1]), (b[2], b[3]), col, 2, cv2.LINE_AA)
+                anchor = (b[0], b[1])
+            else:
+                anchor = (round(u) - 30, round(v) - 20)
+            cv2.circle(out, (round(u), round(v)), 3, col, -1, cv2.LINE_AA)
+            label = f"id {tid}  z {result.z_long_m[k]:.1f} m  x {result.x_lat_m[k]:+.1f} m"
+            (tw, th), base = cv2.getTextSize(label, font, fs, 1)
+            x0 = int(np.clip(anchor[0], 0, max(0, W - tw - 4)))
+            y0 = int(anchor[1] - 4) if anchor[1] - th - 8 >= 0 else int(anchor[1] + th + 6)
+            cv2.rectangle(out, (x0, y0 - th - 3), (x0 + tw + 4, y0 + base - 1), col, -1)
+            cv2.putText(out, label, (x0 + 2, y0 - 1), font, fs, (0, 0, 0), 1, cv2.LINE_AA)
+        head = f"frame {result.frame_index}  t {result.t_s:.2f} s  {result.filter}  tracks {len(result)}"
+        cv2.putText(out, head, (6, 16), font, fs, (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.putText(out, head, (6, 16), font, fs, (255, 255, 255), 1, cv2.LINE_AA)
+        self._trails.push(result.t_s, result.track_ids, result.x_lat_m, result.z_long_m)
+        if batch.ended_track_ids.size:
+            self._trails.drop(batch.ended_track_ids.tolist())
+        if self._view is not None:
+            current = {int(t): (float(x), float(z))
+                       for t, x, z in zip(result.track_ids, result.x_lat_m, result.z_long_m, strict=True)}
+            panel = self._view.render(self._trails.trails(), current=current, background=self._bg)
+            ph, pw = panel.shape[:2]
+            x1, y1 = W - pw - 4, 4
+            roi = out[y1 : y1 + ph, x1 : x1 + pw]
+            cv2.addWeighted(panel, 0.85, roi, 0.15, 0.0, dst=roi)
+            cv2.rectangle(out, (x1 - 1, y1 - 1), (x1 + pw, y1 + ph), (200, 200, 200), 1)
+        return out
+
+    def close(self) -> None:
+        """Finish the MP4 (writes the index: the file is playable afterwards)."""
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+        elif self.n_frames == 0:
+            log.info("no frame written: %s not created", self.path)
+
+
+@dataclass(frozen=True)
+class OutputPaths:
+    """The files of a run's output folder (None: not written)."""
+
+    out_dir: Path
+    csv: Path
+    parquet: Path | None
+    video: Path | None
+    plots_dir: Path | None
+
+
+def make_output_sinks(
+    out_dir: str | Path,
+    *,
+    video_fps: float | None,
+    parquet: bool = True,
+    plots: bool = True,
+    video_scale: float | None = None,
+) -> tuple[list[ResultSink], OutputPaths]:
+    """The standard writers of a run's output folder.
+
+    ``tracks.csv``, ``tracks.parquet``, ``annotated.mp4`` and ``plots/track_NNNN.png``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Created if missing.
+    video_fps : float or None, keyword-only
+        Frame rate of the annotated MP4; None writes no video (then the batches need no images).
+    parquet, plots : bool, keyword-only
+    video_scale : float, optional, keyword-only
+        See :class:`AnnotatedVideoWriter`.
+
+    Returns
+    -------
+    (list of ResultSink, OutputPaths)
+    """
+    d = Path(out_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    sinks: list[ResultSink] = [TracksCsvWriter(d / "tracks.csv")]
+    pq_path = d / "tracks.parquet" if parquet else None
+    if pq_path is not None:
+        sinks.append(TracksParquetWriter(pq_path))
+    vid = d / "annotated.mp4" if video_fps is not None else None
+    if vid is not None:
+        sinks.append(AnnotatedVideoWriter(vid, float(video_fps), scale=video_scale))  # type: ignore[arg-type]
+    plots_dir = d / "plots" if plots else None
+    if plots_dir is not None:
+        sinks.append(TrackPlotWriter(plots_dir))
+    return sinks, OutputPaths(d, d / "tracks.csv", pq_path, vid, plots_dir)
+
+
+def read_tracks_csv(path: str | Path) -> pd.DataFrame:
+    """Read a ``tracks.csv`` back (empty fields become NaN; ``class`` and ``filter`` as str).
+
+    Raises
+    ------
+    InputDataError
+        When the file is missing or its header is not :data:`TRACK_COLUMNS`.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputDataError(f"tracks CSV not found: {str(p)!r}")
+    df = pd.read_csv(p, dtype={"class": str, "filter": str}, keep_default_na=False,
+                     na_values={c: [""] for c in _FLOAT_DECIMALS})  # fmt: skip
+    if tuple(df.columns) != TRACK_COLUMNS:
+        raise InputDataError(f"{p}: expected columns {list(TRACK_COLUMNS)}, found {list(df.columns)}")
+    return df
+
