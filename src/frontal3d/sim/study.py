@@ -1,0 +1,630 @@
+"""Run the paper's simulation study (§IV): the truth and the four estimators, batched over runs.
+
+One call of :func:`simulate_batch` integrates the true system of ``n_runs`` runs and steps every
+estimator over all of them at once: each estimator takes ONE vectorised step per sample over the
+batch (the common and switched SDRE filters, and the switched filter of a switching-period sweep,
+even share one :func:`~frontal3d.filters.sdre.sdre_step` call over a ``(filters, runs)`` batch).
+
+Estimators (the columns of the results):
+
+``uio``
+    :class:`~frontal3d.filters.uio.UnknownInputObserver`, unknown input along ``D`` (design).
+    Its estimate at sample ``k`` is ``x̂(k) = z(k) − E y(k)`` (it uses ``y(k)``).
+``sdre``, ``switched_sdre``, ``switched_sdre@N``
+    :func:`~frontal3d.filters.sdre.sdre_step` in predictor form; the switched ones reset
+    ``P := P0`` when :func:`~frontal3d.filters.switched.reset_due` says so (period ``N_s`` of the
+    design, or ``N`` of the sweep). Estimate at sample ``k``: ``x̂(k | k−1)``.
+``ekf``
+    :func:`~frontal3d.filters.ekf.ekf_step`, same timing as the SDRE filters.
+
+All start from ``x̂(0) = [y1(0), y2(0), f s3(0)]`` (``f`` = ``initial_inverse_depth_factor``) and
+``P(0) = P0``, and are given ``u = [c ⊙ v_c(t), omega_c(t), 1]`` where ``c`` is the scenario's
+velocity factor (fixed, or ``U(lo, hi)`` per run and element). Errors are ``e = s − x̂`` (paper
+eq. 8), in the state's units (``s1, s2`` dimensionless, ``s3`` in 1/m).
+
+**Divergence.** A run of an estimator diverges at the first sample where its estimate is
+non-finite, has ``s3 <= 0``, ``s3 >`` ``max_inverse_depth_per_m`` or ``|s1|, |s2| >``
+``max_abs_image_ratio``, or its step reports a singular innovation covariance. That run is
+counted and excluded (for that estimator only) from every average; its estimator state is then
+re-seeded with finite values so that the batch goes on. Because the averages are running sums
+over the batch, a batch with diverged runs is simulated a second time with those runs weighted
+out (the simulation is deterministic given its seed, so the second pass is the same run).
+
+**Randomness.** One ``numpy.random.Generator`` per batch, from its ``SeedSequence``: first the
+velocity factors ``(n_runs, 3)``, then per block of :data:`NOISE_BLOCK_STEPS` samples the
+measurement noise ``(block, n_runs, 2)`` and the process noise ``(block, n_runs, 3)``. The draws do
+not depend on which estimators or sweep periods are run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from frontal3d.errors import InputDataError
+from frontal3d.filters.ekf import ekf_step
+from frontal3d.filters.sdre import sdre_step
+from frontal3d.filters.switched import reset_due
+from frontal3d.filters.uio import UnknownInputObserver
+from frontal3d.models.sfm3d import SFM3DModel, state_from_point
+from frontal3d.sim.scenario import Scenario
+from frontal3d.sim.truth import TruthInputs, rk4_truth_step, truth_inputs
+
+__all__ = [
+    "FILTER_NAMES",
+    "FILTER_LABELS",
+    "NOISE_BLOCK_STEPS",
+    "DEFAULT_COND_EVERY",
+    "sweep_column",
+    "RunningStats",
+    "Trajectories",
+    "BatchResult",
+    "simulate_batch",
+    "simulate_chunk",
+    "run_scenario",
+]
+
+#: The four estimators of every comparison, in report order.
+FILTER_NAMES: tuple[str, ...] = ("uio", "sdre", "switched_sdre", "ekf")
+#: Display names.
+FILTER_LABELS: dict[str, str] = {
+    "uio": "UIO",
+    "sdre": "SDRE",
+    "switched_sdre": "switched SDRE",
+    "ekf": "EKF",
+}
+#: Samples per block of pre-drawn noise (fixes the order of the random draws).
+NOISE_BLOCK_STEPS = 1000
+#: The eigenvalue ratio of ``P`` is recorded every this many samples.
+DEFAULT_COND_EVERY = 10
+
+
+def sweep_column(period_steps: int) -> str:
+    """Column name of the switched filter run at switching period ``period_steps`` in a sweep."""
+    return f"switched_sdre@{int(period_steps)}"
+
+
+@dataclass
+class RunningStats:
+    """Running sums over the runs of a batch (or of many batches, see :meth:`merged`).
+
+    Attributes
+    ----------
+    columns : tuple of str
+        Estimator names, the ``C`` axis.
+    dt_s : float
+        Sample period (s).
+    n_runs : int
+        Runs simulated.
+    n_valid : numpy.ndarray of int, shape (C,)
+        Runs that did not diverge, per column (the runs the sums are over).
+    sum_err, sum_sq_err, sum_abs_err : numpy.ndarray, shape (T + 1, C, 3)
+        ``Σ_runs e``, ``Σ_runs e²`` and ``Σ_runs |e|`` per sample, column and state.
+    cond_columns : tuple of str
+        Columns whose covariance ratio is recorded (the Riccati-based estimators).
+    cond_every : int
+        Samples between two records of the ratio.
+    sum_cond : numpy.ndarray, shape (T_c, C_c)
+        ``Σ_runs λmax(P) / λmin(P)`` at samples ``0, cond_every, 2 cond_every, ...``.
+    """
+
+    columns: tuple[str, ...]
+    dt_s: float
+    n_runs: int
+    n_valid: NDArray
+    sum_err: NDArray
+    sum_sq_err: NDArray
+    sum_abs_err: NDArray
+    cond_columns: tuple[str, ...]
+    cond_every: int
+    sum_cond: NDArray
+
+    @property
+    def t_s(self) -> NDArray:
+        """Sample times (s), shape ``(T + 1,)``."""
+        return np.arange(self.sum_err.shape[0]) * self.dt_s
+
+    @property
+    def cond_t_s(self) -> NDArray:
+        """Times (s) of the covariance-ratio records, shape ``(T_c,)``."""
+        return np.arange(self.sum_cond.shape[0]) * self.cond_every * self.dt_s
+
+    def column(self, name: str) -> int:
+        """Index of column ``name``."""
+        try:
+            return self.columns.index(name)
+        except ValueError:
+            raise InputDataError(f"no estimator column {name!r}; have {list(self.columns)}") from None
+
+    def _per_run(self, total: NDArray, n: NDArray) -> NDArray:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return total / np.where(n > 0, n, np.nan)
+
+    def mean_err(self) -> NDArray:
+        """Mean error over the valid runs, ``(T + 1, C, 3)`` (NaN where no run is valid)."""
+        return self._per_run(self.sum_err, self.n_valid[:, None])
+
+    def mean_abs_err(self) -> NDArray:
+        """Mean absolute error over the valid runs, ``(T + 1, C, 3)``."""
+        return self._per_run(self.sum_abs_err, self.n_valid[:, None])
+
+    def mean_sq_err(self) -> NDArray:
+        """Mean squared error over the valid runs, ``(T + 1, C, 3)``."""
+        return self._per_run(self.sum_sq_err, self.n_valid[:, None])
+
+    def var_err(self) -> NDArray:
+        """Variance of the error over the valid runs (``ddof = 0``), ``(T + 1, C, 3)``."""
+        m = self.mean_err()
+        return np.maximum(self.mean_sq_err() - m * m, 0.0)
+
+    def mean_cond(self) -> NDArray:
+        """Mean of ``λmax(P) / λmin(P)`` over the valid runs, ``(T_c, C_c)``."""
+        idx = [self.column(c) for c in self.cond_columns]
+        return self._per_run(self.sum_cond, self.n_valid[idx])
+
+    def merged(self, other: RunningStats) -> RunningStats:
+        """The statistics of both sets of runs (sums added; ``self`` first, for reproducibility)."""
+        if (
+            other.columns != self.columns
+            or other.cond_columns != self.cond_columns
+            or other.sum_err.shape != self.sum_err.shape
+            or other.cond_every != self.cond_every
+            or other.dt_s != self.dt_s
+        ):
+            raise InputDataError(
+                "cannot merge statistics of different studies (columns, shapes or dt differ)"
+            )
+        return RunningStats(
+            columns=self.columns,
+            dt_s=self.dt_s,
+            n_runs=self.n_runs + other.n_runs,
+            n_valid=self.n_valid + other.n_valid,
+            sum_err=self.sum_err + other.sum_err,
+            sum_sq_err=self.sum_sq_err + other.sum_sq_err,
+            sum_abs_err=self.sum_abs_err + other.sum_abs_err,
+            cond_columns=self.cond_columns,
+            cond_every=self.cond_every,
+            sum_cond=self.sum_cond + other.sum_cond,
+        )
+
+
+@dataclass
+class Trajectories:
+    """Full trajectories of a (small) batch, for plots of true vs estimated states.
+
+    Attributes
+    ----------
+    columns : tuple of str
+        Estimator names, the ``C`` axis.
+    t_s : numpy.ndarray, shape (T + 1,)
+        Sample times (s).
+    truth : numpy.ndarray, shape (T + 1, B, 3)
+        True states.
+    estimates : numpy.ndarray, shape (T + 1, C, B, 3)
+        Each estimator's estimate of the state at each sample.
+    cond_columns : tuple of str
+        Columns of ``cond``.
+    cond_t_s : numpy.ndarray, shape (T_c,)
+    cond : numpy.ndarray, shape (T_c, C_c, B)
+        ``λmax(P) / λmin(P)`` per run.
+    """
+
+    columns: tuple[str, ...]
+    t_s: NDArray
+    truth: NDArray
+    estimates: NDArray
+    cond_columns: tuple[str, ...]
+    cond_t_s: NDArray
+    cond: NDArray
+
+    def estimate(self, name: str) -> NDArray:
+        """Estimates of column ``name``, ``(T + 1, B, 3)``."""
+        return self.estimates[:, self.columns.index(name)]
+
+
+@dataclass
+class BatchResult:
+    """Result of :func:`simulate_batch` / :func:`simulate_chunk`.
+
+    Attributes
+    ----------
+    stats : RunningStats
+        Sums over the runs that did not diverge (per column).
+    diverged : numpy.ndarray of bool, shape (C, B)
+        Which runs diverged, per column.
+    diverged_at : numpy.ndarray of int, shape (C, B)
+        Sample index of the first divergence (-1 for runs that did not diverge).
+    vc_scale : numpy.ndarray, shape (B, 3)
+        The velocity factors the estimators were given.
+    trajectories : Trajectories or None
+        Only when asked for.
+    """
+
+    stats: RunningStats
+    diverged: NDArray
+    diverged_at: NDArray
+    vc_scale: NDArray
+    trajectories: Trajectories | None = None
+
+
+def _layout(sweep_periods: Sequence[int], design_period: int) -> tuple[tuple[str, ...], list[int | None]]:
+    """Internal column order: the Riccati slab (sdre, switched, sweep...), then ekf, then uio."""
+    periods: list[int | None] = [None, design_period, *[int(p) for p in sweep_periods]]
+    slab = ("sdre", "switched_sdre", *[sweep_column(p) for p in sweep_periods])
+    return slab + ("ekf", "uio"), periods
+
+
+def _draw_factors(rng: np.random.Generator, scenario: Scenario, n_runs: int) -> NDArray:
+    if scenario.vc_scale_range is not None:
+        lo, hi = scenario.vc_scale_range
+        return rng.uniform(lo, hi, size=(n_runs, 3))
+    assert scenario.vc_scale is not None  # guaranteed by the scenario checks
+    return np.broadcast_to(scenario.vc_scale, (n_runs, 3)).copy()
+
+
+class _Noise:
+    """Block-wise pre-drawn noise, in a fixed draw order (see the module docstring)."""
+
+    def __init__(self, rng: np.random.Generator, scenario: Scenario, n_runs: int) -> None:
+        self.rng = rng
+        self.n_runs = n_runs
+        self.meas_std = scenario.measurement_noise_std
+        self.proc_std = scenario.process_noise_std * np.sqrt(scenario.dt_s)
+        self.on_meas = bool(np.any(self.meas_std > 0))
+        self.on_proc = bool(np.any(self.proc_std > 0))
+        self.block = -1
+        self.meas: NDArray | None = None
+        self.proc: NDArray | None = None
+
+    def _load(self, block: int) -> None:
+        while self.block < block:
+            self.block += 1
+            shape = (NOISE_BLOCK_STEPS, self.n_runs)
+            self.meas = self.rng.standard_normal(shape + (2,)) * self.meas_std if self.on_meas else None
+            self.proc = self.rng.standard_normal(shape + (3,)) * self.proc_std if self.on_proc else None
+
+    def measurement(self, k: int) -> NDArray | None:
+        """Measurement noise of sample ``k`` ``(B, 2)``, or None when off."""
+        self._load(k // NOISE_BLOCK_STEPS)
+        return None if self.meas is None else self.meas[k % NOISE_BLOCK_STEPS]
+
+    def process(self, k: int) -> NDArray | None:
+        """Process noise added on the step ``k -> k + 1`` ``(B, 3)``, or None when off."""
+        self._load(k // NOISE_BLOCK_STEPS)
+        return None if self.proc is None else self.proc[k % NOISE_BLOCK_STEPS]
+
+
+def _cond_ratio(P: NDArray) -> NDArray:
+    ev = np.linalg.eigvalsh(P)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return ev[..., -1] / ev[..., 0]
+
+
+def simulate_batch(
+    scenario: Scenario,
+    n_runs: int,
+    seed: np.random.SeedSequence | int,
+    *,
+    sweep_periods: Sequence[int] = (),
+    exclude: NDArray | None = None,
+    record_trajectories: bool = False,
+    cond_every: int = DEFAULT_COND_EVERY,
+    inputs: TruthInputs | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> BatchResult:
+    """Simulate ``n_runs`` runs of ``scenario`` and every estimator, in one batch (one pass).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its ``runs`` is ignored here: ``n_runs`` is simulated).
+    n_runs : int
+        Batch size ``B``.
+    seed : numpy.random.SeedSequence or int
+        Seed of the batch's random draws.
+    sweep_periods : sequence of int, optional
+        Extra switched-SDRE columns, one per switching period (steps).
+    exclude : numpy.ndarray of bool, shape (C, B), optional
+        Runs to weight out of the sums (the diverged runs of a first pass), in the internal
+        column order of the result.
+    record_trajectories : bool, default False
+        Also keep the full trajectories (memory ``O(T C B)``: only for a few runs).
+    cond_every : int, default 10
+        Samples between records of ``λmax(P) / λmin(P)``.
+    inputs : TruthInputs, optional
+        Pre-tabulated true inputs (computed if omitted).
+    progress : callable, optional
+        Called with the number of samples just advanced (every 500 samples and at the end).
+
+    Returns
+    -------
+    BatchResult
+    """
+    if n_runs < 1:
+        raise InputDataError(f"n_runs: expected >= 1, got {n_runs}")
+    if cond_every < 1:
+        raise InputDataError(f"cond_every: expected >= 1, got {cond_every}")
+    for p in sweep_periods:
+        if int(p) != p or p < 1:
+            raise InputDataError(f"sweep period: expected a positive integer number of steps, got {p!r}")
+    T = scenario.n_steps
+    B = n_runs
+    design = scenario.design
+    columns, periods = _layout(sweep_periods, design.switching_period_steps)
+    C = len(columns)
+    G = len(periods)  # Riccati slab size
+    i_ekf, i_uio = G, G + 1
+    cond_columns = columns[: G + 1]
+    if inputs is None:
+        inputs = truth_inputs(
+            scenario.motion, dt_s=scenario.dt_s, n_steps=T, substeps=scenario.truth_substeps
+        )
+    model = SFM3DModel(dt_s=scenario.dt_s)
+    Q, R, P0 = design.Q, design.R, design.P0
+    div = scenario.divergence
+
+    rng = np.random.default_rng(seed)
+    factors = _draw_factors(rng, scenario, B)
+    noise = _Noise(rng, scenario, B)
+    scale7 = np.concatenate([factors, np.ones((B, 4))], axis=1)  # v_c scaled, omega and 1 not
+
+    # truth and the first measurement
+    s = np.broadcast_to(state_from_point(scenario.initial_point_m), (B, 3)).copy()
+    s3_hat0 = scenario.initial_inverse_depth_factor * s[:, 2]
+
+    def measure(k: int, s_k: NDArray) -> NDArray:
+        y = s_k[:, :2].copy()
+        n = noise.measurement(k)
+        return y if n is None else y + n
+
+    y = measure(0, s)
+    x0 = np.column_stack([y, s3_hat0])
+
+    # estimator states
+    X_r = np.broadcast_to(x0, (G, B, 3)).copy()
+    P_r = np.broadcast_to(P0, (G, B, 3, 3)).copy()
+    X_e = x0.copy()
+    P_e = np.broadcast_to(P0, (B, 3, 3)).copy()
+    uio = UnknownInputObserver(
+        model,
+        x0,
+        D_dir=design.uio_unknown_input_direction,
+        poles_ct=design.uio_poles_ct,
+        y0=y,
+        on_nonfinite="hold",
+    )
+    due = np.stack(
+        [np.zeros(T, dtype=bool) if p is None else reset_due(np.arange(1, T + 1), period=p) for p in periods]
+    )  # (G, T): reset P(k+1) := P0 after step k
+    any_due = due.any(axis=0)
+
+    # accumulators
+    w = np.ones((C, B)) if exclude is None else (~np.asarray(exclude, dtype=bool)).astype(float)
+    if w.shape != (C, B):
+        raise InputDataError(f"exclude: expected shape {(C, B)}, got {np.shape(exclude)}")
+    weighted = exclude is not None and not bool(np.all(w == 1.0))
+    sum_err = np.zeros((T + 1, C, 3))
+    sum_sq = np.zeros((T + 1, C, 3))
+    sum_abs = np.zeros((T + 1, C, 3))
+    n_cond = T // cond_every + 1
+    sum_cond = np.zeros((n_cond, G + 1))
+    diverged = np.zeros((C, B), dtype=bool)
+    diverged_at = np.full((C, B), -1, dtype=np.int64)
+    X_all = np.empty((C, B, 3))
+    traj = None
+    if record_trajectories:
+        traj = Trajectories(
+            columns=columns,
+            t_s=scenario.t_s,
+            truth=np.empty((T + 1, B, 3)),
+            estimates=np.empty((T + 1, C, B, 3)),
+            cond_columns=cond_columns,
+            cond_t_s=np.arange(n_cond) * cond_every * scenario.dt_s,
+            cond=np.empty((n_cond, G + 1, B)),
+        )
+    ok_r = np.ones((G, B), dtype=bool)
+    ok_e = np.ones(B, dtype=bool)
+    ok_u = np.ones(B, dtype=bool)
+    bound_ratio = div.max_abs_image_ratio
+    bound_s3 = div.max_inverse_depth_per_m
+
+    def record(k: int, x_uio: NDArray) -> None:
+        X_all[:G] = X_r
+        X_all[i_ekf] = X_e
+        X_all[i_uio] = x_uio
+        # divergence: non-finite, s3 <= 0, beyond the bounds, or a failed step
+        with np.errstate(invalid="ignore"):
+            bad = ~(
+                (np.abs(X_all[..., 0]) <= bound_ratio)
+                & (np.abs(X_all[..., 1]) <= bound_ratio)
+                & (X_all[..., 2] > 0)
+                & (X_all[..., 2] <= bound_s3)
+            )
+        bad[:G] |= ~ok_r
+        bad[i_ekf] |= ~ok_e
+        bad[i_uio] |= ~ok_u
+        if bad.any():
+            diverged_at[bad & ~diverged] = k
+            diverged[:] |= bad
+            _reseed(bad, y_k=y, x_uio=x_uio)
+            X_all[:G] = X_r
+            X_all[i_ekf] = X_e
+            X_all[i_uio] = x_uio
+        e = s[None] - X_all
+        if weighted:
+            sum_err[k] = np.einsum("cb,cbs->cs", w, e)
+            sum_sq[k] = np.einsum("cb,cbs,cbs->cs", w, e, e)
+            sum_abs[k] = np.einsum("cb,cbs->cs", w, np.abs(e))
+        else:
+            sum_err[k] = e.sum(axis=1)
+            sum_sq[k] = np.einsum("cbs,cbs->cs", e, e)
+            sum_abs[k] = np.abs(e).sum(axis=1)
+        if k % cond_every == 0:
+            ratio = np.empty((G + 1, B))
+            ratio[:G] = _cond_ratio(P_r)
+            ratio[G] = _cond_ratio(P_e)
+            sum_cond[k // cond_every] = np.einsum("cb,cb->c", w[: G + 1], ratio)
+            if traj is not None:
+                traj.cond[k // cond_every] = ratio
+        if traj is not None:
+            traj.truth[k] = s
+            traj.estimates[k] = X_all
+
+    def _reseed(new: NDArray, *, y_k: NDArray, x_uio: NDArray) -> None:
+        """Give the diverged runs finite estimator states so the batch keeps going."""
+        safe = np.column_stack([y_k, s3_hat0])
+        for g in range(G):
+            m = new[g]
+            if m.any():
+                X_r[g, m] = safe[m]
+                P_r[g, m] = P0
+        m = new[i_ekf]
+        if m.any():
+            X_e[m] = safe[m]
+            P_e[m] = P0
+        m = new[i_uio]
+        if m.any():
+            x_uio[m] = safe[m]
+            uio.z[m] = safe[m] + y_k[m] @ uio.E.T
+
+    done = 0
+    for k in range(T):
+        u = inputs.at_sample(k) * scale7
+        x_uio = uio.step(y, u).copy()
+        ok_u = uio.last_ok.copy()
+        record(k, x_uio)
+        res = sdre_step(model, X_r, P_r, y, u, Q, R)
+        X_r, P_r, ok_r = res.x, res.P, np.asarray(res.ok)
+        if any_due[k]:
+            P_r = P_r.copy()
+            P_r[due[:, k]] = P0
+        res_e = ekf_step(model, X_e, P_e, y, u, Q, R)
+        X_e, P_e, ok_e = res_e.x, res_e.P, np.asarray(res_e.ok)
+        # truth: k -> k + 1
+        s = rk4_truth_step(s, k, inputs)
+        pn = noise.process(k)
+        if pn is not None:
+            s = s + pn
+        y = measure(k + 1, s)
+        if progress is not None and (k + 1) % 500 == 0:
+            progress(500)
+            done += 500
+    x_uio = uio.estimate(y).copy()
+    ok_u = np.isfinite(x_uio).all(axis=-1)
+    record(T, x_uio)
+    if progress is not None and T > done:
+        progress(T - done)
+
+    n_valid = (w > 0).sum(axis=1) if exclude is not None else np.full(C, B)
+    stats = RunningStats(
+        columns=columns,
+        dt_s=scenario.dt_s,
+        n_runs=B,
+        n_valid=np.asarray(n_valid, dtype=np.int64),
+        sum_err=sum_err,
+        sum_sq_err=sum_sq,
+        sum_abs_err=sum_abs,
+        cond_columns=cond_columns,
+        cond_every=cond_every,
+        sum_cond=sum_cond,
+    )
+    return BatchResult(
+        stats=stats, diverged=diverged, diverged_at=diverged_at, vc_scale=factors, trajectories=traj
+    )
+
+
+def simulate_chunk(
+    scenario: Scenario,
+    n_runs: int,
+    seed: np.random.SeedSequence | int,
+    *,
+    sweep_periods: Sequence[int] = (),
+    record_trajectories: bool = False,
+    cond_every: int = DEFAULT_COND_EVERY,
+    progress: Callable[[int], None] | None = None,
+) -> BatchResult:
+    """:func:`simulate_batch` with the diverged runs excluded from the sums.
+
+    Runs the batch once; if a run of an estimator diverged, runs it again (same seed, hence the
+    same numbers) with those runs weighted out of that estimator's sums.
+
+    Parameters
+    ----------
+    scenario, n_runs, seed, sweep_periods, record_trajectories, cond_every, progress
+        As for :func:`simulate_batch`.
+
+    Returns
+    -------
+    BatchResult
+        ``stats.n_valid`` counts the runs that did not diverge; ``diverged`` says which did.
+    """
+    inputs = truth_inputs(
+        scenario.motion, dt_s=scenario.dt_s, n_steps=scenario.n_steps, substeps=scenario.truth_substeps
+    )
+    first = simulate_batch(
+        scenario,
+        n_runs,
+        seed,
+        sweep_periods=sweep_periods,
+        record_trajectories=record_trajectories,
+        cond_every=cond_every,
+        inputs=inputs,
+        progress=progress,
+    )
+    if not first.diverged.any():
+        return first
+    second = simulate_batch(
+        scenario,
+        n_runs,
+        seed,
+        sweep_periods=sweep_periods,
+        exclude=first.diverged,
+        record_trajectories=record_trajectories,
+        cond_every=cond_every,
+        inputs=inputs,
+    )
+    second.diverged, second.diverged_at = first.diverged, first.diverged_at
+    return second
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    sweep_periods: Sequence[int] = (),
+    record_trajectories: bool = True,
+    cond_every: int = DEFAULT_COND_EVERY,
+    progress: Callable[[int], None] | None = None,
+) -> BatchResult:
+    """Run all ``scenario.runs`` runs of a (small) scenario as one batch.
+
+    The batch seed is ``SeedSequence(scenario.seed).spawn(1)[0]``, the seed a one-chunk Monte Carlo
+    study of the same scenario would use, so that both give the same numbers.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    sweep_periods : sequence of int, optional
+        Extra switched-SDRE columns.
+    record_trajectories : bool, default True
+        Keep the full trajectories for plots.
+    cond_every : int, default 10
+    progress : callable, optional
+        See :func:`simulate_batch`.
+
+    Returns
+    -------
+    BatchResult
+    """
+    seed = np.random.SeedSequence(scenario.seed).spawn(1)[0]
+    return simulate_chunk(
+        scenario,
+        scenario.runs,
+        seed,
+        sweep_periods=sweep_periods,
+        record_trajectories=record_trajectories,
+        cond_every=cond_every,
+        progress=progress,
+    )
