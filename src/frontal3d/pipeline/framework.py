@@ -91,7 +91,7 @@ log = logging.getLogger(__name__)
 #: Suffixes of the image files an image folder may hold (case-insensitive).
 IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
-Status = Literal["completed", "stopped", "interrupted"]
+Status = Literal["completed", "stopped", "interrupted", "failed"]
 
 
 class PipelineError(Frontal3dError, RuntimeError):
@@ -381,8 +381,9 @@ class RunSummary:
 
     Attributes
     ----------
-    status : {"completed", "stopped", "interrupted"}
-        Source exhausted; ``stop_event`` set; Ctrl-C / KeyboardInterrupt.
+    status : {"completed", "stopped", "interrupted", "failed"}
+        Source exhausted; ``stop_event`` set; Ctrl-C / KeyboardInterrupt; the producer failed
+        (then :class:`PipelineError` carries this summary).
     n_frames : int
         Frames estimated and handed to the sinks.
     last_frame_index : int or None
@@ -731,6 +732,8 @@ def run_pipeline(
             producer_end = _End(state.error, state.error_after_frame)
     wall = t_last - t0
     perr = producer_end.error if producer_end is not None else None
+    if perr is not None:
+        status = "failed"
     summary = RunSummary(
         status=status,
         n_frames=n_frames,
@@ -825,10 +828,11 @@ def perception_observations(
     for frame in frames:
         st = tracker.update(frame.image_bgr, frame.frame_index, frame.t_s)
         h_img = frame.image_bgr.shape[0]
-        keep = np.ones(len(st), dtype=bool) if include_tentative else np.asarray(st.confirmed, bool)
+        keep = st.box_xyxy[:, 3] < h_img - bottom_margin_px
+        if not include_tentative:
+            keep = keep & st.confirmed
         for t in st.track_id:  # the tracker still knows them, even if not shown below
             last_seen[int(t)] = frame.frame_index
-        keep &= st.box_xyxy[:, 3] < h_img - bottom_margin_px
         ended = [t for t, k in last_seen.items() if frame.frame_index - k > end_after_frames]
         for t in ended:
             del last_seen[t]

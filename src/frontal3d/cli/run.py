@@ -1,0 +1,127 @@
+"""``frontal3d run``: detect, track and estimate distances on a KITTI sequence, a video or images."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
+
+__all__ = ["register", "run"]
+
+
+def _summary_table(summary: object, paths: object, *, ego_source: str, filter_name: str) -> Table:
+    s = summary
+    t = Table(title="frontal3d run", show_header=False, title_justify="left")
+    t.add_column("item", style="bold")
+    t.add_column("value")
+    t.add_row("status", s.status)  # type: ignore[attr-defined]
+    t.add_row("frames", str(s.n_frames))  # type: ignore[attr-defined]
+    t.add_row("tracks", str(s.n_tracks))  # type: ignore[attr-defined]
+    t.add_row("rows", str(s.n_rows))  # type: ignore[attr-defined]
+    fps = s.fps  # type: ignore[attr-defined]
+    t.add_row("FPS (pipeline)", "-" if not math.isfinite(fps) else f"{fps:.1f}")
+    us = s.estimator_us_per_object_step  # type: ignore[attr-defined]
+    t.add_row("estimator / object-step", "-" if not math.isfinite(us) else f"{us:.0f} µs")
+    t.add_row("wall time", f"{s.wall_s:.2f} s (+ {s.close_s:.2f} s writing)")  # type: ignore[attr-defined]
+    t.add_row("filter", filter_name)
+    t.add_row("ego-motion", ego_source)
+    for name in ("csv", "parquet", "video", "plots_dir"):
+        p = getattr(paths, name, None)
+        if p is not None:
+            t.add_row(name, str(p))
+    return t
+
+
+def run(
+    source: Annotated[Path, typer.Argument(help="KITTI sequence folder, video file or image folder.")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (created).")],
+    calib: Annotated[
+        Path | None,
+        typer.Option("--calib", help="Camera JSON (fx, fy, cx, cy); required for a video or images."),
+    ] = None,
+    ego: Annotated[
+        Path | None, typer.Option("--ego", help="Twist CSV: t_s, vx_mps..wz_radps in the camera frame.")
+    ] = None,
+    ego_kitti_poses: Annotated[
+        Path | None,
+        typer.Option("--ego-kitti-poses", help="Pose file (KITTI odometry format), one per frame."),
+    ] = None,
+    no_ego: Annotated[bool, typer.Option("--no-ego", help="Run without ego-motion.")] = False,
+    filter_name: Annotated[
+        str, typer.Option("--filter", help=f"Estimator: {', '.join(FILTERS)}.")
+    ] = "switched_sdre",
+    detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    camera_height: Annotated[
+        float | None,
+        typer.Option("--camera-height", help="Camera height above the road, m (default 1.65 or the JSON's)."),
+    ] = None,
+    max_frames: Annotated[
+        int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")
+    ] = None,
+    fps: Annotated[
+        float | None, typer.Option("--fps", help="Frame rate of a video or image folder (default: its own).")
+    ] = None,
+    camera: Annotated[
+        int | None, typer.Option("--camera", min=0, max=3, help="KITTI camera (default 3).")
+    ] = None,
+    video: Annotated[bool, typer.Option("--video/--no-video", help="Write annotated.mp4.")] = True,
+    plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write per-track plots.")] = True,
+) -> None:
+    """Estimate the longitudinal and lateral distance of the vehicles ahead.
+
+    Writes OUT/tracks.csv (incrementally), OUT/tracks.parquet, OUT/annotated.mp4 and
+    OUT/plots/track_NNNN.png. Ctrl-C stops cleanly: the outputs hold every frame estimated so far.
+    """
+    from frontal3d.errors import InputDataError
+    from frontal3d.pipeline.framework import PipelineError, open_source, resolve_ego, run_source
+
+    err = Console(stderr=True)
+    if filter_name not in FILTERS:
+        raise InputDataError(f"--filter: expected one of {', '.join(FILTERS)}, got {filter_name!r}")
+    if camera_height is not None and not (math.isfinite(camera_height) and camera_height > 0):
+        raise InputDataError(f"--camera-height: expected a positive height in m, got {camera_height}")
+    src = open_source(source, calib=calib, fps=fps, camera=camera)
+    ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
+    if note:
+        err.print(f"[yellow]warning:[/] {note}", highlight=False)
+    config = EstimatorConfig(filter=filter_name)
+    total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
+    summary = paths = None
+    with Progress(
+        TextColumn("[bold]run[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(), console=err, transient=False,
+    ) as bar:  # fmt: skip
+        task = bar.add_task("run", total=total or None, info="")
+
+        def progress(result: object) -> None:
+            n = len(result)  # type: ignore[arg-type]
+            bar.update(task, advance=1, info=f"frame {result.frame_index}  tracks {n}")  # type: ignore[attr-defined]
+
+        try:
+            summary, paths = run_source(
+                src, ego=ego_motion, out_dir=out, config=config, detect_every=detect_every,
+                camera_height_m=camera_height, max_frames=max_frames, video=video, plots=plots,
+                progress=progress,
+            )  # fmt: skip
+        except PipelineError as exc:
+            bar.stop()
+            table = _summary_table(exc.summary, None, ego_source=ego_motion.source, filter_name=filter_name)
+            err.print(table)
+            raise
+    console = Console()
+    console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name))
+    if summary is not None and summary.status == "interrupted":
+        err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
+        raise typer.Exit(130)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``run`` command to the app."""
+    app.command("run")(run)

@@ -1,0 +1,516 @@
+"""The concurrent framework: synthetic observation sources, shutdown paths, sources and readers."""
+
+from __future__ import annotations
+
+import json
+import signal
+import threading
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from frontal3d.camera import CameraIntrinsics
+from frontal3d.egomotion import none_egomotion
+from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.perception.tracking import TrackStates
+from frontal3d.pipeline.estimation import EstimatorConfig
+from frontal3d.pipeline.framework import (
+    Frame,
+    FrameResult,
+    ObservationBatch,
+    PipelineError,
+    iter_image_files,
+    iter_video_frames,
+    kitti_oracle_observations,
+    make_bank,
+    open_source,
+    perception_observations,
+    read_calib_json,
+    resolve_ego,
+    run_pipeline,
+)
+from frontal3d.pipeline.outputs import TRACK_COLUMNS, make_output_sinks, read_tracks_csv
+
+INTR = CameraIntrinsics(fx=360.0, fy=360.0, cx=310.0, cy=90.0, width_px=620, height_px=188)
+H_CAM = 1.65
+DT = 0.1
+CAR_H = 1.52
+
+
+def _no_producer_thread() -> bool:
+    return not any(t.name == "frontal3d-producer" and t.is_alive() for t in threading.enumerate())
+
+
+def observe(x_m: np.ndarray, z_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact pinhole contact point and box of cars at (x, z) on flat ground (level camera)."""
+    u = INTR.fx * x_m / z_m + INTR.cx
+    v = INTR.fy * H_CAM / z_m + INTR.cy
+    h = INTR.fy * CAR_H / z_m
+    w = INTR.fx * 1.7 / z_m
+    box = np.stack([u - w / 2, v - h, u + w / 2, v], axis=1)
+    return np.stack([u, v], axis=1), h, box
+
+
+# Fake tracks: (id, first frame, last frame, x (m), z0 (m), dz per frame (m))
+TRACKS = ((0, 0, 19, -2.0, 20.0, -0.1), (1, 0, 9, 3.0, 35.0, 0.0), (2, 5, 19, 0.5, 15.0, 0.05))
+
+
+def synthetic_source(
+    n_frames: int = 20,
+    *,
+    images: bool = False,
+    fail_after: int | None = None,
+    tracks=TRACKS,
+    endless: bool = False,
+):
+    """Batches of the fake tracks; a track ends (is reported) the frame after its last one."""
+    k = 0
+    while endless or k < n_frames:
+        if fail_after is not None and k == fail_after:
+            raise RuntimeError(f"boom at frame {k}")
+        live = [t for t in tracks if t[1] <= k <= t[2]]
+        ids = np.array([t[0] for t in live], dtype=np.int64)
+        x = np.array([t[3] for t in live], dtype=float)
+        z = np.array([t[4] + t[5] * (k - t[1]) for t in live], dtype=float)
+        uv, h, box = observe(x, z) if live else (np.zeros((0, 2)), np.zeros(0), np.zeros((0, 4)))
+        ended = [t[0] for t in tracks if t[2] == k - 1]
+        img = np.full((INTR.height_px, INTR.width_px, 3), (k * 7) % 255, np.uint8) if images else None
+        yield ObservationBatch(
+            frame_index=k, t_s=k * DT, track_ids=ids, class_names=("car",) * len(live),
+            contact_uv_px=uv, box_height_px=h, box_xyxy=box, ended_track_ids=ended, image_bgr=img,
+        )  # fmt: skip
+        k += 1
+
+
+def expected_rows(n_frames: int) -> int:
+    return sum(len([t for t in TRACKS if t[1] <= k <= t[2]]) for k in range(n_frames))
+
+
+def bank(filter_name: str = "switched_sdre"):
+    return make_bank(INTR, dt_s=DT, camera_height_m=H_CAM, config=EstimatorConfig(filter=filter_name))
+
+
+EGO = none_egomotion([0.0])
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.results: list[FrameResult] = []
+        self.closed = 0
+
+    def write(self, result: FrameResult) -> None:
+        self.results.append(result)
+
+    def close(self) -> None:
+        self.closed += 1
+
+
+# ---------------------------------------------------------------------------- ObservationBatch
+def test_batch_measurements_follow_the_cues():
+    uv, h, box = observe(np.array([1.0, -1.0]), np.array([10.0, 20.0]))
+    b = ObservationBatch(0, 0.0, [4, 7], ("car", "van"), uv, h, box_xyxy=box)
+    assert len(b) == 2
+    np.testing.assert_array_equal(b.measurements(("contact", "height")), np.column_stack([uv, h]))
+    np.testing.assert_array_equal(b.measurements(("contact",)), uv)
+    np.testing.assert_array_equal(b.measurements(("height",)), np.column_stack([uv[:, 0], h]))
+    assert not b.track_ids.flags.writeable
+
+
+def test_empty_batch_is_valid():
+    b = ObservationBatch(3, 0.3, [], (), np.zeros((0, 2)), [])
+    assert len(b) == 0 and b.measurements(("contact", "height")).shape == (0, 3)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (dict(track_ids=[1, 1]), "unique"),
+        (dict(class_names=("car",)), "one row per track"),
+        (dict(contact_uv_px=[[1.0, np.nan], [2.0, 3.0]]), "not finite"),
+        (dict(ended_track_ids=[2]), "both observed and ended"),
+        (dict(box_xyxy=np.zeros((2, 3))), "box_xyxy"),
+        (dict(t_s=float("nan")), "t_s"),
+        (dict(track_ids=[1.5, 2.0]), "integers"),
+        (dict(image_bgr=np.zeros((4, 4), np.uint8)), "image_bgr"),
+    ],
+)
+def test_batch_errors(kwargs, match):
+    base = dict(frame_index=0, t_s=0.0, track_ids=[1, 2], class_names=("car", "car"),
+                contact_uv_px=[[1.0, 2.0], [3.0, 4.0]], box_height_px=[5.0, 6.0])  # fmt: skip
+    base.update(kwargs)
+    with pytest.raises(InputDataError, match=match):
+        ObservationBatch(**base)
+
+
+# ---------------------------------------------------------------------------- runs
+def test_synthetic_run_writes_every_row_without_nan(tmp_path):
+    sinks, paths = make_output_sinks(tmp_path, video_fps=None, plots=False)
+    rec = Recorder()
+    b = bank()
+    summary = run_pipeline(synthetic_source(20), bank=b, ego=EGO, sinks=[*sinks, rec])
+    assert summary.status == "completed" and summary.thread_joined and _no_producer_thread()
+    assert summary.n_frames == 20 and summary.last_frame_index == 19
+    assert summary.n_rows == expected_rows(20) and summary.n_tracks == 3
+    assert summary.n_object_steps == expected_rows(20) and summary.estimator_us_per_object_step > 0
+    assert rec.closed == 1
+    text = paths.csv.read_text()
+    assert text.splitlines()[0] == ",".join(TRACK_COLUMNS)
+    assert "nan" not in text.lower() and "inf" not in text.lower()
+    df = read_tracks_csv(paths.csv)
+    assert len(df) == expected_rows(20) and not df.isna().any().any()
+    for k in range(20):
+        want = sorted(t[0] for t in TRACKS if t[1] <= k <= t[2])
+        assert sorted(df.loc[df.frame == k, "track_id"]) == want
+    # track 1 ended after frame 9: the bank dropped it (never more than 3 live, 2 at the end)
+    assert summary.max_live_tracks <= 3 and len(b) == 2
+    # on exact observations the estimates are close to the truth
+    last = df[df.frame == 19].set_index("track_id")
+    assert last.loc[0, "z_long_m"] == pytest.approx(20.0 - 0.1 * 19, rel=0.05)
+    assert last.loc[0, "x_lat_m"] == pytest.approx(-2.0, abs=0.2)
+    assert last.loc[2, "z_long_m"] == pytest.approx(15.0 + 0.05 * 14, rel=0.05)
+    np.testing.assert_allclose(df["u_px"], np.round(df["u_px"], 2))
+    assert set(df["filter"]) == {"switched_sdre"} and set(df["class"]) == {"car"}
+    pq = __import__("pandas").read_parquet(paths.parquet)
+    assert list(pq.columns) == list(TRACK_COLUMNS) and len(pq) == len(df)
+    np.testing.assert_allclose(pq["z_long_m"], df["z_long_m"], atol=1e-4)
+
+
+@pytest.mark.parametrize("filter_name", ["sdre", "ekf", "geometry"])
+def test_every_filter_runs_in_the_framework(tmp_path, filter_name):
+    sinks, paths = make_output_sinks(tmp_path, video_fps=None, plots=False)
+    summary = run_pipeline(synthetic_source(8), bank=bank(filter_name), ego=EGO, sinks=sinks)
+    assert summary.n_rows == expected_rows(8)
+    text = paths.csv.read_text()
+    assert "nan" not in text.lower()
+    df = read_tracks_csv(paths.csv)
+    if filter_name == "geometry":
+        # no velocity: empty fields in the CSV, nulls in Parquet
+        line = text.splitlines()[1].split(",")
+        assert line[TRACK_COLUMNS.index("vz_mps")] == "" and line[TRACK_COLUMNS.index("vx_mps")] == ""
+        assert df["vz_mps"].isna().all() and df["z_long_m"].notna().all()
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(paths.parquet)
+        assert table.column("vz_mps").null_count == len(df)
+        assert table.column("z_long_m").null_count == 0
+    else:
+        assert df.notna().all().all()
+
+
+def test_hundred_objects_in_one_batched_call(tmp_path):
+    tracks = tuple((i, 0, 9, -10.0 + 0.2 * i, 10.0 + 0.5 * i, 0.0) for i in range(100))
+    rec = Recorder()
+    s = run_pipeline(synthetic_source(10, tracks=tracks), bank=bank(), ego=EGO, sinks=[rec])
+    assert s.n_rows == 1000 and s.max_live_tracks == 100
+    assert all(len(r) == 100 for r in rec.results)
+
+
+def test_interrupted_run_leaves_complete_csv_and_playable_mp4(tmp_path):
+    sinks, paths = make_output_sinks(tmp_path, video_fps=10.0, plots=False)
+    seen = []
+
+    def progress(result):
+        seen.append(result.frame_index)
+        if result.frame_index == 6:
+            raise KeyboardInterrupt  # Ctrl-C arriving in the main thread
+
+    summary = run_pipeline(synthetic_source(endless=True, images=True), bank=bank(), ego=EGO,
+                           sinks=sinks, progress=progress)  # fmt: skip
+    assert summary.status == "interrupted" and summary.last_frame_index == 6
+    assert summary.thread_joined and _no_producer_thread()
+    df = read_tracks_csv(paths.csv)
+    assert sorted(df.frame.unique()) == list(range(7)) and len(df) == expected_rows(7)
+    cap = cv2.VideoCapture(str(paths.video))
+    assert cap.isOpened()
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    cap.release()
+    assert n == 7
+    assert paths.parquet.is_file()
+
+
+def test_first_sigint_stops_cleanly_and_restores_the_handler(tmp_path):
+    sinks, paths = make_output_sinks(tmp_path, video_fps=None, plots=False, parquet=False)
+    before = signal.getsignal(signal.SIGINT)
+
+    def progress(result):
+        if result.frame_index == 3:
+            signal.raise_signal(signal.SIGINT)
+
+    summary = run_pipeline(synthetic_source(endless=True), bank=bank(), ego=EGO, sinks=sinks,
+                           progress=progress)  # fmt: skip
+    assert summary.status == "interrupted" and summary.last_frame_index == 3
+    assert signal.getsignal(signal.SIGINT) is before
+    assert sorted(read_tracks_csv(paths.csv).frame.unique()) == [0, 1, 2, 3]
+    assert _no_producer_thread()
+
+
+def test_stop_event_stops_after_the_current_frame(tmp_path):
+    sinks, paths = make_output_sinks(tmp_path, video_fps=None, plots=False)
+    stop = threading.Event()
+
+    def progress(result):
+        if result.frame_index == 4:
+            stop.set()
+
+    s = run_pipeline(synthetic_source(endless=True), bank=bank(), ego=EGO, sinks=sinks,
+                     stop_event=stop, progress=progress, queue_size=2)  # fmt: skip
+    assert s.status == "stopped" and s.n_frames == 5 and s.thread_joined
+    assert sorted(read_tracks_csv(paths.csv).frame.unique()) == list(range(5))
+
+
+def test_stop_from_another_thread_releases_a_producer_blocked_on_the_full_queue(tmp_path):
+    class Slow(Recorder):
+        def write(self, result):
+            time.sleep(0.05)
+            super().write(result)
+
+    stop = threading.Event()
+    threading.Timer(0.3, stop.set).start()
+    t0 = time.perf_counter()
+    s = run_pipeline(synthetic_source(endless=True), bank=bank(), ego=EGO, sinks=[Slow()],
+                     stop_event=stop, queue_size=1, handle_sigint=False)  # fmt: skip
+    assert time.perf_counter() - t0 < 5.0
+    assert s.status == "stopped" and 1 <= s.n_frames < 20 and s.thread_joined and _no_producer_thread()
+
+
+def test_producer_exception_surfaces_as_a_clean_error(tmp_path):
+    sinks, paths = make_output_sinks(tmp_path, video_fps=10.0, plots=False)
+    with pytest.raises(PipelineError, match="after frame 6: RuntimeError: boom at frame 7") as info:
+        run_pipeline(synthetic_source(20, images=True, fail_after=7), bank=bank(), ego=EGO, sinks=sinks)
+    assert isinstance(info.value.__cause__, RuntimeError)
+    s = info.value.summary
+    assert s.status == "failed" and s.n_frames == 7 and s.thread_joined and _no_producer_thread()
+    df = read_tracks_csv(paths.csv)
+    assert sorted(df.frame.unique()) == list(range(7)) and len(df) == expected_rows(7)
+    cap = cv2.VideoCapture(str(paths.video))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 7
+    cap.release()
+
+
+def test_exception_before_first_frame():
+    def broken():
+        raise OSError("camera unplugged")
+        yield  # pragma: no cover
+
+    rec = Recorder()
+    with pytest.raises(PipelineError, match="before the first frame: OSError") as info:
+        run_pipeline(broken(), bank=bank(), ego=EGO, sinks=[rec])
+    assert info.value.summary.n_frames == 0 and rec.closed == 1
+
+
+@pytest.mark.parametrize(
+    ("items", "match"),
+    [(["not a batch"], "expected ObservationBatch"), ("repeat", "frame_index must increase")],
+)
+def test_bad_sources(items, match):
+    if items == "repeat":
+        b = next(synthetic_source(1))
+        items = [b, b]
+    with pytest.raises(PipelineError, match=match) as info:
+        run_pipeline(items, bank=bank(), ego=EGO)
+    assert isinstance(info.value.__cause__, InputDataError)
+
+
+def test_sink_error_propagates_after_a_clean_shutdown(tmp_path):
+    class Broken(Recorder):
+        def write(self, result):
+            if result.frame_index == 2:
+                raise OSError("disk full")
+
+    rec, broken = Recorder(), Broken()
+    with pytest.raises(OSError, match="disk full"):
+        run_pipeline(synthetic_source(endless=True), bank=bank(), ego=EGO, sinks=[rec, broken])
+    assert rec.closed == 1 and broken.closed == 1 and _no_producer_thread()
+
+
+def test_queue_size_is_checked():
+    with pytest.raises(InputDataError, match="queue_size"):
+        run_pipeline([], bank=bank(), ego=EGO, queue_size=0)
+
+
+def test_ego_input_of_each_frame_time_is_used():
+    from frontal3d.egomotion import EgoMotion
+
+    ego = EgoMotion(t_s=[0.0, 0.45], v_cam_mps=[[0, 0, 5.0], [0, 0, 10.0]],
+                    omega_cam_radps=np.zeros((2, 3)), source="test")  # fmt: skip
+    seen = []
+
+    class Spy:
+        def __init__(self, inner):
+            self.inner = inner
+            self.config, self.model = inner.config, inner.model
+
+        def update(self, frame_index, ids, y, names, u):
+            seen.append(float(u[2]))
+            return self.inner.update(frame_index, ids, y, names, u)
+
+        def remove(self, ids):
+            self.inner.remove(ids)
+
+        def __len__(self):
+            return len(self.inner)
+
+    run_pipeline(synthetic_source(8), bank=Spy(bank()), ego=ego)
+    assert seen == [5.0] * 5 + [10.0] * 3
+
+
+# ---------------------------------------------------------------------------- sources
+class StubTracker:
+    """Replays TrackStates; stands in for MultiObjectTracker."""
+
+    detect_every, max_misses = 2, 2
+
+    def __init__(self, states):
+        self.states = states
+
+    def update(self, frame_bgr, frame_index, t_s):
+        return self.states[frame_index]
+
+
+def _states(k, ids, confirmed, y2):
+    n = len(ids)
+    box = np.array([[100.0, y - 30.0, 140.0, y] for y in y2]).reshape(-1, 4)
+    return TrackStates(
+        frame_index=k, t_s=k * DT, track_id=np.array(ids, np.int64), class_id=np.full(n, 3),
+        box_xyxy=box, contact_uv_px=np.stack([0.5 * (box[:, 0] + box[:, 2]), box[:, 3]], 1),
+        score=np.ones(n), truncated=np.zeros(n, bool), source=np.array(["detector"] * n),
+        confirmed=np.array(confirmed, bool), class_names={3: "car"},
+    )  # fmt: skip
+
+
+def test_perception_front_end_filters_and_reports_ended_tracks():
+    states = [_states(0, [0, 1], [True, False], [150, 150]),
+              _states(1, [0, 1, 2], [True, True, True], [150, 150, 187.5])]  # fmt: skip
+    states += [_states(k, [1], [True], [150]) for k in range(2, 8)]
+    frames = [Frame(k, k * DT, np.zeros((188, 620, 3), np.uint8)) for k in range(8)]
+    out = list(perception_observations(frames, StubTracker(states), keep_images=True))
+    assert out[0].track_ids.tolist() == [0]  # tentative track 1 left out
+    assert out[1].track_ids.tolist() == [0, 1]  # track 2 touches the bottom border: no contact
+    assert out[1].class_names == ("car", "car") and out[1].sources == ("detector", "detector")
+    np.testing.assert_allclose(out[1].box_height_px, [30.0, 30.0])
+    assert out[0].image_bgr is frames[0].image_bgr
+    ended = {k: b.ended_track_ids.tolist() for k, b in enumerate(out) if b.ended_track_ids.size}
+    # end_after_frames = detect_every * max_misses = 4: last seen at frame 1, ended at frame 6
+    assert ended == {6: [0, 2]}
+    incl = list(perception_observations(frames[:1], StubTracker(states), include_tentative=True))
+    assert incl[0].track_ids.tolist() == [0, 1] and incl[0].image_bgr is None
+
+
+def test_kitti_oracle_source_runs_through_the_framework(kitti_dir, tmp_path):
+    from frontal3d.egomotion import from_kitti_sequence
+    from frontal3d.io.kitti import KittiSequence
+
+    seq = KittiSequence.open(kitti_dir)
+    batches = list(kitti_oracle_observations(seq))
+    assert [b.frame_index for b in batches] == list(range(seq.n_frames))
+    assert all(b.sources == ("oracle",) * len(b) for b in batches)
+    # label track 3 ends at frame 114 and track 4 at 120 (sequence 0000)
+    assert batches[115].ended_track_ids.tolist() == [3] and batches[121].ended_track_ids.tolist() == [4]
+    assert len(list(kitti_oracle_observations(seq, max_frames=5))) == 5
+    sinks, paths = make_output_sinks(tmp_path, video_fps=None, plots=False, parquet=False)
+    b = make_bank(seq.intrinsics, dt_s=0.1036, camera_height_m=1.65)
+    s = run_pipeline(batches, bank=b, ego=from_kitti_sequence(seq), sinks=sinks)
+    assert s.n_frames == seq.n_frames and s.n_rows == sum(len(x) for x in batches)
+    assert len(b) < s.max_live_tracks  # ended tracks were removed
+    df = read_tracks_csv(paths.csv)
+    assert df.notna().all().all() and (df.z_long_m > 0).all()
+
+
+def test_image_and_video_readers_round_trip(tmp_path):
+    paths = []
+    for k in range(4):
+        img = np.full((40, 60, 3), 40 * k, np.uint8)
+        p = tmp_path / f"{k:03d}.png"
+        cv2.imwrite(str(p), img)
+        paths.append(p)
+    frames = list(iter_image_files(paths, [0.0, 0.1, 0.2, 0.3], max_frames=3))
+    assert [f.frame_index for f in frames] == [0, 1, 2] and frames[2].image_bgr[0, 0, 0] == 80
+    with pytest.raises(InputDataError, match="3 times for 4 images"):
+        list(iter_image_files(paths, [0.0, 0.1, 0.2]))
+    vid = tmp_path / "v.mp4"
+    w = cv2.VideoWriter(str(vid), cv2.VideoWriter_fourcc(*"mp4v"), 20.0, (64, 48))
+    for k in range(5):
+        w.write(np.full((48, 64, 3), 50 * k, np.uint8))
+    w.release()
+    vf = list(iter_video_frames(vid))
+    assert len(vf) == 5 and vf[2].t_s == pytest.approx(0.1) and vf[0].image_bgr.shape == (48, 64, 3)
+    assert len(list(iter_video_frames(vid, max_frames=2, fps=10.0))) == 2
+    with pytest.raises(InputDataError, match="not found"):
+        list(iter_video_frames(tmp_path / "missing.mp4"))
+
+
+def _image_folder(tmp_path: Path, n: int = 3) -> Path:
+    d = tmp_path / "imgs"
+    d.mkdir()
+    for k in range(n):
+        cv2.imwrite(str(d / f"{k:04d}.png"), np.zeros((48, 64, 3), np.uint8))
+    return d
+
+
+def test_open_source_needs_calib_for_images_and_video(tmp_path):
+    d = _image_folder(tmp_path)
+    with pytest.raises(CalibrationError, match="--calib"):
+        open_source(d)
+    cal = tmp_path / "cam.json"
+    cal.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0}))
+    with pytest.raises(InputDataError, match="--fps"):
+        open_source(d, calib=cal)
+    src = open_source(d, calib=cal, fps=5.0)
+    assert src.kind == "images" and src.n_frames == 3 and src.dt_s == pytest.approx(0.2)
+    assert src.intrinsics.width_px == 64 and src.intrinsics.height_px == 48
+    assert [f.frame_index for f in src.frames(max_frames=2)] == [0, 1]
+    cal.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0, "width_px": 128}))
+    with pytest.raises(CalibrationError, match="width_px = 128"):
+        open_source(d, calib=cal, fps=5.0)
+    with pytest.raises(InputDataError, match="source not found"):
+        open_source(tmp_path / "nothing")
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [("{", "not valid JSON"), ('{"fx": 1, "fy": 1}', "missing intrinsics"),
+     ('{"fx": "a", "fy": 1, "cx": 1, "cy": 1}', "fx: expected a number"), ("[1]", "JSON object")],
+)
+def test_read_calib_json_errors(tmp_path, content, match):
+    p = tmp_path / "c.json"
+    p.write_text(content)
+    with pytest.raises(CalibrationError, match=match):
+        read_calib_json(p)
+
+
+def test_read_calib_json_accepts_K(tmp_path):
+    p = tmp_path / "c.json"
+    p.write_text(json.dumps({"K": [[700, 0, 600], [0, 710, 180], [0, 0, 1]], "camera_height_m": 1.4}))
+    c = read_calib_json(p)
+    assert (c["fx"], c["fy"], c["cx"], c["cy"], c["camera_height_m"]) == (700, 710, 600, 180, 1.4)
+
+
+def test_resolve_ego(tmp_path):
+    d = _image_folder(tmp_path)
+    cal = tmp_path / "cam.json"
+    cal.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0, "fps": 10}))
+    src = open_source(d, calib=cal)
+    ego, note = resolve_ego(src, no_ego=True)
+    assert ego.source == "none" and "relative motion" in note
+    ego, note = resolve_ego(src)
+    assert ego.source == "none" and "no ego-motion given" in note
+    with pytest.raises(InputDataError, match="at most one"):
+        resolve_ego(src, no_ego=True, twist_csv=tmp_path / "x.csv")
+    poses = tmp_path / "poses.txt"
+    rows = [[1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0.5 * k] for k in range(3)]
+    poses.write_text("\n".join(" ".join(map(str, r)) for r in rows))
+    ego, note = resolve_ego(src, kitti_poses=poses)
+    np.testing.assert_allclose(ego.at(0.05)[0], [0.0, 0.0, 5.0])
+    assert note is None
+
+
+def test_resolve_ego_kitti_defaults_to_its_poses(kitti_dir):
+    src = open_source(kitti_dir)
+    assert src.kind == "kitti" and src.dt_s == pytest.approx(0.1036, abs=0.002)
+    ego, note = resolve_ego(src)
+    assert ego.source.startswith("poses:") and note is None
