@@ -1,0 +1,84 @@
+"""``frontal3d run`` end to end: KITTI sequence, image folder, errors."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from frontal3d.cli import main
+from frontal3d.pipeline.outputs import TRACK_COLUMNS, read_tracks_csv
+
+
+def cli(monkeypatch, *args: str) -> int:
+    monkeypatch.setattr(sys, "argv", ["frontal3d", *args])
+    with pytest.raises(SystemExit) as info:
+        main()
+        raise SystemExit(0)
+    return int(info.value.code or 0)
+
+
+def test_run_on_kitti_writes_every_output(kitti_dir, tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    code = cli(monkeypatch, "run", str(kitti_dir), "--max-frames", "30", "--out", str(out))
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    assert "frames" in cap.out and "FPS" in cap.out and "completed" in cap.out
+    df = read_tracks_csv(out / "tracks.csv")
+    assert tuple(df.columns) == TRACK_COLUMNS and len(df) > 0
+    assert df.frame.max() <= 29 and df.notna().all().all()
+    assert (df.z_long_m > 0).all() and set(df["filter"]) == {"switched_sdre"}
+    pq = __import__("pandas").read_parquet(out / "tracks.parquet")
+    assert len(pq) == len(df)
+    video = cv2.VideoCapture(str(out / "annotated.mp4"))
+    n = 0
+    while video.read()[0]:
+        n += 1
+    video.release()
+    assert n == 30
+    pngs = list((out / "plots").glob("track_*.png"))
+    assert len(pngs) >= 1
+
+
+def _images(tmp_path, n=3):
+    d = tmp_path / "imgs"
+    d.mkdir()
+    for k in range(n):
+        cv2.imwrite(str(d / f"{k:04d}.png"), np.full((96, 128, 3), 120, np.uint8))
+    return d
+
+
+def test_run_on_images_without_calib_is_a_clear_error(tmp_path, monkeypatch, capsys):
+    code = cli(monkeypatch, "run", str(_images(tmp_path)), "--out", str(tmp_path / "o"))
+    err = capsys.readouterr().err
+    assert code == 2 and "CalibrationError" in err and "--calib" in err
+
+
+def test_run_on_images_with_no_ego_warns_and_writes_empty_outputs(tmp_path, monkeypatch, capsys):
+    cal = tmp_path / "cam.json"
+    cal.write_text(json.dumps({"fx": 100.0, "fy": 100.0, "cx": 64.0, "cy": 40.0, "fps": 10}))
+    out = tmp_path / "o"
+    code = cli(monkeypatch, "run", str(_images(tmp_path)), "--calib", str(cal), "--no-ego",
+               "--filter", "geometry", "--camera-height", "1.2", "--out", str(out))  # fmt: skip
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    assert "warning" in cap.err and "relative motion" in cap.err
+    assert (out / "tracks.csv").read_text().strip() == ",".join(TRACK_COLUMNS)
+    assert (out / "tracks.parquet").is_file() and (out / "annotated.mp4").is_file()
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [(["--filter", "kalman"], "--filter"), (["--camera-height", "-1"], "--camera-height"),
+     (["--no-ego", "--ego", "x.csv"], "at most one")],
+)
+def test_run_option_errors(tmp_path, monkeypatch, capsys, args, match):
+    cal = tmp_path / "cam.json"
+    cal.write_text(json.dumps({"fx": 100.0, "fy": 100.0, "cx": 64.0, "cy": 40.0, "fps": 10}))
+    src = str(_images(tmp_path))
+    code = cli(monkeypatch, "run", src, "--calib", str(cal), *args, "--out", str(tmp_path / "o"))
+    err = capsys.readouterr().err
+    assert code == 2 and match in err
