@@ -82,3 +82,44 @@ def test_run_option_errors(tmp_path, monkeypatch, capsys, args, match):
     code = cli(monkeypatch, "run", src, "--calib", str(cal), *args, "--out", str(tmp_path / "o"))
     err = capsys.readouterr().err
     assert code == 2 and match in err
+
+
+def test_ctrl_c_leaves_complete_outputs(kitti_dir, tmp_path):
+    """A real SIGINT to a running ``frontal3d run``: exit 130, CSV and MP4 complete and consistent."""
+    import os
+    import re
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONIOENCODING": "utf-8", "COLUMNS": "120"}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "from frontal3d.cli import main; main()", "run", str(kitti_dir),
+         "--out", str(out), "--no-plots"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    csv = out / "tracks.csv"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if csv.is_file() and len(csv.read_text().splitlines()) > 6:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stdout and "interrupted" in stderr
+    n_frames = int(re.search(r"frames\s*\S\s*(\d+)", stdout).group(1))
+    assert 0 < n_frames < 154
+    df = read_tracks_csv(csv)
+    assert df.notna().all().all() and df.frame.max() <= n_frames - 1
+    assert csv.read_text().endswith("\n")
+    video = cv2.VideoCapture(str(out / "annotated.mp4"))
+    assert video.isOpened()
+    n = 0
+    while video.read()[0]:
+        n += 1
+    video.release()
+    assert n == n_frames
+    assert (out / "tracks.parquet").is_file()

@@ -119,7 +119,9 @@ def run(
     console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name))
     if summary is not None and summary.status == "interrupted":
         err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
-        raise typer.Exit(130)
+        # not typer.Exit / KeyboardInterrupt: with standalone_mode=False typer returns their exit
+        # code from app() instead of exiting, and frontal3d.cli.main drops it
+        raise SystemExit(130)
 
 
 def register(app: typer.Typer) -> None:
