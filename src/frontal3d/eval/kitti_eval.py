@@ -104,7 +104,7 @@ OBSERVATION_COLUMNS: tuple[str, ...] = (
 def cue_set_name(cues: Sequence[str]) -> str:
     """Canonical name of a cue set: ``"contact"``, ``"height"`` or ``"contact+height"``."""
     cs = tuple(c for c in CUES if c in cues)
-    if not cs or len(cs) != len(set(cues)) or any(c not in CUES for c in cues):
+    if not cs or len(cs) != len(cues) or any(c not in CUES for c in cues):
         raise InputDataError(f"cues: expected a non-empty subset of {CUES}, got {list(cues)!r}")
     return "+".join(cs)
 
