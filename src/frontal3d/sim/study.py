@@ -50,7 +50,7 @@ from frontal3d.filters.sdre import sdre_step
 from frontal3d.filters.switched import reset_due
 from frontal3d.filters.uio import UnknownInputObserver
 from frontal3d.models.sfm3d import SFM3DModel, state_from_point
-from frontal3d.sim.scenario import Scenario
+from frontal3d.sim.scenario import DivergenceBound, Scenario
 from frontal3d.sim.truth import TruthInputs, rk4_truth_step, truth_inputs
 
 __all__ = [
@@ -59,6 +59,7 @@ __all__ = [
     "NOISE_BLOCK_STEPS",
     "DEFAULT_COND_EVERY",
     "sweep_column",
+    "diverged_estimates",
     "RunningStats",
     "Trajectories",
     "BatchResult",
@@ -297,6 +298,22 @@ class _Noise:
         return None if self.proc is None else self.proc[k % NOISE_BLOCK_STEPS]
 
 
+def diverged_estimates(x: NDArray, bound: DivergenceBound) -> NDArray:
+    """True where estimates ``x (..., 3)`` count as diverged (see the module docstring).
+
+    Non-finite values, ``s3 <= 0``, ``s3 > bound.max_inverse_depth_per_m`` or
+    ``|s1|, |s2| > bound.max_abs_image_ratio``. Returns a bool array of shape ``(...)``.
+    """
+    with np.errstate(invalid="ignore"):
+        good = (
+            (np.abs(x[..., 0]) <= bound.max_abs_image_ratio)
+            & (np.abs(x[..., 1]) <= bound.max_abs_image_ratio)
+            & (x[..., 2] > 0)
+            & (x[..., 2] <= bound.max_inverse_depth_per_m)
+        )
+    return ~good
+
+
 def _cond_ratio(P: NDArray) -> NDArray:
     ev = np.linalg.eigvalsh(P)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -428,21 +445,13 @@ def simulate_batch(
     ok_r = np.ones((G, B), dtype=bool)
     ok_e = np.ones(B, dtype=bool)
     ok_u = np.ones(B, dtype=bool)
-    bound_ratio = div.max_abs_image_ratio
-    bound_s3 = div.max_inverse_depth_per_m
 
     def record(k: int, x_uio: NDArray) -> None:
         X_all[:G] = X_r
         X_all[i_ekf] = X_e
         X_all[i_uio] = x_uio
         # divergence: non-finite, s3 <= 0, beyond the bounds, or a failed step
-        with np.errstate(invalid="ignore"):
-            bad = ~(
-                (np.abs(X_all[..., 0]) <= bound_ratio)
-                & (np.abs(X_all[..., 1]) <= bound_ratio)
-                & (X_all[..., 2] > 0)
-                & (X_all[..., 2] <= bound_s3)
-            )
+        bad = diverged_estimates(X_all, div)
         bad[:G] |= ~ok_r
         bad[i_ekf] |= ~ok_e
         bad[i_uio] |= ~ok_u
