@@ -12,7 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from frontal3d.cli import app
-from frontal3d.errors import InputDataError
+from frontal3d.errors import DependencyError, InputDataError
 from frontal3d.eval.kitti_eval import (
     CUE_SETS,
     OBSERVATION_COLUMNS,
@@ -195,6 +195,12 @@ def test_evaluate_cli_errors(kitti_dir, tmp_path):
 
 @pytest.mark.slow
 def test_evaluate_with_detector_boxes(kitti_dir, tmp_path):
+    from frontal3d.perception.detectors.ssd_mobilenet import find_ssd_model_files
+
+    try:
+        find_ssd_model_files()
+    except DependencyError as exc:
+        pytest.skip(f"detector model files not installed: {exc}")
     out = tmp_path / "det"
     r = CliRunner().invoke(app, ["evaluate", "--kitti", str(kitti_dir), "--boxes", "detector",
                                  "--filter", "switched_sdre", "--no-ablation", "--no-plots",
