@@ -169,12 +169,13 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=200, help="frames per synthetic run")
     ap.add_argument("--quick", action="store_true", help="2 repeats, 60 frames, 60 KITTI frames")
     ap.add_argument("--kitti", type=Path, default=DEFAULT_KITTI)
+    ap.add_argument("--only", choices=("all", "estimator", "kitti"), default="all")
     args = ap.parse_args()
     repeats = 2 if args.quick else args.repeats
     frames = 60 if args.quick else args.frames
-    est = bench_estimator(repeats, frames)
+    est = bench_estimator(repeats, frames) if args.only != "kitti" else {}
     kitti = None
-    if args.kitti.is_dir():
+    if args.kitti.is_dir() and args.only != "estimator":
         kitti = bench_kitti(args.kitti, max(1, min(repeats, 3)), 60 if args.quick else None)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     doc = {
@@ -183,10 +184,12 @@ def main() -> int:
         "estimator_in_framework": est, "kitti_run": kitti,
     }  # fmt: skip
     print(json.dumps(doc))
-    parts = [f"{n} tracks {est[str(n)]['batched']['us_per_object_step']['median']:.0f} µs/object-step "
-             f"(per-object {est[str(n)]['per_object']['us_per_object_step']['median']:.0f}, "
-             f"x{est[str(n)]['speedup']:.1f})" for n in SIZES]  # fmt: skip
-    line = "estimator in framework: " + "; ".join(parts)
+    parts = []
+    for key, row in est.items():
+        b = row["batched"]["us_per_object_step"]["median"]
+        p = row["per_object"]["us_per_object_step"]["median"]
+        parts.append(f"{key} tracks {b:.0f} µs/object-step (per-object {p:.0f}, x{row['speedup']:.1f})")
+    line = "estimator in framework: " + ("; ".join(parts) or "skipped")
     if kitti is not None:
         f = kitti["fps"]["median"]
         line += (f" | KITTI run ({kitti['frames']} frames, detect every 5): {f:.1f} FPS "
@@ -195,7 +198,8 @@ def main() -> int:
                  f"{1e3 * kitti['detector_call_s']['median']:.0f} ms/call; "
                  f"load {load:.1f} on {os.cpu_count()} cpus)")  # fmt: skip
     else:
-        line += " | KITTI run skipped (no data)"
+        line += " | KITTI run " + ("not measured (--only estimator)" if args.only == "estimator"
+                                   else f"skipped: no data at {args.kitti}")  # fmt: skip
     print(line)
     return 0
 
