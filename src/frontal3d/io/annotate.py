@@ -53,7 +53,7 @@ def draw_tracks(
     numpy.ndarray of uint8, shape (H, W, 3)
     """
     out = image_bgr.copy()
-    scale = max(0.3, min(out.shape[:2]) / 500.0)
+    font = max(0.3, min(out.shape[:2]) / 700.0)  # readable at 187 px and at 1080 px
     for st in states:
         if not st.confirmed and not show_tentative:
             continue
@@ -62,13 +62,13 @@ def draw_tracks(
         thick = 2 if st.source == "detector" else 1
         cv2.rectangle(out, (x1, y1), (x2, y2), colour, thick, cv2.LINE_AA)
         u, v = (int(round(c)) for c in st.contact_uv_px)
-        cv2.circle(out, (u, v), max(2, int(3 * scale)), colour, -1, cv2.LINE_AA)
+        cv2.circle(out, (u, v), max(2, int(4 * font)), colour, -1, cv2.LINE_AA)
         name = states.class_names.get(st.class_id, str(st.class_id))
         label = f"{st.track_id} {name}"
-        (tw, th), base = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.4 * scale, 1)
+        (tw, th), base = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, font, 1)
         ty = y1 - 3 if y1 - th - 4 >= 0 else y1 + th + 3
         cv2.rectangle(out, (x1, ty - th - 2), (x1 + tw + 2, ty + base - 1), colour, -1)
-        cv2.putText(out, label, (x1 + 1, ty - 1), cv2.FONT_HERSHEY_SIMPLEX, 0.4 * scale, (0, 0, 0), 1,
+        cv2.putText(out, label, (x1 + 1, ty - 1), cv2.FONT_HERSHEY_SIMPLEX, font, (0, 0, 0), 1,
                     cv2.LINE_AA)  # fmt: skip
     return out
 

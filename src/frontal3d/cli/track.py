@@ -1,0 +1,76 @@
+"""``frontal3d track``: 2-D vehicle tracking (detector every N frames, Median-flow in between).
+
+Only parses options and calls :func:`frontal3d.perception.run_tracking.run_tracking`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from frontal3d.errors import InputDataError
+
+__all__ = ["register", "track"]
+
+_DETECTORS = ("ssd", "onnx", "darknet", "ultralytics")
+_FLOWS = ("auto", "medianflow", "klt")
+
+
+def track(
+    source: Annotated[Path, typer.Argument(help="Video file, image folder or KITTI sequence folder.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder (tracks_2d.csv, tracks_2d.mp4).")],
+    detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    detector: Annotated[str, typer.Option("--detector", help=f"One of {', '.join(_DETECTORS)}.")] = "ssd",
+    weights: Annotated[
+        Path | None, typer.Option("--weights", help="Model file (onnx, darknet .weights, ultralytics).")
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option("--config", help="Darknet .cfg (default: weights with suffix .cfg).")
+    ] = None,
+    score_threshold: Annotated[
+        float | None, typer.Option("--score-threshold", min=0.0, max=1.0, help="Detector confidence.")
+    ] = None,
+    max_frames: Annotated[
+        int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")
+    ] = None,
+    fps: Annotated[
+        float | None, typer.Option("--fps", help="Frame rate of an image folder without timestamps.")
+    ] = None,
+    flow: Annotated[str, typer.Option("--flow", help=f"Box tracker: {', '.join(_FLOWS)}.")] = "auto",
+    video: Annotated[bool, typer.Option("--video/--no-video", help="Write the annotated MP4.")] = True,
+) -> None:
+    """Detect and track vehicles; write tracks_2d.csv and an annotated tracks_2d.mp4."""
+    from frontal3d.perception.detectors import make_detector
+    from frontal3d.perception.run_tracking import run_tracking
+
+    if detector not in _DETECTORS:
+        raise InputDataError(f"--detector: expected one of {', '.join(_DETECTORS)}, got {detector!r}")
+    if flow not in _FLOWS:
+        raise InputDataError(f"--flow: expected one of {', '.join(_FLOWS)}, got {flow!r}")
+    det = make_detector(detector, weights=weights, config=config, score_threshold=score_threshold)  # type: ignore[arg-type]
+    console = Console()
+    columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=console, transient=False) as bar:
+        task = bar.add_task("frames", total=None)
+
+        def progress(done: int, total: int | None) -> None:
+            bar.update(task, completed=done, total=total)
+
+        result = run_tracking(
+            source, out, detector=det, detect_every=detect_every, max_frames=max_frames, fps=fps,
+            flow=flow, write_video=video, progress=progress,  # type: ignore[arg-type]
+        )  # fmt: skip
+    console.print(
+        f"{result.n_frames} frames ({result.n_skipped} skipped), {result.n_tracks} tracks, "
+        f"{result.n_rows} rows, {result.fps:.1f} FPS"
+    )
+    console.print(f"wrote {result.csv_path}" + (f" and {result.video_path}" if result.video_path else ""))
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``track`` command to ``app``."""
+    app.command("track")(track)

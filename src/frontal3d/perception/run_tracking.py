@@ -1,0 +1,181 @@
+"""The 2-D tracking job behind ``frontal3d track``: frames -> tracks -> CSV and annotated MP4.
+
+Outputs are written as the frames stream (the CSV is flushed every frame, the video writer is
+released on any exit), so an interrupted run leaves files complete up to the last frame.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from frontal3d.errors import InputDataError
+from frontal3d.io.annotate import AnnotatedVideoWriter
+from frontal3d.io.video import Frame, FrameSource, open_frames
+from frontal3d.perception.detectors.base import Detector
+from frontal3d.perception.tracking import MultiObjectTracker, TrackStates
+
+__all__ = ["CSV_COLUMNS", "TrackingRunResult", "run_tracking", "track_frames", "track_rows"]
+
+#: Columns of ``tracks_2d.csv`` (px, s; ``truncated`` 0/1; ``source`` detector/tracker).
+CSV_COLUMNS: tuple[str, ...] = (
+    "frame", "t_s", "track_id", "class", "x1", "y1", "x2", "y2", "u_px", "v_px", "score", "truncated",
+    "source",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TrackingRunResult:
+    """What a tracking run wrote.
+
+    Attributes
+    ----------
+    csv_path : pathlib.Path
+    video_path : pathlib.Path or None
+    n_frames : int
+        Frames processed.
+    n_skipped : int
+        Undecodable frames skipped by the reader.
+    n_tracks : int
+        Distinct confirmed track ids written.
+    n_rows : int
+        CSV rows written.
+    elapsed_s : float
+        Wall time of the loop, s.
+    """
+
+    csv_path: Path
+    video_path: Path | None
+    n_frames: int
+    n_skipped: int
+    n_tracks: int
+    n_rows: int
+    elapsed_s: float
+
+    @property
+    def fps(self) -> float:
+        """Frames per second of the whole loop (decode, detect, track, write)."""
+        return self.n_frames / self.elapsed_s if self.elapsed_s > 0 else float("nan")
+
+
+def track_frames(frames: Iterable[Frame], tracker: MultiObjectTracker) -> Iterator[tuple[Frame, TrackStates]]:
+    """Run ``tracker`` over ``frames``, yielding each frame with its track states."""
+    for fr in frames:
+        yield fr, tracker.update(fr.image_bgr, fr.index, fr.t_s)
+
+
+def track_rows(states: TrackStates, *, confirmed_only: bool = True) -> list[list[object]]:
+    """CSV rows (:data:`CSV_COLUMNS`) of one frame's tracks."""
+    rows: list[list[object]] = []
+    for st in states:
+        if confirmed_only and not st.confirmed:
+            continue
+        x1, y1, x2, y2 = (float(v) for v in st.box_xyxy)
+        u, v = (float(c) for c in st.contact_uv_px)
+        rows.append([
+            st.frame_index, f"{st.t_s:.6f}", st.track_id,
+            states.class_names.get(st.class_id, str(st.class_id)),
+            f"{x1:.2f}", f"{y1:.2f}", f"{x2:.2f}", f"{y2:.2f}", f"{u:.2f}", f"{v:.2f}",
+            f"{st.score:.4f}", int(st.truncated), st.source,
+        ])  # fmt: skip
+    return rows
+
+
+def run_tracking(
+    source: str | Path | FrameSource,
+    out_dir: str | Path,
+    *,
+    detector: Detector | None = None,
+    detect_every: int = 5,
+    max_frames: int | None = None,
+    fps: float | None = None,
+    flow: Literal["auto", "medianflow", "klt"] = "auto",
+    write_video: bool = True,
+    progress: Callable[[int, int | None], None] | None = None,
+) -> TrackingRunResult:
+    """Detect and track vehicles in a video, image folder or KITTI sequence.
+
+    Writes ``out_dir/tracks_2d.csv`` (:data:`CSV_COLUMNS`, confirmed tracks only) and
+    ``out_dir/tracks_2d.mp4`` (annotated frames).
+
+    Parameters
+    ----------
+    source : path or FrameSource
+        A video file, an image folder, a KITTI sequence folder (:func:`frontal3d.io.video.open_frames`)
+        or an already opened frame source.
+    out_dir : path
+        Output folder (created).
+    detector : Detector, optional
+        Default: :class:`~frontal3d.perception.detectors.ssd_mobilenet.SsdMobilenetDetector`.
+    detect_every : int, default 5
+        Detector period in frames; Median-flow in between.
+    max_frames : int, optional
+        Process at most this many frames.
+    fps : float, optional
+        Frame rate of an image folder without timestamps.
+    flow : {"auto", "medianflow", "klt"}, default "auto"
+        Box tracker between detector frames.
+    write_video : bool, default True
+        Write the annotated MP4.
+    progress : callable, optional
+        Called as ``progress(frames_done, frames_total_or_None)`` after each frame.
+
+    Returns
+    -------
+    TrackingRunResult
+    """
+    if max_frames is not None and (int(max_frames) != max_frames or max_frames < 1):
+        raise InputDataError(f"max_frames: expected an integer >= 1, got {max_frames!r}")
+    frames = (
+        open_frames(source, fps=fps, max_frames=max_frames) if isinstance(source, str | Path) else source
+    )
+    if detector is None:
+        from frontal3d.perception.detectors.ssd_mobilenet import SsdMobilenetDetector
+
+        detector = SsdMobilenetDetector()
+    tracker = MultiObjectTracker(detector, detect_every=detect_every, flow=flow)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, video_path = out / "tracks_2d.csv", out / "tracks_2d.mp4"
+    total = frames.n_frames
+    if total is not None and max_frames is not None:
+        total = min(total, int(max_frames))
+    ids: set[int] = set()
+    n_frames = n_rows = 0
+    t0 = time.perf_counter()
+    writer = AnnotatedVideoWriter(video_path, fps=frames.fps or 10.0) if write_video else None
+    try:
+        with csv_path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(CSV_COLUMNS)
+            for fr, states in track_frames(frames, tracker):
+                rows = track_rows(states)
+                w.writerows(rows)
+                fh.flush()
+                n_rows += len(rows)
+                ids.update(int(r[2]) for r in rows)  # type: ignore[call-overload]
+                if writer is not None:
+                    writer.write(fr.image_bgr, states)
+                n_frames += 1
+                if progress is not None:
+                    progress(n_frames, total)
+                if max_frames is not None and n_frames >= max_frames:
+                    break
+    finally:
+        if writer is not None:
+            writer.close()
+    if n_frames == 0:
+        raise InputDataError(f"{source}: no frame could be decoded")
+    return TrackingRunResult(
+        csv_path=csv_path,
+        video_path=video_path if writer is not None else None,
+        n_frames=n_frames,
+        n_skipped=int(getattr(frames, "n_skipped", 0)),
+        n_tracks=len(ids),
+        n_rows=n_rows,
+        elapsed_s=time.perf_counter() - t0,
+    )
