@@ -26,13 +26,13 @@ import math
 import multiprocessing
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from frontal3d.errors import DependencyError, InputDataError
 from frontal3d.sim.scenario import Scenario
@@ -50,9 +50,10 @@ __all__ = [
     "run_montecarlo",
 ]
 
-#: Runs per chunk (batch size of one vectorised step). 250 runs keep a chunk's arrays in cache
-#: and give 4 chunks per 1000 runs (2 per worker on 2 cores).
-DEFAULT_CHUNK_SIZE = 250
+#: Runs per chunk (batch size of one vectorised step). The per-sample Python overhead of a step is
+#: about that of 100 runs' arithmetic, so larger chunks are faster; 500 gives one chunk per worker
+#: for 1000 runs on 2 cores. It is part of the seed (see the module docstring): keep it fixed.
+DEFAULT_CHUNK_SIZE = 500
 #: Execution backends.
 BACKENDS = ("local", "ray")
 
@@ -168,6 +169,7 @@ def run_chunk(
     *,
     sweep_periods: Sequence[int] = (),
     cond_every: int = DEFAULT_COND_EVERY,
+    progress_queue: Any | None = None,
 ) -> ChunkResult:
     """Simulate one chunk (the function every backend runs).
 
@@ -179,31 +181,65 @@ def run_chunk(
         Switching periods of extra switched-SDRE columns.
     cond_every : int, default 10
         Samples between records of the covariance eigenvalue ratio.
+    progress_queue : queue-like, optional
+        Gets ``(chunk.index, samples_advanced)`` every 500 samples (anything with ``put``).
 
     Returns
     -------
     ChunkResult
     """
     t0 = time.perf_counter()
+    report = None if progress_queue is None else (lambda n: progress_queue.put((chunk.index, n)))
     res = simulate_chunk(
-        scenario, chunk.n_runs, chunk.seed, sweep_periods=sweep_periods, cond_every=cond_every
+        scenario,
+        chunk.n_runs,
+        chunk.seed,
+        sweep_periods=sweep_periods,
+        cond_every=cond_every,
+        progress=report,
     )
     diverged = {c: int(n) for c, n in zip(res.stats.columns, res.diverged.sum(axis=1), strict=True)}
     return ChunkResult(index=chunk.index, stats=res.stats, diverged=diverged, wall_s=time.perf_counter() - t0)
 
 
+class _Direct:
+    """A stand-in queue for in-process chunks: ``put`` calls the progress callback at once."""
+
+    def __init__(self, callback: Callable[[int, int], None]) -> None:
+        self.callback = callback
+
+    def put(self, item: tuple[int, int]) -> None:
+        self.callback(*item)
+
+
 def _local_results(
-    scenario: Scenario, chunks: list[Chunk], workers: int, kwargs: dict[str, Any]
+    scenario: Scenario,
+    chunks: list[Chunk],
+    workers: int,
+    kwargs: dict[str, Any],
+    on_samples: Callable[[int, int], None],
 ) -> Iterator[ChunkResult]:
     if workers == 1:
         for ch in chunks:
-            yield run_chunk(scenario, ch, **kwargs)
+            yield run_chunk(scenario, ch, progress_queue=_Direct(on_samples), **kwargs)
         return
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=ctx) as pool:
-        futures = [pool.submit(run_chunk, scenario, ch, **kwargs) for ch in chunks]
-        for fut in as_completed(futures):
-            yield fut.result()
+    with (
+        ctx.Manager() as manager,
+        ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=ctx) as pool,
+    ):
+        queue = manager.Queue()
+        not_done = {pool.submit(run_chunk, scenario, ch, progress_queue=queue, **kwargs) for ch in chunks}
+
+        def drain() -> None:
+            while not queue.empty():
+                on_samples(*queue.get_nowait())
+
+        while not_done:
+            done, not_done = wait(not_done, timeout=0.25, return_when=FIRST_COMPLETED)
+            drain()
+            for fut in done:
+                yield fut.result()
 
 
 def _ray_results(
@@ -273,7 +309,8 @@ def run_montecarlo(
     console : rich.console.Console, optional
         Where the progress bar goes (default: a new stderr console).
     show_progress : bool, default True
-        Show a progress bar over the chunks.
+        Show a progress bar over the chunks (advanced every 500 samples of each chunk with the
+        local backend, per finished chunk with Ray).
     on_chunk : callable, optional
         Called with each :class:`ChunkResult` as it arrives.
 
@@ -307,33 +344,47 @@ def run_montecarlo(
     chunks = plan_chunks(runs, seed, chunk_size)
     kwargs = {"sweep_periods": tuple(int(p) for p in sweep_periods), "cond_every": cond_every}
     t0 = time.perf_counter()
-    if backend == "local":
-        results = _local_results(scenario, chunks, workers, kwargs)
-    else:
-        results = _ray_results(scenario, chunks, workers, ray_address, kwargs)
-
     folded: RunningStats | None = None
     diverged: dict[str, int] = {}
     pending: dict[int, ChunkResult] = {}
     next_index = 0
+    n_steps = scenario.n_steps
+    samples = dict.fromkeys(range(len(chunks)), 0)
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("chunks of {task.fields[size]} runs"),
+        TextColumn("{task.fields[done]}/{task.fields[n]} chunks of {task.fields[size]} runs"),
         TimeElapsedColumn(),
         console=console or Console(stderr=True),
         disable=not show_progress,
     )
     with progress:
         task = progress.add_task(
-            f"{scenario.name} ({backend}, {workers} worker(s))", total=len(chunks), size=chunk_size
+            f"{scenario.name} ({backend}, {workers} worker(s))",
+            total=len(chunks),
+            size=chunk_size,
+            done=0,
+            n=len(chunks),
         )
+
+        def on_samples(index: int, n: int) -> None:
+            samples[index] = min(samples[index] + n, n_steps)
+            progress.update(task, completed=sum(samples.values()) / n_steps)
+
+        if backend == "local":
+            results = _local_results(scenario, chunks, workers, kwargs, on_samples)
+        else:
+            results = _ray_results(scenario, chunks, workers, ray_address, kwargs)
         for res in results:
             pending[res.index] = res
             if on_chunk is not None:
                 on_chunk(res)
-            progress.advance(task)
+            samples[res.index] = n_steps
+            progress.update(
+                task,
+                completed=sum(samples.values()) / n_steps,
+                done=len(chunks) - sum(v < n_steps for v in samples.values()),
+            )
             while next_index in pending:  # fold in index order: same sums whatever the order
                 r = pending.pop(next_index)
                 folded = r.stats if folded is None else folded.merged(r.stats)

@@ -31,9 +31,10 @@ over the batch, a batch with diverged runs is simulated a second time with those
 out (the simulation is deterministic given its seed, so the second pass is the same run).
 
 **Randomness.** One ``numpy.random.Generator`` per batch, from its ``SeedSequence``: first the
-velocity factors ``(n_runs, 3)``, then per block of :data:`NOISE_BLOCK_STEPS` samples the
-measurement noise ``(block, n_runs, 2)`` and the process noise ``(block, n_runs, 3)``. The draws do
-not depend on which estimators or sweep periods are run.
+velocity factors ``(n_runs, 3)``, then per block of :data:`NOISE_BLOCK_STEPS` samples (the last
+block holds what is left of the ``n_steps + 1`` samples) the measurement noise ``(block, n_runs, 2)``
+and the process noise ``(block, n_runs, 3)``. The draws do not depend on which estimators or sweep
+periods are run.
 """
 
 from __future__ import annotations
@@ -272,6 +273,7 @@ class _Noise:
     def __init__(self, rng: np.random.Generator, scenario: Scenario, n_runs: int) -> None:
         self.rng = rng
         self.n_runs = n_runs
+        self.n_samples = scenario.n_steps + 1
         self.meas_std = scenario.measurement_noise_std
         self.proc_std = scenario.process_noise_std * np.sqrt(scenario.dt_s)
         self.on_meas = bool(np.any(self.meas_std > 0))
@@ -283,7 +285,8 @@ class _Noise:
     def _load(self, block: int) -> None:
         while self.block < block:
             self.block += 1
-            shape = (NOISE_BLOCK_STEPS, self.n_runs)
+            size = min(NOISE_BLOCK_STEPS, self.n_samples - self.block * NOISE_BLOCK_STEPS)
+            shape = (size, self.n_runs)
             self.meas = self.rng.standard_normal(shape + (2,)) * self.meas_std if self.on_meas else None
             self.proc = self.rng.standard_normal(shape + (3,)) * self.proc_std if self.on_proc else None
 
