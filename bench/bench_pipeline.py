@@ -15,7 +15,8 @@ A program, not a test (STYLE.md §14)::
    frames, Median-flow in between, switched SDRE, all outputs: CSV, Parquet, annotated MP4, plots):
    frames per second of the pipeline (first frame in to last frame estimated; excludes loading the
    model and the final Parquet/plot writing, reported separately), plus the perception front end
-   alone and one detector call, to show where the time goes. Target: >= 30 FPS.
+   alone, the run without video and plots, and one detector call, to show where the time goes.
+   Target: >= 30 FPS.
 
 Prints one JSON line (medians, min, max and IQR over the repeats) and a one-line summary.
 """
@@ -141,11 +142,15 @@ def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
         det.detect(src.kitti.image(k))
         det_s.append(time.perf_counter() - t)
     fps, close_s, rows, frames, us = [], [], [], [], []
-    front_fps = []
+    front_fps, fps_no_video = [], []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as d:
             summary, _ = run_source(src, ego=ego, out_dir=d, detect_every=5, max_frames=max_frames,
                                     detector=det, handle_sigint=False)  # fmt: skip
+        with tempfile.TemporaryDirectory() as d:
+            nv, _ = run_source(src, ego=ego, out_dir=d, detect_every=5, max_frames=max_frames,
+                               detector=det, handle_sigint=False, video=False, plots=False)  # fmt: skip
+        fps_no_video.append(nv.fps)
         fps.append(summary.fps)
         close_s.append(summary.close_s)
         rows.append(summary.n_rows)
@@ -157,6 +162,7 @@ def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
         front_fps.append(n / (time.perf_counter() - t))
     return {
         "frames": frames[0], "rows": rows[0], "detect_every": 5, "fps": stats(fps),
+        "fps_csv_parquet_only": stats(fps_no_video),
         "close_s": stats(close_s), "estimator_us_per_object_step": stats(us),
         "perception_only_fps": stats(front_fps), "detector_call_s": stats(det_s), "model_load_s": load_s,
         "meets_target": bool(np.median(fps) >= TARGET_FPS),
@@ -194,6 +200,7 @@ def main() -> int:
         f = kitti["fps"]["median"]
         line += (f" | KITTI run ({kitti['frames']} frames, detect every 5): {f:.1f} FPS "
                  f"({'meets' if kitti['meets_target'] else 'MISSES'} the {TARGET_FPS:.0f} FPS target; "
+                 f"without video {kitti['fps_csv_parquet_only']['median']:.1f} FPS, "
                  f"perception alone {kitti['perception_only_fps']['median']:.1f} FPS, detector "
                  f"{1e3 * kitti['detector_call_s']['median']:.0f} ms/call; "
                  f"load {load:.1f} on {os.cpu_count()} cpus)")  # fmt: skip
