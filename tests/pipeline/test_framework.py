@@ -514,3 +514,28 @@ def test_resolve_ego_kitti_defaults_to_its_poses(kitti_dir):
     assert src.kind == "kitti" and src.dt_s == pytest.approx(0.1036, abs=0.002)
     ego, note = resolve_ego(src)
     assert ego.source.startswith("poses:") and note is None
+
+
+def test_open_source_on_a_video(tmp_path):
+    vid = tmp_path / "v.mp4"
+    w = cv2.VideoWriter(str(vid), cv2.VideoWriter_fourcc(*"mp4v"), 25.0, (64, 48))
+    for k in range(4):
+        w.write(np.full((48, 64, 3), 30 * k, np.uint8))
+    w.release()
+    cal = tmp_path / "cam.json"
+    cal.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0, "camera_height_m": 1.3}))
+    src = open_source(vid, calib=cal)
+    assert src.kind == "video" and src.dt_s == pytest.approx(0.04) and src.camera_height_m == 1.3
+    assert src.n_frames == 4 and (src.intrinsics.width_px, src.intrinsics.height_px) == (64, 48)
+    frames = list(src.frames())
+    assert [f.frame_index for f in frames] == [0, 1, 2, 3] and frames[3].t_s == pytest.approx(0.12)
+    with pytest.raises(CalibrationError, match="video"):
+        open_source(vid)
+
+
+def test_open_source_on_an_empty_folder(tmp_path):
+    cal = tmp_path / "cam.json"
+    cal.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0}))
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputDataError, match="holds no images"):
+        open_source(tmp_path / "empty", calib=cal, fps=10)
