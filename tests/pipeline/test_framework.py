@@ -15,15 +15,13 @@ import pytest
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import none_egomotion
 from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.io.video import Frame
 from frontal3d.perception.tracking import TrackStates
 from frontal3d.pipeline.estimation import EstimatorConfig
 from frontal3d.pipeline.framework import (
-    Frame,
     FrameResult,
     ObservationBatch,
     PipelineError,
-    iter_image_files,
-    iter_video_frames,
     kitti_oracle_observations,
     make_bank,
     open_source,
@@ -421,29 +419,6 @@ def test_kitti_oracle_source_runs_through_the_framework(kitti_dir, tmp_path):
     assert df.notna().all().all() and (df.z_long_m > 0).all()
 
 
-def test_image_and_video_readers_round_trip(tmp_path):
-    paths = []
-    for k in range(4):
-        img = np.full((40, 60, 3), 40 * k, np.uint8)
-        p = tmp_path / f"{k:03d}.png"
-        cv2.imwrite(str(p), img)
-        paths.append(p)
-    frames = list(iter_image_files(paths, [0.0, 0.1, 0.2, 0.3], max_frames=3))
-    assert [f.frame_index for f in frames] == [0, 1, 2] and frames[2].image_bgr[0, 0, 0] == 80
-    with pytest.raises(InputDataError, match="3 times for 4 images"):
-        list(iter_image_files(paths, [0.0, 0.1, 0.2]))
-    vid = tmp_path / "v.mp4"
-    w = cv2.VideoWriter(str(vid), cv2.VideoWriter_fourcc(*"mp4v"), 20.0, (64, 48))
-    for k in range(5):
-        w.write(np.full((48, 64, 3), 50 * k, np.uint8))
-    w.release()
-    vf = list(iter_video_frames(vid))
-    assert len(vf) == 5 and vf[2].t_s == pytest.approx(0.1) and vf[0].image_bgr.shape == (48, 64, 3)
-    assert len(list(iter_video_frames(vid, max_frames=2, fps=10.0))) == 2
-    with pytest.raises(InputDataError, match="not found"):
-        list(iter_video_frames(tmp_path / "missing.mp4"))
-
-
 def _image_folder(tmp_path: Path, n: int = 3) -> Path:
     d = tmp_path / "imgs"
     d.mkdir()
@@ -463,7 +438,7 @@ def test_open_source_needs_calib_for_images_and_video(tmp_path):
     src = open_source(d, calib=cal, fps=5.0)
     assert src.kind == "images" and src.n_frames == 3 and src.dt_s == pytest.approx(0.2)
     assert src.intrinsics.width_px == 64 and src.intrinsics.height_px == 48
-    assert [f.frame_index for f in src.frames(max_frames=2)] == [0, 1]
+    assert [f.index for f in src.frames(max_frames=2)] == [0, 1]
     cal.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0, "width_px": 128}))
     with pytest.raises(CalibrationError, match="width_px = 128"):
         open_source(d, calib=cal, fps=5.0)
@@ -528,14 +503,19 @@ def test_open_source_on_a_video(tmp_path):
     assert src.kind == "video" and src.dt_s == pytest.approx(0.04) and src.camera_height_m == 1.3
     assert src.n_frames == 4 and (src.intrinsics.width_px, src.intrinsics.height_px) == (64, 48)
     frames = list(src.frames())
-    assert [f.frame_index for f in frames] == [0, 1, 2, 3] and frames[3].t_s == pytest.approx(0.12)
+    assert [f.index for f in frames] == [0, 1, 2, 3] and frames[3].t_s == pytest.approx(0.12)
+    # --fps re-times the frames: k / fps
+    slow = open_source(vid, calib=cal, fps=10.0)
+    assert slow.dt_s == pytest.approx(0.1) and list(slow.frames())[3].t_s == pytest.approx(0.3)
     with pytest.raises(CalibrationError, match="video"):
         open_source(vid)
+    with pytest.raises(InputDataError, match="fps"):
+        open_source(vid, calib=cal, fps=-1.0)
 
 
 def test_open_source_on_an_empty_folder(tmp_path):
     cal = tmp_path / "cam.json"
     cal.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0}))
     (tmp_path / "empty").mkdir()
-    with pytest.raises(InputDataError, match="holds no images"):
+    with pytest.raises(InputDataError, match="no images"):
         open_source(tmp_path / "empty", calib=cal, fps=10)

@@ -8,11 +8,12 @@ import pandas as pd
 import pytest
 
 from frontal3d.errors import InputDataError
-from frontal3d.eval.birdseye import BirdseyeView, TrailBuffer, track_color_bgr
+from frontal3d.eval.birdseye import BirdseyeView, TrailBuffer
+from frontal3d.io.annotate import track_colour_bgr
 from frontal3d.pipeline.framework import FrameResult, ObservationBatch
 from frontal3d.pipeline.outputs import (
     TRACK_COLUMNS,
-    AnnotatedVideoWriter,
+    DistanceVideoWriter,
     TrackPlotWriter,
     TracksCsvWriter,
     TracksParquetWriter,
@@ -108,7 +109,7 @@ def test_parquet_with_no_rows_keeps_the_schema(tmp_path):
 
 def test_video_is_playable_and_annotated(tmp_path):
     p = tmp_path / "a.mp4"
-    w = AnnotatedVideoWriter(p, 10.0)
+    w = DistanceVideoWriter(p, 10.0)
     for k in range(6):
         w.write(result(k, image=True))
     frame = w.draw(result(6, image=True))
@@ -131,8 +132,8 @@ def test_video_is_playable_and_annotated(tmp_path):
 
 def test_video_needs_images_and_a_frame_rate(tmp_path):
     with pytest.raises(InputDataError, match="fps"):
-        AnnotatedVideoWriter(tmp_path / "a.mp4", 0.0)
-    w = AnnotatedVideoWriter(tmp_path / "a.mp4", 10.0, scale=1.0, birdseye=False)
+        DistanceVideoWriter(tmp_path / "a.mp4", 0.0)
+    w = DistanceVideoWriter(tmp_path / "a.mp4", 10.0, scale=1.0, birdseye=False)
     with pytest.raises(InputDataError, match="keep_images=True"):
         w.write(result(0))
     w.close()
@@ -140,7 +141,7 @@ def test_video_needs_images_and_a_frame_rate(tmp_path):
 
 
 def test_video_odd_sizes_are_made_even(tmp_path):
-    w = AnnotatedVideoWriter(tmp_path / "a.mp4", 10.0, scale=1.5)
+    w = DistanceVideoWriter(tmp_path / "a.mp4", 10.0, scale=1.5)
     w.write(result(0, image=True))  # 320x120 * 1.5 = 480x180
     w.close()
     cap = cv2.VideoCapture(str(tmp_path / "a.mp4"))
@@ -194,7 +195,7 @@ def test_birdseye_render_draws_tracks_and_trails():
     assert trails[3].shape == (5, 3)  # the last second only: t = 3.75 .. 4.75 s
     img = v.render(trails, background=bg)
     c, r = np.round(v.to_px(1.0, trails[3][-1, 2])).astype(int)
-    assert tuple(img[r, c]) == track_color_bgr(3)
+    assert tuple(img[r, c]) == track_colour_bgr(3)
     tr.drop([3])
     assert tr.trails() == {}
 
@@ -208,8 +209,3 @@ def test_birdseye_errors(kwargs):
 def test_trail_window_error():
     with pytest.raises(InputDataError, match="window_s"):
         TrailBuffer(window_s=0)
-
-
-def test_track_colours_are_stable_and_distinct():
-    assert track_color_bgr(5) == track_color_bgr(5)
-    assert len({track_color_bgr(i) for i in range(20)}) == 20

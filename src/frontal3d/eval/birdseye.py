@@ -7,7 +7,6 @@ dots with the trail of their last few seconds, over a metric grid.
 
 from __future__ import annotations
 
-import colorsys
 from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -17,15 +16,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
+from frontal3d.io.annotate import track_colour_bgr
 
-__all__ = ["BirdseyeView", "TrailBuffer", "track_color_bgr"]
-
-
-def track_color_bgr(track_id: int) -> tuple[int, int, int]:
-    """A stable, well-separated colour for a track id (BGR, 0..255), golden-ratio hue steps."""
-    hue = (int(track_id) * 0.6180339887) % 1.0
-    r, g, b = colorsys.hsv_to_rgb(hue, 0.85, 1.0)
-    return (int(255 * b), int(255 * g), int(255 * r))
+__all__ = ["BirdseyeView", "TrailBuffer"]
 
 
 @dataclass
@@ -181,7 +174,7 @@ class BirdseyeView:
         for tid, tr in trails.items():
             if tr.shape[0] >= 2:
                 pts = np.round(self.to_px(tr[:, 1], tr[:, 2])).astype(np.int32)
-                cv2.polylines(img, [pts], False, track_color_bgr(tid), 1, cv2.LINE_AA)
+                cv2.polylines(img, [pts], False, track_colour_bgr(tid), 1, cv2.LINE_AA)
         if current is None:
             current = {t: (float(tr[-1, 1]), float(tr[-1, 2])) for t, tr in trails.items() if tr.size}
         for tid, (x, z) in current.items():
@@ -190,7 +183,7 @@ class BirdseyeView:
                 continue
             if 0 <= c < self.width_px and 0 <= r < self.height_px:
                 p = (round(c), round(r))
-                cv2.circle(img, p, 3, track_color_bgr(tid), -1, cv2.LINE_AA)
+                cv2.circle(img, p, 3, track_colour_bgr(tid), -1, cv2.LINE_AA)
                 cv2.putText(img, str(tid), (p[0] + 4, p[1] - 3), cv2.FONT_HERSHEY_SIMPLEX, 0.3,
                             (230, 230, 230), 1, cv2.LINE_AA)  # fmt: skip
         return img

@@ -8,7 +8,6 @@
 
 from frontal3d.pipeline.estimation import EstimatorConfig, TrackEstimates, TrackEstimatorBank
 from frontal3d.pipeline.framework import (
-    Frame,
     FrameResult,
     ObservationBatch,
     PipelineError,
@@ -28,7 +27,6 @@ __all__ = [
     "EstimatorConfig",
     "TrackEstimates",
     "TrackEstimatorBank",
-    "Frame",
     "FrameResult",
     "ObservationBatch",
     "PipelineError",

@@ -53,6 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import EgoMotion
 from frontal3d.errors import CalibrationError, Frontal3dError, InputDataError
+from frontal3d.io.video import Frame
 from frontal3d.models.observation import GroundPlane
 from frontal3d.pipeline.estimation import EstimatorConfig, TrackEstimates, TrackEstimatorBank
 
@@ -61,7 +62,6 @@ if TYPE_CHECKING:
     from frontal3d.perception.tracking import MultiObjectTracker
 
 __all__ = [
-    "Frame",
     "ObservationBatch",
     "FrameResult",
     "ResultSink",
@@ -73,23 +73,15 @@ __all__ = [
     "ego_input",
     "perception_observations",
     "kitti_oracle_observations",
-    "iter_image_files",
-    "iter_video_frames",
-    "list_image_files",
-    "video_info",
     "read_calib_json",
     "OpenedSource",
     "open_source",
     "resolve_ego",
     "run_source",
     "is_kitti_sequence_dir",
-    "IMAGE_SUFFIXES",
 ]
 
 log = logging.getLogger(__name__)
-
-#: Suffixes of the image files an image folder may hold (case-insensitive).
-IMAGE_SUFFIXES: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
 Status = Literal["completed", "stopped", "interrupted", "failed"]
 
@@ -109,25 +101,6 @@ class PipelineError(Frontal3dError, RuntimeError):
 
 
 # ====================================================================== value types
-@dataclass(frozen=True, eq=False)
-class Frame:
-    """One decoded frame.
-
-    Attributes
-    ----------
-    frame_index : int
-        Index in its sequence (increasing).
-    t_s : float
-        Frame time (s), on the clock of the ego-motion.
-    image_bgr : numpy.ndarray of uint8, shape (H, W, 3)
-        The image, BGR (OpenCV order).
-    """
-
-    frame_index: int
-    t_s: float
-    image_bgr: NDArray[np.uint8]
-
-
 def _ro(a: ArrayLike, dtype: Any, shape: tuple[int, ...] | None = None) -> NDArray:
     out = np.array(a, dtype=dtype, copy=True)
     if shape is not None:
@@ -800,8 +773,9 @@ def perception_observations(
 
     Parameters
     ----------
-    frames : iterable of Frame
-        Decoded frames (e.g. :func:`iter_image_files`, :func:`iter_video_frames`).
+    frames : iterable of frontal3d.io.video.Frame
+        Decoded frames (a reader of :mod:`frontal3d.io.video`); ``frame.index`` becomes the
+        batch's ``frame_index``.
     tracker : MultiObjectTracker
         Detector every ``detect_every`` frames, Median-flow in between.
     keep_images : bool, default False, keyword-only
@@ -826,20 +800,20 @@ def perception_observations(
         raise InputDataError(f"end_after_frames: expected >= 1, got {end_after_frames!r}")
     last_seen: dict[int, int] = {}
     for frame in frames:
-        st = tracker.update(frame.image_bgr, frame.frame_index, frame.t_s)
+        st = tracker.update(frame.image_bgr, frame.index, frame.t_s)
         h_img = frame.image_bgr.shape[0]
         keep = st.box_xyxy[:, 3] < h_img - bottom_margin_px
         if not include_tentative:
             keep = keep & st.confirmed
         for t in st.track_id:  # the tracker still knows them, even if not shown below
-            last_seen[int(t)] = frame.frame_index
-        ended = [t for t, k in last_seen.items() if frame.frame_index - k > end_after_frames]
+            last_seen[int(t)] = frame.index
+        ended = [t for t, k in last_seen.items() if frame.index - k > end_after_frames]
         for t in ended:
             del last_seen[t]
         boxes = st.box_xyxy[keep]
         names = st.class_names
         yield ObservationBatch(
-            frame_index=frame.frame_index,
+            frame_index=frame.index,
             t_s=frame.t_s,
             track_ids=st.track_id[keep],
             class_names=tuple(names.get(int(c), "vehicle") for c in st.class_id[keep]),
@@ -920,129 +894,6 @@ def kitti_oracle_observations(
         )
 
 
-# ====================================================================== frame readers
-def list_image_files(folder: str | Path) -> list[Path]:
-    """The image files of a folder (:data:`IMAGE_SUFFIXES`), sorted by name.
-
-    Raises
-    ------
-    InputDataError
-        When the folder does not exist or holds no images.
-    """
-    d = Path(folder)
-    if not d.is_dir():
-        raise InputDataError(f"image folder not found: {str(d)!r}")
-    files = sorted(p for p in d.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
-    if not files:
-        raise InputDataError(f"{str(d)!r} holds no images ({', '.join(IMAGE_SUFFIXES)})")
-    return files
-
-
-def iter_image_files(
-    paths: Sequence[str | Path], t_s: ArrayLike, *, max_frames: int | None = None
-) -> Iterator[Frame]:
-    """Decode image files one by one (``cv2.imread``, BGR).
-
-    Parameters
-    ----------
-    paths : sequence of path
-        One image per frame, in order; frame ``k`` is ``paths[k]``.
-    t_s : array_like, shape (len(paths),)
-        Frame times (s).
-    max_frames : int, optional, keyword-only
-        Stop after this many frames.
-
-    Yields
-    ------
-    Frame
-
-    Raises
-    ------
-    InputDataError
-        On a length mismatch or an image that cannot be decoded.
-    """
-    import cv2
-
-    t = np.asarray(t_s, dtype=np.float64).reshape(-1)
-    if t.size != len(paths):
-        raise InputDataError(f"iter_image_files: {t.size} times for {len(paths)} images")
-    n = len(paths) if max_frames is None else min(len(paths), int(max_frames))
-    for k in range(n):
-        img = cv2.imread(str(paths[k]), cv2.IMREAD_COLOR)
-        if img is None:
-            raise InputDataError(f"cannot decode image {str(paths[k])!r} (frame {k})")
-        yield Frame(k, float(t[k]), img)
-
-
-def _open_video(path: Path) -> Any:
-    import cv2
-
-    if not path.is_file():
-        raise InputDataError(f"video file not found: {str(path)!r}")
-    cap = cv2.VideoCapture(str(path))
-    if not cap.isOpened():
-        raise InputDataError(f"cannot open video {str(path)!r} with OpenCV")
-    return cap
-
-
-def video_info(path: str | Path) -> tuple[float, int, tuple[int, int]]:
-    """``(fps, n_frames, (width, height))`` of a video file as OpenCV reports them.
-
-    ``fps`` is NaN and ``n_frames`` -1 when the container does not say.
-    """
-    import cv2
-
-    cap = _open_video(Path(path))
-    try:
-        fps = float(cap.get(cv2.CAP_PROP_FPS))
-        n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
-        size = (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
-    finally:
-        cap.release()
-    return (fps if fps > 0 else math.nan), (n if n > 0 else -1), size
-
-
-def iter_video_frames(
-    path: str | Path, *, fps: float | None = None, max_frames: int | None = None
-) -> Iterator[Frame]:
-    """Decode a video file frame by frame (``cv2.VideoCapture``, BGR).
-
-    Parameters
-    ----------
-    path : path
-        The video.
-    fps : float, optional, keyword-only
-        Frame rate giving ``t_s = k / fps``; default the container's.
-    max_frames : int, optional, keyword-only
-        Stop after this many frames.
-
-    Yields
-    ------
-    Frame
-
-    Raises
-    ------
-    InputDataError
-        When the file cannot be opened or has no usable frame rate.
-    """
-    p = Path(path)
-    if fps is None:
-        fps = video_info(p)[0]
-    if not (math.isfinite(fps) and fps > 0):
-        raise InputDataError(f"{str(p)!r}: the container gives no frame rate; pass fps=")
-    cap = _open_video(p)
-    try:
-        k = 0
-        while max_frames is None or k < max_frames:
-            ok, img = cap.read()
-            if not ok:
-                break
-            yield Frame(k, k / float(fps), img)
-            k += 1
-    finally:
-        cap.release()
-
-
 # ====================================================================== calibration file
 def read_calib_json(path: str | Path) -> dict[str, Any]:
     """Read a camera JSON: intrinsics and optional mounting.
@@ -1107,6 +958,9 @@ SourceKind = Literal["kitti", "video", "images"]
 class OpenedSource:
     """A frame source resolved for a run: frames, their times, the camera.
 
+    Frames are read by the readers of :mod:`frontal3d.io.video` (undecodable frames are skipped
+    with a warning and keep their index and time).
+
     Attributes
     ----------
     kind : {"kitti", "video", "images"}
@@ -1114,13 +968,18 @@ class OpenedSource:
     intrinsics : CameraIntrinsics
         Of the frames as decoded (px).
     t_s : numpy.ndarray, shape (n_frames,)
-        Frame times (s); for a video ``k / fps`` over the frames the container announces.
+        Nominal frame times (s): KITTI or folder timestamps, else ``k / fps``.
     dt_s : float
         Nominal frame interval (s): the median of the time steps.
     camera_height_m, pitch_rad : float or None
         From the calibration JSON, when it gives them.
     kitti : KittiSequence or None
         The sequence, for a KITTI source.
+    camera : int or None
+        KITTI camera.
+    fps : float or None
+        Frame rate imposed on the frames (``--fps``): a video's frame ``k`` is then at ``k / fps``
+        instead of the container's time; an image folder's rate.
     """
 
     kind: SourceKind
@@ -1131,18 +990,27 @@ class OpenedSource:
     camera_height_m: float | None = None
     pitch_rad: float | None = None
     kitti: KittiSequence | None = None
-    _images: tuple[Path, ...] = ()
+    camera: int | None = None
+    fps: float | None = None
 
     @property
     def n_frames(self) -> int:
-        """Frames known to the source (a video may end earlier than its container says)."""
+        """Frames the source announces (a video may end earlier than its container says)."""
         return int(self.t_s.size)
 
     def frames(self, *, max_frames: int | None = None) -> Iterator[Frame]:
-        """A fresh iterator over the decoded frames (BGR)."""
-        if self.kind == "video":
-            return iter_video_frames(self.path, fps=1.0 / self.dt_s, max_frames=max_frames)
-        return iter_image_files(self._images, self.t_s, max_frames=max_frames)
+        """A fresh iterator over the decoded frames (:class:`frontal3d.io.video.Frame`, BGR)."""
+        from frontal3d.io.video import ImageFolderReader, KittiSequenceReader, VideoFileReader
+
+        if self.kind == "kitti":
+            return iter(KittiSequenceReader(self.path, camera=self.camera or 3, max_frames=max_frames))
+        if self.kind == "images":
+            return iter(ImageFolderReader(self.path, fps=self.fps, max_frames=max_frames))
+        reader = VideoFileReader(self.path, max_frames=max_frames)
+        if self.fps is None:
+            return iter(reader)
+        rate = self.fps
+        return (Frame(index=f.index, t_s=f.index / rate, image_bgr=f.image_bgr) for f in reader)
 
 
 def is_kitti_sequence_dir(path: str | Path) -> bool:
@@ -1164,13 +1032,13 @@ def open_source(
     ----------
     path : path
         KITTI sequence folder (intrinsics from its ``calib/``, times from its ``raw_*_meta``
-        timestamps), a video file, or a folder of images (sorted by name).
+        timestamps), a video file, or a folder of images (natural sort order).
     calib : path, optional, keyword-only
         Camera JSON (:func:`read_calib_json`); required for a video or an image folder, ignored
         (with a log warning) for a KITTI folder.
     fps : float, optional, keyword-only
-        Frame rate of a video (default the container's) or an image folder (default the JSON's
-        ``fps``).
+        Frame rate of a video (default the container's times) or an image folder (default the
+        JSON's ``fps``, else a ``timestamps.txt`` beside the images).
     camera : int, optional, keyword-only
         KITTI camera 0..3; default the first of 3, 2, 0, 1 with images.
 
@@ -1181,14 +1049,18 @@ def open_source(
     Raises
     ------
     InputDataError
-        A missing source, an unknown kind, no frame rate for an image folder.
+        A missing source, an unreadable video, no frame timing for an image folder.
     CalibrationError
         No ``calib`` for a video or an image folder, a malformed one, or an image size that does
         not match it.
     """
+    from frontal3d.io.video import ImageFolderReader, VideoFileReader
+
     p = Path(path)
     if not p.exists():
         raise InputDataError(f"source not found: {str(p)!r}")
+    if fps is not None and not (math.isfinite(fps) and fps > 0):
+        raise InputDataError(f"fps: expected a positive frame rate, got {fps!r}")
     if is_kitti_sequence_dir(p):
         from frontal3d.io.kitti import KittiSequence
 
@@ -1199,7 +1071,7 @@ def open_source(
         seq = KittiSequence.open(p, camera=camera)
         t = np.asarray(seq.timestamps_s, dtype=np.float64)
         dt = float(np.median(np.diff(t))) if t.size > 1 else 0.1
-        return OpenedSource("kitti", p, seq.intrinsics, t, dt, kitti=seq, _images=tuple(seq.image_paths))
+        return OpenedSource("kitti", p, seq.intrinsics, t, dt, kitti=seq, camera=camera)
     kind: SourceKind = "images" if p.is_dir() else "video"
     if calib is None:
         raise CalibrationError(
@@ -1208,29 +1080,23 @@ def open_source(
             '{"fx": 721.5, "fy": 721.5, "cx": 609.6, "cy": 172.9}'
         )
     cal = read_calib_json(calib)
-    images: tuple[Path, ...] = ()
+    rate: float | None
     if kind == "images":
-        images = tuple(list_image_files(p))
-        import cv2
-
-        first = cv2.imread(str(images[0]), cv2.IMREAD_COLOR)
-        if first is None:
-            raise InputDataError(f"cannot decode image {str(images[0])!r}")
-        size = (first.shape[1], first.shape[0])
         rate = fps if fps is not None else cal.get("fps")
-        if rate is None:
-            raise InputDataError(f"{str(p)!r}: an image folder needs a frame rate: pass --fps or put "
-                                 '"fps" into the calibration JSON')  # fmt: skip
-        n = len(images)
+        images = ImageFolderReader(p, fps=rate)
+        t = np.asarray(images.times_s, dtype=np.float64)
+        first = next(iter(images), None)
     else:
-        vfps, n, size = video_info(p)
-        rate = fps if fps is not None else vfps
-        if not (rate is not None and math.isfinite(rate) and rate > 0):
+        video = VideoFileReader(p)
+        rate = fps
+        nominal = fps if fps is not None else video.fps
+        if nominal is None:
             raise InputDataError(f"{str(p)!r}: the video gives no frame rate; pass --fps")
-        if n < 0:
-            n = 0
-    if not (math.isfinite(float(rate)) and float(rate) > 0):
-        raise InputDataError(f"fps: expected a positive frame rate, got {rate!r}")
+        t = np.arange(video.n_frames or 0, dtype=np.float64) / nominal
+        first = next(iter(video), None)
+    if first is None:
+        raise InputDataError(f"{str(p)!r}: no decodable frame")
+    size = (first.image_bgr.shape[1], first.image_bgr.shape[0])
     for key, got in (("width_px", size[0]), ("height_px", size[1])):
         if key in cal and int(cal[key]) != got:
             raise CalibrationError(
@@ -1239,9 +1105,9 @@ def open_source(
             )
     intr = CameraIntrinsics(fx=cal["fx"], fy=cal["fy"], cx=cal["cx"], cy=cal["cy"],
                             width_px=size[0], height_px=size[1])  # fmt: skip
-    t = np.arange(n, dtype=np.float64) / float(rate)
-    return OpenedSource(kind, p, intr, t, 1.0 / float(rate), cal.get("camera_height_m"),
-                        cal.get("pitch_rad"), None, images)  # fmt: skip
+    dt = float(np.median(np.diff(t))) if t.size > 1 else (1.0 / rate if rate else 0.1)
+    return OpenedSource(kind, p, intr, t, dt, cal.get("camera_height_m"), cal.get("pitch_rad"),
+                        None, None, rate)  # fmt: skip
 
 
 def resolve_ego(

@@ -44,7 +44,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from frontal3d.errors import InputDataError
-from frontal3d.eval.birdseye import BirdseyeView, TrailBuffer, track_color_bgr
+from frontal3d.eval.birdseye import BirdseyeView, TrailBuffer
+from frontal3d.io.annotate import AnnotatedVideoWriter, track_colour_bgr
 from frontal3d.pipeline.framework import FrameResult, ResultSink
 
 __all__ = [
@@ -52,7 +53,7 @@ __all__ = [
     "TracksCsvWriter",
     "TracksParquetWriter",
     "TrackPlotWriter",
-    "AnnotatedVideoWriter",
+    "DistanceVideoWriter",
     "OutputPaths",
     "make_output_sinks",
     "read_tracks_csv",
@@ -285,8 +286,11 @@ class TrackPlotWriter:
             self.paths.append(path)
 
 
-class AnnotatedVideoWriter:
+class DistanceVideoWriter:
     """An MP4 of the frames with per-box distance labels and a bird's-eye inset (OpenCV).
+
+    Drawing is done here; the frames go to :class:`frontal3d.io.annotate.AnnotatedVideoWriter`
+    (``mp4v``), which finalises the container on :meth:`close`.
 
     Each estimated track gets its box, a label ``"id 3  z 23.4 m  x -1.2 m"`` and a dot at its
     contact point; observed tracks without an estimate are drawn in grey. The inset (top right)
@@ -330,7 +334,7 @@ class AnnotatedVideoWriter:
         self.z_max_m = float(z_max_m)
         self.codec = codec
         self._trails = TrailBuffer(window_s=trail_s)
-        self._writer: cv2.VideoWriter | None = None
+        self._writer: AnnotatedVideoWriter | None = None
         self._size: tuple[int, int] | None = None
         self._view: BirdseyeView | None = None
         self._bg: NDArray[np.uint8] | None = None
@@ -345,9 +349,7 @@ class AnnotatedVideoWriter:
         W, H = round(w * s), round(h * s)
         W, H = W + W % 2, H + H % 2  # even sizes for the encoder
         self._size = (W, H)
-        self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*self.codec), self.fps, (W, H))
-        if not self._writer.isOpened():
-            raise InputDataError(f"cannot open {str(self.path)!r} for writing with codec {self.codec!r}")
+        self._writer = AnnotatedVideoWriter(self.path, fps=self.fps, fourcc=self.codec)
         if self.birdseye:
             ph = max(60, round(0.55 * H))
             pw = min(max(60, round(0.8 * ph)), W // 2)
@@ -360,24 +362,22 @@ class AnnotatedVideoWriter:
         img = result.batch.image_bgr
         if img is None:
             raise InputDataError(
-                f"AnnotatedVideoWriter: frame {result.frame_index} has no image; produce the batches "
+                f"DistanceVideoWriter: frame {result.frame_index} has no image; produce the batches "
                 "with keep_images=True"
             )
-        if self._writer is None:
-            self._open(*img.shape[:2])
-        assert self._size is not None and self._writer is not None
-        frame = self.draw(result)
-        self._writer.write(frame)
+        frame = self.draw(result)  # opens the writer at the first frame
+        if self._writer is not None:
+            self._writer.write(frame)
         self.n_frames += 1
 
     def draw(self, result: FrameResult) -> NDArray[np.uint8]:
         """The annotated frame of ``result`` (BGR, the video's size)."""
         img = result.batch.image_bgr
-        assert img is not None
+        if img is None:
+            raise InputDataError(f"frame {result.frame_index} has no image to draw on")
         if self._size is None:
             self._open(*img.shape[:2])
-        assert self._size is not None
-        W, H = self._size
+        W, H = self._size  # type: ignore[misc]
         s = self._scale
         out = np.zeros((H, W, 3), np.uint8)
         size = (round(img.shape[1] * s), round(img.shape[0] * s))
@@ -394,7 +394,7 @@ class AnnotatedVideoWriter:
                     cv2.rectangle(out, (b[0], b[1]), (b[2], b[3]), (150, 150, 150), 1, cv2.LINE_AA)
         for k in range(len(result)):
             tid = int(result.track_ids[k])
-            col = track_color_bgr(tid)
+            col = track_colour_bgr(tid)
             u, v = result.u_px[k] * s, result.v_px[k] * s
             if batch.box_xyxy is not None:
                 b = np.round(batch.box_xyxy[result.rows[k]] * s).astype(int)
@@ -429,7 +429,7 @@ class AnnotatedVideoWriter:
     def close(self) -> None:
         """Finish the MP4 (writes the index: the file is playable afterwards)."""
         if self._writer is not None:
-            self._writer.release()
+            self._writer.close()
             self._writer = None
         elif self.n_frames == 0:
             log.info("no frame written: %s not created", self.path)
@@ -466,7 +466,7 @@ def make_output_sinks(
         Frame rate of the annotated MP4; None writes no video (then the batches need no images).
     parquet, plots : bool, keyword-only
     video_scale : float, optional, keyword-only
-        See :class:`AnnotatedVideoWriter`.
+        See :class:`DistanceVideoWriter`.
 
     Returns
     -------
@@ -480,7 +480,7 @@ def make_output_sinks(
         sinks.append(TracksParquetWriter(pq_path))
     vid = d / "annotated.mp4" if video_fps is not None else None
     if vid is not None:
-        sinks.append(AnnotatedVideoWriter(vid, float(video_fps), scale=video_scale))  # type: ignore[arg-type]
+        sinks.append(DistanceVideoWriter(vid, float(video_fps), scale=video_scale))  # type: ignore[arg-type]
     plots_dir = d / "plots" if plots else None
     if plots_dir is not None:
         sinks.append(TrackPlotWriter(plots_dir))
