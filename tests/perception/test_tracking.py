@@ -79,7 +79,7 @@ def test_tentative_track_dropped_at_first_miss():
 
 
 def test_ids_stable_unique_and_not_reused():
-    mot = stub_mot(max_misses=1)
+    mot = stub_mot(max_misses=1, reid_max_age=0)
     feed = {}
     for k in range(0, 30, 5):
         shift = k * 0.8  # slow drift, associated by IoU
@@ -122,6 +122,58 @@ def test_failed_tracker_revived_by_detection_keeps_id():
     assert len(mot.update(BLANK, 6, 0.6)) == 0
     s = mot.update(BLANK, 7, 0.7, detections=dets(BOX_A))
     assert s.track_id.tolist() == [0] and bool(s.confirmed[0]) and str(s.source[0]) == "detector"
+
+
+def _coloured(boxes_colours) -> np.ndarray:
+    img = np.full((H, W, 3), 90, np.uint8)
+    for (x1, y1, x2, y2), bgr in boxes_colours:
+        img[int(y1) : int(y2), int(x1) : int(x2)] = bgr
+    return img
+
+
+RED, BLUE = (40, 40, 220), (220, 60, 30)
+
+
+def _occlusion_run(mot, *, back_box, back_colour, gap_frames=10):
+    """A red object confirmed at frames 0 and 5, hidden (no detection) until it comes back."""
+    states = []
+    for k in range(11):  # detector frames 0, 5, 10: hit, hit, miss -> misses 1
+        d = dets(BOX_A) if k in (0, 5) else (dets() if k == 10 else None)
+        states.append(mot.update(_coloured([(BOX_A, RED)]), k, 0.1 * k, detections=d))
+    k0 = 15  # second miss at 15: the track ends
+    states.append(mot.update(_coloured([]), k0, 0.1 * k0, detections=dets()))
+    k1 = k0 + gap_frames
+    states.append(mot.update(_coloured([(back_box, back_colour)]), k1, 0.1 * k1, detections=dets(back_box)))
+    return states
+
+
+BACK = (BOX_A[0] + 15, BOX_A[1] + 2, BOX_A[2] + 15, BOX_A[3] + 2)
+
+
+def test_reid_revives_the_id_of_a_hidden_object():
+    states = _occlusion_run(stub_mot(), back_box=BACK, back_colour=RED)
+    assert len(states[-2]) == 0  # ended while hidden
+    last = states[-1]
+    assert last.track_id.tolist() == [0] and bool(last.confirmed[0])  # back, same id, confirmed
+
+
+@pytest.mark.parametrize(
+    ("kw", "colour", "gap"),
+    [({"reid_max_age": 0}, RED, 10), ({}, BLUE, 10), ({"reid_max_age": 20}, RED, 40)],
+    ids=["disabled", "other-colour", "too-old"],
+)
+def test_reid_gates(kw, colour, gap):
+    states = _occlusion_run(stub_mot(**kw), back_box=BACK, back_colour=colour, gap_frames=gap)
+    last = states[-1]
+    assert last.track_id.tolist() == [1] and not bool(last.confirmed[0])
+
+
+def test_reid_rejects_far_or_rescaled_boxes():
+    far = (BOX_A[0] + 200, BOX_A[1], BOX_A[2] + 200, BOX_A[3])
+    big = (BOX_A[0], BOX_A[1] - 40, BOX_A[2] + 60, BOX_A[3] + 40)  # 2.5x taller
+    for box in (far, big):
+        last = _occlusion_run(stub_mot(), back_box=box, back_colour=RED)[-1]
+        assert last.track_id.tolist() == [1]
 
 
 class CountingDetector:

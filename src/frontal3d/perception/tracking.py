@@ -9,7 +9,11 @@ Lifecycle of a track (all counts at *detector frames*):
 * a confirmed track ends after ``max_misses`` consecutive misses, or at the first detector frame
   that does not confirm it after its box tracker reported a failure (failed tracks are not output
   in between: their box is unknown);
-* a track whose box leaves the image (visible fraction below ``min_visible_fraction``) ends at once.
+* a track whose box leaves the image (visible fraction below ``min_visible_fraction``) ends at once;
+* with ``reid_max_age > 0`` an ended confirmed track is remembered that many frames, and a new
+  or tentative track whose detection matches it in size, place and colour
+  (:mod:`~frontal3d.perception.reid`) takes its id again, confirmed (the object was hidden, e.g.
+  behind a passing vehicle). A tentative track's id is therefore provisional.
 
 Track ids are consecutive integers from 0, owned by the tracker instance.
 """
@@ -29,6 +33,7 @@ from frontal3d.perception.association import associate_iou
 from frontal3d.perception.box_trackers import BoxTracker, make_box_tracker
 from frontal3d.perception.detections import Detections
 from frontal3d.perception.detectors.base import Detector, check_frame
+from frontal3d.perception.reid import ReidMemory, appearance_hsv
 
 __all__ = ["MultiObjectTracker", "TrackState", "TrackStates"]
 
@@ -160,6 +165,9 @@ class _Track:
     confirmed: bool = False
     lost: bool = False
     source: Source = "detector"
+    appearance: NDArray[np.float32] | None = None
+    last_seen_frame: int = 0
+    last_detection_xyxy: NDArray[np.float64] | None = None
 
 
 class MultiObjectTracker:
@@ -187,6 +195,13 @@ class MultiObjectTracker:
     box_tracker_factory : callable, optional
         Overrides ``flow`` with a zero-argument factory returning a
         :class:`~frontal3d.perception.box_trackers.BoxTracker`.
+    reid_max_age : int, default 30
+        Frames an ended confirmed track can be re-identified in (0 disables re-identification).
+    reid_max_appearance_distance : float, default 0.45
+        Bhattacharyya distance of the colour histograms allowed for a re-identification. On KITTI
+        0000 (small, low-contrast crops) true and false candidates that pass the size and place
+        gates lie at 0.28-0.56; 0.45 keeps the van's id through its occlusion (0.35 does not) and
+        merges no two labelled objects.
     """
 
     def __init__(
@@ -201,6 +216,8 @@ class MultiObjectTracker:
         border_margin_px: float = 2.0,
         min_visible_fraction: float = 0.3,
         box_tracker_factory: Callable[[], BoxTracker] | None = None,
+        reid_max_age: int = 30,
+        reid_max_appearance_distance: float = 0.45,
     ) -> None:
         for name, value in (("detect_every", detect_every), ("confirm_hits", confirm_hits),
                             ("max_misses", max_misses)):  # fmt: skip
@@ -229,6 +246,13 @@ class MultiObjectTracker:
         self._since_detection: int | None = None
         self._class_names: dict[int, str] = dict(getattr(detector, "class_names", {}) or {})
         self._last_frame_index: int | None = None
+        if int(reid_max_age) != reid_max_age or reid_max_age < 0:
+            raise InputDataError(f"reid_max_age: expected an integer >= 0, got {reid_max_age!r}")
+        self._reid = (
+            ReidMemory(max_age_frames=int(reid_max_age), max_appearance_distance=reid_max_appearance_distance)
+            if reid_max_age > 0
+            else None
+        )
 
     @property
     def n_tracks(self) -> int:
@@ -285,7 +309,7 @@ class MultiObjectTracker:
                     f"detections: expected a Detections value, got {type(detections).__name__}"
                 )
             self._class_names.update(detections.class_names)
-            self._correct(img, detections)
+            self._correct(img, detections, int(frame_index))
             self._since_detection = 0
         elif self._since_detection is not None:
             self._since_detection += 1
@@ -312,11 +336,19 @@ class MultiObjectTracker:
                 alive.append(tr)
         self._tracks = alive
 
-    def _correct(self, img: NDArray[np.uint8], dets: Detections) -> None:
+    def _end(self, tr: _Track) -> None:
+        if self._reid is not None and tr.confirmed and tr.appearance is not None:
+            box = tr.box_xyxy if tr.last_detection_xyxy is None else tr.last_detection_xyxy
+            self._reid.remember(tr.track_id, box, tr.last_seen_frame, tr.appearance, tr.class_id, tr.score)
+
+    def _correct(self, img: NDArray[np.uint8], dets: Detections, frame_index: int) -> None:
         boxes = np.array([t.box_xyxy for t in self._tracks]).reshape(-1, 4)
         a = associate_iou(boxes, dets.boxes_xyxy, iou_gate=self.iou_gate)
+        young: list[_Track] = []  # tentative tracks hit in this frame, and births: may be re-identified
         for ti, di in a.matches:
             tr = self._tracks[ti]
+            if not tr.confirmed:
+                young.append(tr)
             tr.box_xyxy = dets.boxes_xyxy[di].copy()
             tr.class_id, tr.score = int(dets.class_ids[di]), float(dets.scores[di])
             tr.hits += 1
@@ -325,27 +357,48 @@ class MultiObjectTracker:
             tr.source = "detector"
             tr.confirmed = tr.confirmed or tr.hits >= self.confirm_hits
             tr.box_tracker.init(img, tr.box_xyxy)
+            tr.last_seen_frame = frame_index
+            tr.last_detection_xyxy = tr.box_xyxy.copy()
+            if self._reid is not None:
+                new = appearance_hsv(img, tr.box_xyxy)
+                tr.appearance = new if tr.appearance is None else 0.5 * (tr.appearance + new)
         ended = set()
         for ti in a.unmatched_tracks:
             tr = self._tracks[ti]
             tr.misses += 1
             if not tr.confirmed or tr.lost or tr.misses >= self.max_misses:
                 ended.add(int(ti))
+                self._end(tr)
         self._tracks = [t for i, t in enumerate(self._tracks) if i not in ended]
+        births: list[_Track] = []
         for di in a.unmatched_detections:
             box = dets.boxes_xyxy[di].copy()
             if box[2] - box[0] < 1.0 or box[3] - box[1] < 1.0:
                 continue  # a degenerate detection cannot seed a box tracker
             bt = self._new_box_tracker()
             bt.init(img, box)
-            self._tracks.append(
+            births.append(
                 _Track(
-                    track_id=self._next_id, box_xyxy=box, class_id=int(dets.class_ids[di]),
-                    score=float(dets.scores[di]), box_tracker=bt,
-                    confirmed=self.confirm_hits <= 1,
+                    track_id=-1, box_xyxy=box, class_id=int(dets.class_ids[di]), score=float(dets.scores[di]),
+                    box_tracker=bt, confirmed=self.confirm_hits <= 1, last_seen_frame=frame_index,
+                    last_detection_xyxy=box.copy(),
+                    appearance=appearance_hsv(img, box) if self._reid is not None else None,
                 )  # fmt: skip
             )
-            self._next_id += 1
+        young += births
+        if self._reid is not None and young and len(self._reid):
+            looks = [appearance_hsv(img, t.box_xyxy) if t.appearance is None else t.appearance for t in young]
+            boxes_young = np.array([t.box_xyxy for t in young]).reshape(-1, 4)
+            revived = self._reid.match(boxes_young, looks, frame_index)
+            for k, old_id in revived.items():
+                young[k].track_id = old_id  # a tentative id is provisional: the object is back
+                young[k].confirmed = True
+                young[k].hits = max(young[k].hits, self.confirm_hits)
+        for tr in births:
+            if tr.track_id < 0:
+                tr.track_id = self._next_id
+                self._next_id += 1
+        self._tracks += births
 
     def _states(self, frame_index: int, t_s: float, w: int, h: int) -> TrackStates:
         shown = [t for t in self._tracks if not t.lost]
