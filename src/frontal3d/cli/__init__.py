@@ -53,7 +53,9 @@ def main() -> None:
     """Console entry point: run the app, turning library errors into one clear line."""
     err = Console(stderr=True)
     try:
-        app(standalone_mode=False)
+        rc = app(standalone_mode=False)
+        if isinstance(rc, int) and rc:
+            sys.exit(rc)
     except Frontal3dError as exc:
         if _state["debug"]:
             raise
