@@ -79,6 +79,12 @@ def test_claims_fail_honestly():
     assert claims["C7"].verdict == "FAIL"  # best at the shortest period: no interior optimum
 
 
+def test_trade_off_needs_switching_to_help_somewhere():
+    mc = _summary(BEST_SWITCHED, switching_sweep=_sweep([(50, 2.0), (200, 1.2), (1000, 1.5)]))
+    c7 = evaluate_claims(nominal=_summary(GOOD), montecarlo=mc)[-1]
+    assert c7.verdict == "FAIL" and "does not beat" in c7.evidence
+
+
 def test_ekf_is_mentioned_but_does_not_change_the_verdict():
     errs = copy.deepcopy(GOOD)
     errs["ekf"] = [0.1, 0.1, 0.1]

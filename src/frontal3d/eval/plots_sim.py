@@ -18,6 +18,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.ticker import NullFormatter, NullLocator  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from frontal3d.sim.study import FILTER_LABELS, FILTER_NAMES, RunningStats, Trajectories  # noqa: E402
@@ -64,19 +65,34 @@ def _ylim(values: Sequence[NDArray], *, pad: float = 0.12, log: bool = False) ->
         return (1e-12, 1.0) if log else (-1.0, 1.0)
     lo, hi = float(v.min()), float(v.max())
     if log:
-        return lo / 10 ** (pad * 4), hi * 10 ** (pad * 4)
+        decades = max(np.log10(hi / lo), 0.1)
+        return lo / 10 ** (pad * decades), hi * 10 ** (pad * decades)
     span = hi - lo if hi > lo else max(abs(hi), 1e-12)
     return lo - pad * span, hi + pad * span
 
 
-def _make_room(ax: Axes, values: Sequence[NDArray], *, log: bool = False, top_fraction: float = 0.45) -> None:
-    """Set y-limits so the data fill the lower part of the panel and the inset has the top."""
+def _few_decades(ax: Axes, lo: float, hi: float) -> None:
+    """On a log axis spanning less than about a decade, label three ticks of our own."""
+    if np.log10(hi / lo) < 1.2:
+        ticks = np.geomspace(lo * 1.1, hi / 1.1, 3)
+        ax.set_yticks(ticks, [f"{v:.1e}" for v in ticks])
+        ax.yaxis.set_minor_locator(NullLocator())
+
+
+def _make_room(
+    ax: Axes, values: Sequence[NDArray], *, log: bool = False, top_fraction: float = 0.45
+) -> tuple[float, float]:
+    """Set y-limits so the data fill the lower part of the panel and the inset has the top.
+
+    Returns the y-range of the data part, which the inset's magnified window must stay inside.
+    """
     lo, hi = _ylim(values, pad=0.04, log=log)
     if log:
         span = np.log10(hi) - np.log10(lo)
         ax.set_ylim(lo, 10 ** (np.log10(hi) + span * top_fraction / (1 - top_fraction)))
     else:
         ax.set_ylim(lo, hi + (hi - lo) * top_fraction / (1 - top_fraction))
+    return lo, hi
 
 
 def _inset(
@@ -86,9 +102,14 @@ def _inset(
     t_lo: float,
     t_hi: float,
     log: bool = False,
+    within: tuple[float, float] | None = None,
     bounds: Sequence[float] = (0.40, 0.57, 0.58, 0.40),
 ) -> Axes:
-    """Magnified inset of ``curves`` (``(t, y, style)``) over ``[t_lo, t_hi]`` in the panel's top."""
+    """Magnified inset of ``curves`` (``(t, y, style)``) over ``[t_lo, t_hi]`` in the panel's top.
+
+    ``within`` (the data range of the panel) bounds the magnified window, so that its frame and
+    connectors stay inside the panel.
+    """
     axins = ax.inset_axes(list(bounds))
     vals = []
     for t, y, style in curves:
@@ -98,7 +119,13 @@ def _inset(
     axins.set_xlim(t_lo, t_hi)
     if log:
         axins.set_yscale("log")
-    axins.set_ylim(*_ylim(vals, log=log))
+    lo, hi = _ylim(vals, log=log)
+    if within is not None:
+        lo, hi = max(lo, within[0]), min(hi, within[1])
+    axins.set_ylim(lo, hi)
+    if log:
+        axins.yaxis.set_minor_formatter(NullFormatter())
+        _few_decades(axins, lo, hi)
     axins.tick_params(labelsize=7)
     axins.yaxis.get_offset_text().set_fontsize(7)
     axins.grid(True, alpha=0.3)
@@ -180,13 +207,14 @@ def plot_states(
         curves += [(t[::k], traj.estimate(n)[::k, run, i], FILTER_STYLE[n]) for n in names]
         for tt, yy, st in curves:
             ax.plot(tt, yy, **st)
-        _make_room(ax, [truth] + [traj.estimate(n)[:, run, i] for n in names])
+        within = _make_room(ax, [truth] + [traj.estimate(n)[:, run, i] for n in names])
         # the inset uses every sample in its window (no thinning)
         _inset(
             ax,
             [(t, truth, _TRUTH_STYLE)] + [(t, traj.estimate(n)[:, run, i], FILTER_STYLE[n]) for n in names],
             t_lo=t_lo,
             t_hi=t_hi,
+            within=within,
         )
         ax.set_ylabel(_STATE_LABELS[i])
         ax.grid(True, alpha=0.3)
@@ -221,8 +249,8 @@ def plot_errors(
             ax.plot(t[::k], errs[n][::k], **FILTER_STYLE[n])
         ax.axhline(0.0, color="0.3", lw=0.6)
         after = t >= min(transient_s, t[-1])
-        _make_room(ax, [errs[n][after] for n in names] + [np.zeros(1)])
-        _inset(ax, [(t, errs[n], FILTER_STYLE[n]) for n in names], t_lo=t_lo, t_hi=t_hi)
+        within = _make_room(ax, [errs[n][after] for n in names] + [np.zeros(1)])
+        _inset(ax, [(t, errs[n], FILTER_STYLE[n]) for n in names], t_lo=t_lo, t_hi=t_hi, within=within)
         ax.set_ylabel("error " + _STATE_LABELS[i])
         ax.grid(True, alpha=0.3)
         ax.axvspan(0, transient_s, color="0.9", zorder=0)
@@ -254,11 +282,16 @@ def _mc_plot(
             ax.plot(t[::k], cols[n][::k], **FILTER_STYLE[n])
         if log:
             ax.set_yscale("log")
+            ax.yaxis.set_minor_formatter(NullFormatter())
         else:
             ax.axhline(0.0, color="0.3", lw=0.6)
         after = t >= min(transient_s, t[-1])
-        _make_room(ax, [cols[n][after] for n in names], log=log)
-        _inset(ax, [(t, cols[n], FILTER_STYLE[n]) for n in names], t_lo=t_lo, t_hi=t_hi, log=log)
+        within = _make_room(ax, [cols[n][after] for n in names], log=log)
+        if log:
+            _few_decades(ax, *within)
+        _inset(
+            ax, [(t, cols[n], FILTER_STYLE[n]) for n in names], t_lo=t_lo, t_hi=t_hi, log=log, within=within
+        )
         ax.set_ylabel(ylabel + " " + _STATE_LABELS[i], fontsize=9)
         ax.grid(True, alpha=0.3)
         ax.axvspan(0, transient_s, color="0.9", zorder=0)

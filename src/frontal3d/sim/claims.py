@@ -309,6 +309,7 @@ def evaluate_claims(
             score.append(float(np.mean(rel)) if len(rel) == 3 else float("inf"))
         best = int(np.argmin(score))
         interior = 0 < best < len(rows) - 1
+        helps = score[best] < 1.0
         best_state = []
         for i in range(3):
             vals = [np.inf if r["mean_abs_err"][i] is None else r["mean_abs_err"][i] for r in rows]
@@ -333,11 +334,13 @@ def evaluate_claims(
                 "The switching frequency is a trade-off: switching more often helps up to a point, "
                 "beyond which it hurts, "
                 "so the best period lies inside an interval.",
-                "the mean over states of `mean_abs_err` / common-SDRE `mean_abs_err` is lowest "
-                "at an interior period of the sweep",
-                "PASS" if interior else "FAIL",
+                "score = mean over states of `mean_abs_err` / common-SDRE `mean_abs_err`: lowest at an "
+                "interior period of the sweep, and below 1 there (switching at that period beats no "
+                "switching)",
+                "PASS" if interior and helps else "FAIL",
                 f"{_scn(montecarlo)}: best overall period {rows[best]['period_steps']} steps "
-                f"(score {score[best]:.3f}; < 1 beats the common SDRE); best per state "
+                f"({'inside' if interior else 'at an end of'} the swept range), score {score[best]:.3f} "
+                f"({'beats' if helps else 'does not beat'} the common SDRE); best per state "
                 + ", ".join(f"{_STATES[i]} {best_state[i]}" for i in range(3))
                 + ".\n\n"
                 + "\n".join(lines),
