@@ -80,6 +80,9 @@ def test_merge_tile_seams_drops_contained_piece_and_joins_halves():
 
 
 def test_detect_output_and_errors(ssd_detector):
+    from frontal3d.perception.detectors.base import Detector
+
+    assert isinstance(ssd_detector, Detector)
     frame = np.zeros((187, 621, 3), np.uint8)
     d = ssd_detector.detect(frame)
     assert isinstance(d, Detections) and len(d) == 0
