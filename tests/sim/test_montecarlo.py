@@ -67,6 +67,7 @@ def test_summary_of_a_monte_carlo_study(one_worker):
     assert doc["vc_scale_range"] == [0.5, 1.5]
     for m in doc["filters"].values():
         assert m["valid_runs"] + m["diverged_runs"] == RUNS
+        assert len(m["diverged_at_s"]) == m["diverged_runs"]
     assert [r["period_steps"] for r in doc["switching_sweep"]] == [100]
 
 

@@ -13,6 +13,7 @@ from frontal3d.sim.reference import simulate_unbatched
 from frontal3d.sim.study import (
     FILTER_NAMES,
     diverged_estimates,
+    diverged_times,
     run_scenario,
     simulate_batch,
     simulate_chunk,
@@ -111,11 +112,14 @@ def test_every_run_diverging_is_counted_and_excluded(study):
         scenario=sc,
         seed=0,
         diverged=dict(zip(res.stats.columns, res.diverged.sum(1), strict=True)),
+        diverged_at_s=diverged_times(res),
         wall_s=0.0,
     )
     for name in FILTER_NAMES:
         assert doc["filters"][name]["diverged_runs"] == 2
         assert doc["filters"][name]["mean_abs_err"] == [None, None, None]
+        at = doc["filters"][name]["diverged_at_s"]
+        assert len(at) == 2 and all(0 < t < 1.0 for t in at)
 
 
 def test_divergence_rule(study):

@@ -36,7 +36,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from frontal3d.errors import DependencyError, InputDataError
 from frontal3d.sim.scenario import Scenario
-from frontal3d.sim.study import DEFAULT_COND_EVERY, RunningStats, simulate_chunk
+from frontal3d.sim.study import DEFAULT_COND_EVERY, RunningStats, diverged_times, simulate_chunk
 from frontal3d.sim.summary import summarize
 
 __all__ = [
@@ -70,12 +70,13 @@ class Chunk:
 
 @dataclass
 class ChunkResult:
-    """What a worker sends back: running sums and diverged-run counts of one chunk."""
+    """What a worker sends back: running sums, diverged-run counts and their times, of one chunk."""
 
     index: int
     stats: RunningStats
     diverged: dict[str, int]
     wall_s: float
+    diverged_at_s: dict[str, list[float]]
 
 
 @dataclass
@@ -92,6 +93,8 @@ class MonteCarloResult:
         Sums over all runs that did not diverge, per estimator.
     diverged : dict of str to int
         Diverged runs per estimator column.
+    diverged_at_s : dict of str to list of float
+        Time (s) of the first divergence of each diverged run, per column.
     sweep_periods : tuple of int
         Switching periods of the sweep columns.
     chunk_size, n_chunks, workers : int
@@ -104,6 +107,7 @@ class MonteCarloResult:
     seed: int
     stats: RunningStats
     diverged: dict[str, int]
+    diverged_at_s: dict[str, list[float]]
     sweep_periods: tuple[int, ...]
     chunk_size: int
     n_chunks: int
@@ -118,6 +122,7 @@ class MonteCarloResult:
             scenario=self.scenario,
             seed=self.seed,
             diverged=self.diverged,
+            diverged_at_s=self.diverged_at_s,
             wall_s=self.wall_s,
             sweep_periods=self.sweep_periods,
             extra={
@@ -199,7 +204,14 @@ def run_chunk(
         progress=report,
     )
     diverged = {c: int(n) for c, n in zip(res.stats.columns, res.diverged.sum(axis=1), strict=True)}
-    return ChunkResult(index=chunk.index, stats=res.stats, diverged=diverged, wall_s=time.perf_counter() - t0)
+    at = diverged_times(res)
+    return ChunkResult(
+        index=chunk.index,
+        stats=res.stats,
+        diverged=diverged,
+        wall_s=time.perf_counter() - t0,
+        diverged_at_s=at,
+    )
 
 
 class _Direct:
@@ -346,6 +358,7 @@ def run_montecarlo(
     t0 = time.perf_counter()
     folded: RunningStats | None = None
     diverged: dict[str, int] = {}
+    diverged_at: dict[str, list[float]] = {}
     pending: dict[int, ChunkResult] = {}
     next_index = 0
     n_steps = scenario.n_steps
@@ -390,6 +403,8 @@ def run_montecarlo(
                 folded = r.stats if folded is None else folded.merged(r.stats)
                 for col, n in r.diverged.items():
                     diverged[col] = diverged.get(col, 0) + n
+                for col, times in r.diverged_at_s.items():
+                    diverged_at.setdefault(col, []).extend(times)
                 next_index += 1
     assert folded is not None and not pending
     return MonteCarloResult(
@@ -397,6 +412,7 @@ def run_montecarlo(
         seed=seed,
         stats=folded,
         diverged=diverged,
+        diverged_at_s=diverged_at,
         sweep_periods=tuple(kwargs["sweep_periods"]),
         chunk_size=chunk_size,
         n_chunks=len(chunks),

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from rich import box
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -27,7 +28,7 @@ from rich.table import Table
 from frontal3d.sim.claims import Claim, claims_markdown, evaluate_claims
 from frontal3d.sim.montecarlo import DEFAULT_CHUNK_SIZE, run_montecarlo
 from frontal3d.sim.scenario import Scenario, Study
-from frontal3d.sim.study import FILTER_LABELS, FILTER_NAMES, run_scenario
+from frontal3d.sim.study import FILTER_LABELS, FILTER_NAMES, diverged_times, run_scenario
 from frontal3d.sim.summary import summarize, write_summary
 
 __all__ = ["Report", "summary_table", "simulation_report", "montecarlo_report"]
@@ -112,6 +113,18 @@ def summary_table(summary: Mapping[str, Any], *, title: str | None = None) -> Ta
     return t
 
 
+def _describe_inputs(scenario: Scenario) -> str:
+    """E.g. ``"filters given 0.8 v_c, with noise"`` for a plot title."""
+    if scenario.vc_scale is not None:
+        sc = np.unique(scenario.vc_scale)
+        scale = f"{sc[0]:g}" if sc.size == 1 else "[" + ", ".join(f"{v:g}" for v in scenario.vc_scale) + "]"
+        known = "v_c known exactly" if np.all(scenario.vc_scale == 1) else f"filters given {scale} v_c"
+    else:
+        lo, hi = scenario.vc_scale_range or (1.0, 1.0)
+        known = f"v_c factors U({lo:g}, {hi:g})"
+    return f"{known}, {'with' if scenario.has_noise else 'no'} noise"
+
+
 def _overrides(scenario: Scenario, duration_s: float | None, transient_s: float | None) -> Scenario:
     changes: dict[str, Any] = {}
     if duration_s is not None:
@@ -138,11 +151,13 @@ def _single_run(scenario: Scenario, console: Console, show_progress: bool) -> tu
         res = run_scenario(scenario, progress=lambda n: progress.advance(task, n))
     wall = time.perf_counter() - t0
     diverged = {c: int(n) for c, n in zip(res.stats.columns, res.diverged.sum(axis=1), strict=True)}
+    diverged_at = diverged_times(res)
     doc = summarize(
         res.stats,
         scenario=scenario,
         seed=scenario.seed,
         diverged=diverged,
+        diverged_at_s=diverged_at,
         wall_s=wall,
         extra={
             "vc_scale": None if scenario.vc_scale is None else scenario.vc_scale.tolist(),
@@ -195,11 +210,7 @@ def simulation_report(
     rep.files["summary"] = write_summary(out / "summary.json", doc)
     if plots:
         traj = res.trajectories
-        what = (
-            "v_c known exactly, no noise"
-            if not scenario.has_noise
-            else "filters given scaled v_c, with noise"
-        )
+        what = _describe_inputs(scenario)
         head = f"{scenario.name} ({what})"
         rep.files["states"] = plot_states(
             traj,

@@ -61,6 +61,7 @@ __all__ = [
     "DEFAULT_COND_EVERY",
     "sweep_column",
     "diverged_estimates",
+    "diverged_times",
     "RunningStats",
     "Trajectories",
     "BatchResult",
@@ -546,6 +547,15 @@ def simulate_batch(
     return BatchResult(
         stats=stats, diverged=diverged, diverged_at=diverged_at, vc_scale=factors, trajectories=traj
     )
+
+
+def diverged_times(result: BatchResult) -> dict[str, list[float]]:
+    """Time (s) of the first divergence of every diverged run, per column (empty lists if none)."""
+    dt = result.stats.dt_s
+    return {
+        col: [float(k * dt) for k in result.diverged_at[c][result.diverged[c]]]
+        for c, col in enumerate(result.stats.columns)
+    }
 
 
 def simulate_chunk(

@@ -18,7 +18,8 @@ Definitions (also written into the file under ``"definitions"``), with ``e = s â
 * ``final_abs_err``: mean over runs of ``|e|`` at the last sample.
 * ``abs_mean_err`` (extra): time average of ``|mean over runs of e(t)|`` (paper Fig. 6).
 * ``rmse`` (extra): square root of the time average of the mean over runs of ``e(t)Â²``.
-* ``diverged_runs``: runs excluded from the averages (see :mod:`frontal3d.sim.study`).
+* ``diverged_runs``: runs excluded from the averages (see :mod:`frontal3d.sim.study`);
+  ``diverged_at_s`` (extra): the time of the first divergence of each, sorted.
 
 A value is ``null`` when every run of that estimator diverged.
 """
@@ -71,7 +72,14 @@ def _clean(values: np.ndarray) -> list[float | None]:
     return [float(v) if math.isfinite(float(v)) else None for v in np.asarray(values, dtype=float).ravel()]
 
 
-def filter_metrics(stats: RunningStats, column: str, *, transient_s: float, diverged: int) -> dict[str, Any]:
+def filter_metrics(
+    stats: RunningStats,
+    column: str,
+    *,
+    transient_s: float,
+    diverged: int,
+    diverged_at_s: Sequence[float] = (),
+) -> dict[str, Any]:
     """Metrics of one estimator column (see the module docstring for the definitions).
 
     Parameters
@@ -84,13 +92,16 @@ def filter_metrics(stats: RunningStats, column: str, *, transient_s: float, dive
         Averages use ``t >= transient_s`` (s).
     diverged : int
         Number of diverged runs of that column.
+    diverged_at_s : sequence of float, optional
+        Times (s) of their first divergence (reported sorted).
 
     Returns
     -------
     dict
         ``mean_abs_err``, ``err_var``, ``final_abs_err``, ``abs_mean_err``, ``rmse`` (lists of 3),
-        ``diverged_runs``, ``valid_runs``.
+        ``diverged_runs``, ``diverged_at_s``, ``valid_runs``.
     """
+    at = sorted(float(t) for t in diverged_at_s)
     c = stats.column(column)
     after = stats.t_s >= transient_s - 1e-9 * stats.dt_s
     n = int(stats.n_valid[c])
@@ -103,6 +114,7 @@ def filter_metrics(stats: RunningStats, column: str, *, transient_s: float, dive
             "abs_mean_err": nan3,
             "rmse": nan3,
             "diverged_runs": int(diverged),
+            "diverged_at_s": at,
             "valid_runs": 0,
         }
     mean_e = stats.sum_err[:, c] / n
@@ -119,6 +131,7 @@ def filter_metrics(stats: RunningStats, column: str, *, transient_s: float, dive
         "abs_mean_err": _clean(np.abs(mean_e[after]).mean(axis=0)),
         "rmse": _clean(np.sqrt(mean_sq[after].mean(axis=0))),
         "diverged_runs": int(diverged),
+        "diverged_at_s": at,
         "valid_runs": n,
     }
 
@@ -130,6 +143,7 @@ def summarize(
     seed: int,
     diverged: Mapping[str, int],
     wall_s: float,
+    diverged_at_s: Mapping[str, Sequence[float]] | None = None,
     sweep_periods: Sequence[int] = (),
     extra: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
@@ -145,6 +159,8 @@ def summarize(
         The root seed.
     diverged : mapping of str to int
         Diverged runs per column.
+    diverged_at_s : mapping of str to sequence of float, optional
+        Times (s) of the first divergence of the diverged runs, per column.
     wall_s : float
         Wall time of the study (s).
     sweep_periods : sequence of int, optional
@@ -158,6 +174,7 @@ def summarize(
         The document; :func:`validate_summary` accepts it.
     """
     ts = scenario.transient_s
+    at = diverged_at_s or {}
     after_c = stats.cond_t_s >= ts - 1e-9 * stats.dt_s
     mean_cond = stats.mean_cond()
     p_cond = {
@@ -173,7 +190,13 @@ def summarize(
         "duration_s": float(scenario.duration_s),
         "transient_s": float(ts),
         "filters": {
-            name: filter_metrics(stats, name, transient_s=ts, diverged=int(diverged.get(name, 0)))
+            name: filter_metrics(
+                stats,
+                name,
+                transient_s=ts,
+                diverged=int(diverged.get(name, 0)),
+                diverged_at_s=at.get(name, ()),
+            )
             for name in FILTER_NAMES
         },
         "p_condition": {k: v for k, v in p_cond.items() if "@" not in k},
@@ -197,7 +220,9 @@ def summarize(
         rows = []
         for p in sweep_periods:
             col = sweep_column(p)
-            m = filter_metrics(stats, col, transient_s=ts, diverged=int(diverged.get(col, 0)))
+            m = filter_metrics(
+                stats, col, transient_s=ts, diverged=int(diverged.get(col, 0)), diverged_at_s=at.get(col, ())
+            )
             rows.append(
                 {
                     "period_steps": int(p),
