@@ -98,6 +98,34 @@ def test_sweep_column_at_the_design_period_equals_the_switched_filter(short_mc):
     )
 
 
+def test_selected_runs_have_the_draws_they_have_in_the_whole_batch(short_mc):
+    full = simulate_batch(short_mc, 6, 4, record_trajectories=True).trajectories
+    part = simulate_batch(short_mc, 6, 4, select=[1, 4], n_steps=200, record_trajectories=True).trajectories
+    np.testing.assert_array_equal(part.estimates, full.estimates[:201, :, [1, 4]])
+    np.testing.assert_array_equal(part.truth, full.truth[:201, [1, 4]])
+
+
+def test_diverged_runs_are_removed_from_every_sample(study):
+    # a tight bound on s3 makes the runs given small velocity factors diverge, at different times
+    sc = study.scenario("montecarlo").replace(duration_s=1.0, transient_s=0.2)
+    sc = sc.replace(divergence=dataclasses.replace(sc.divergence, max_inverse_depth_per_m=0.4))
+    ref = simulate_batch(sc, 8, 4, record_trajectories=True)
+    div = ref.diverged
+    assert 0 < div.sum() and not div.all(axis=1).any()
+    assert len(np.unique(ref.diverged_at[div])) > 1
+    res = simulate_chunk(sc, 8, 4)
+    np.testing.assert_array_equal(res.diverged, div)
+    np.testing.assert_array_equal(res.stats.n_valid, 8 - div.sum(axis=1))
+    tr = ref.trajectories
+    e = tr.truth[:, None] - tr.estimates  # (T+1, C, B, 3)
+    keep = (~div).astype(float)
+    np.testing.assert_allclose(res.stats.sum_err, np.einsum("cb,tcbs->tcs", keep, e), atol=1e-12)
+    np.testing.assert_allclose(res.stats.sum_sq_err, np.einsum("cb,tcbs->tcs", keep, e * e), atol=1e-12)
+    np.testing.assert_allclose(res.stats.sum_abs_err, np.einsum("cb,tcbs->tcs", keep, np.abs(e)), atol=1e-12)
+    cond = np.einsum("cb,tcb->tc", keep[: tr.cond.shape[1]], tr.cond)
+    np.testing.assert_allclose(res.stats.sum_cond, cond, rtol=1e-9)
+
+
 def test_every_run_diverging_is_counted_and_excluded(study):
     # s3 starts at 0.167 1/m and converges to the truth (0.33-0.38): a bound of 0.2 makes every
     # estimator "diverge" on its way

@@ -26,9 +26,10 @@ eq. 8), in the state's units (``s1, s2`` dimensionless, ``s3`` in 1/m).
 non-finite, has ``s3 <= 0``, ``s3 >`` ``max_inverse_depth_per_m`` or ``|s1|, |s2| >``
 ``max_abs_image_ratio``, or its step reports a singular innovation covariance. That run is
 counted and excluded (for that estimator only) from every average; its estimator state is then
-re-seeded with finite values so that the batch goes on. Because the averages are running sums
-over the batch, a batch with diverged runs is simulated a second time with those runs weighted
-out (the simulation is deterministic given its seed, so the second pass is the same run).
+re-seeded with finite values so that the batch goes on. The running sums weight a run out from
+the sample it diverges at; its earlier samples are removed by :func:`simulate_chunk`, which replays
+just the diverged runs up to their divergence (the simulation is deterministic given its seed, and
+every run's random draws are the same whichever runs are replayed) and subtracts their sums.
 
 **Randomness.** One ``numpy.random.Generator`` per batch, from its ``SeedSequence``: first the
 velocity factors ``(n_runs, 3)``, then per block of :data:`NOISE_BLOCK_STEPS` samples (the last
@@ -45,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from frontal3d.errors import InputDataError
+from frontal3d.errors import InputDataError, NumericalError
 from frontal3d.filters.ekf import ekf_step
 from frontal3d.filters.sdre import sdre_step
 from frontal3d.filters.switched import reset_due
@@ -271,9 +272,12 @@ def _draw_factors(rng: np.random.Generator, scenario: Scenario, n_runs: int) -> 
 class _Noise:
     """Block-wise pre-drawn noise, in a fixed draw order (see the module docstring)."""
 
-    def __init__(self, rng: np.random.Generator, scenario: Scenario, n_runs: int) -> None:
+    def __init__(
+        self, rng: np.random.Generator, scenario: Scenario, n_runs: int, *, select: NDArray | None = None
+    ) -> None:
         self.rng = rng
         self.n_runs = n_runs
+        self.select = select
         self.n_samples = scenario.n_steps + 1
         self.meas_std = scenario.measurement_noise_std
         self.proc_std = scenario.process_noise_std * np.sqrt(scenario.dt_s)
@@ -290,6 +294,9 @@ class _Noise:
             shape = (size, self.n_runs)
             self.meas = self.rng.standard_normal(shape + (2,)) * self.meas_std if self.on_meas else None
             self.proc = self.rng.standard_normal(shape + (3,)) * self.proc_std if self.on_proc else None
+            if self.select is not None:  # every run's draws, whichever runs are simulated
+                self.meas = None if self.meas is None else self.meas[:, self.select]
+                self.proc = None if self.proc is None else self.proc[:, self.select]
 
     def measurement(self, k: int) -> NDArray | None:
         """Measurement noise of sample ``k`` ``(B, 2)``, or None when off."""
@@ -331,12 +338,17 @@ def simulate_batch(
     *,
     sweep_periods: Sequence[int] = (),
     exclude: NDArray | None = None,
+    select: Sequence[int] | None = None,
+    n_steps: int | None = None,
     record_trajectories: bool = False,
     cond_every: int = DEFAULT_COND_EVERY,
     inputs: TruthInputs | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> BatchResult:
     """Simulate ``n_runs`` runs of ``scenario`` and every estimator, in one batch (one pass).
+
+    The sums weight a run of an estimator out from the sample at which it diverges, but keep its
+    earlier samples; :func:`simulate_chunk` removes those (use it for clean statistics).
 
     Parameters
     ----------
@@ -348,9 +360,15 @@ def simulate_batch(
         Seed of the batch's random draws.
     sweep_periods : sequence of int, optional
         Extra switched-SDRE columns, one per switching period (steps).
-    exclude : numpy.ndarray of bool, shape (C, B), optional
-        Runs to weight out of the sums (the diverged runs of a first pass), in the internal
-        column order of the result.
+    exclude : numpy.ndarray of bool, shape (C, B_sel), optional
+        Runs to leave out of the sums from the start, in the internal column order of the result
+        (``B_sel`` is the number of simulated runs).
+    select : sequence of int, optional
+        Simulate only these runs of the ``n_runs``-run batch (their random draws are those they
+        have in the whole batch); default all.
+    n_steps : int, optional
+        Stop after this many samples (default the scenario's); the sums then have
+        ``n_steps + 1`` rows.
     record_trajectories : bool, default False
         Also keep the full trajectories (memory ``O(T C B)``: only for a few runs).
     cond_every : int, default 10
@@ -371,8 +389,13 @@ def simulate_batch(
     for p in sweep_periods:
         if int(p) != p or p < 1:
             raise InputDataError(f"sweep period: expected a positive integer number of steps, got {p!r}")
-    T = scenario.n_steps
-    B = n_runs
+    T = scenario.n_steps if n_steps is None else int(n_steps)
+    if not 0 <= T <= scenario.n_steps:
+        raise InputDataError(f"n_steps: expected 0..{scenario.n_steps}, got {n_steps}")
+    sel = np.arange(n_runs) if select is None else np.asarray(select, dtype=np.int64)
+    if sel.ndim != 1 or sel.size == 0 or sel.min() < 0 or sel.max() >= n_runs:
+        raise InputDataError(f"select: expected run indices in 0..{n_runs - 1}, got {select!r:.80}")
+    B = sel.size
     design = scenario.design
     columns, periods = _layout(sweep_periods, design.switching_period_steps)
     C = len(columns)
@@ -388,8 +411,8 @@ def simulate_batch(
     div = scenario.divergence
 
     rng = np.random.default_rng(seed)
-    factors = _draw_factors(rng, scenario, B)
-    noise = _Noise(rng, scenario, B)
+    factors = _draw_factors(rng, scenario, n_runs)[sel]
+    noise = _Noise(rng, scenario, n_runs, select=None if select is None else sel)
     scale7 = np.concatenate([factors, np.ones((B, 4))], axis=1)  # v_c scaled, omega and 1 not
 
     # truth and the first measurement
@@ -426,7 +449,7 @@ def simulate_batch(
     w = np.ones((C, B)) if exclude is None else (~np.asarray(exclude, dtype=bool)).astype(float)
     if w.shape != (C, B):
         raise InputDataError(f"exclude: expected shape {(C, B)}, got {np.shape(exclude)}")
-    weighted = exclude is not None and not bool(np.all(w == 1.0))
+    excluded0 = w == 0.0
     sum_err = np.zeros((T + 1, C, 3))
     sum_sq = np.zeros((T + 1, C, 3))
     sum_abs = np.zeros((T + 1, C, 3))
@@ -439,7 +462,7 @@ def simulate_batch(
     if record_trajectories:
         traj = Trajectories(
             columns=columns,
-            t_s=scenario.t_s,
+            t_s=scenario.t_s[: T + 1],
             truth=np.empty((T + 1, B, 3)),
             estimates=np.empty((T + 1, C, B, 3)),
             cond_columns=cond_columns,
@@ -462,19 +485,15 @@ def simulate_batch(
         if bad.any():
             diverged_at[bad & ~diverged] = k
             diverged[:] |= bad
+            w[bad] = 0.0  # out of the sums from this sample on
             _reseed(bad, y_k=y, x_uio=x_uio)
             X_all[:G] = X_r
             X_all[i_ekf] = X_e
             X_all[i_uio] = x_uio
         e = s[None] - X_all
-        if weighted:
-            sum_err[k] = np.einsum("cb,cbs->cs", w, e)
-            sum_sq[k] = np.einsum("cb,cbs,cbs->cs", w, e, e)
-            sum_abs[k] = np.einsum("cb,cbs->cs", w, np.abs(e))
-        else:
-            sum_err[k] = e.sum(axis=1)
-            sum_sq[k] = np.einsum("cbs,cbs->cs", e, e)
-            sum_abs[k] = np.abs(e).sum(axis=1)
+        sum_err[k] = np.einsum("cb,cbs->cs", w, e)
+        sum_sq[k] = np.einsum("cb,cbs,cbs->cs", w, e, e)
+        sum_abs[k] = np.einsum("cb,cbs->cs", w, np.abs(e))
         if k % cond_every == 0:
             ratio = np.empty((G + 1, B))
             ratio[:G] = _cond_ratio(P_r)
@@ -531,7 +550,7 @@ def simulate_batch(
     if progress is not None and T > done:
         progress(T - done)
 
-    n_valid = (w > 0).sum(axis=1) if exclude is not None else np.full(C, B)
+    n_valid = (~excluded0 & ~diverged).sum(axis=1)
     stats = RunningStats(
         columns=columns,
         dt_s=scenario.dt_s,
@@ -570,8 +589,11 @@ def simulate_chunk(
 ) -> BatchResult:
     """:func:`simulate_batch` with the diverged runs excluded from the sums.
 
-    Runs the batch once; if a run of an estimator diverged, runs it again (same seed, hence the
-    same numbers) with those runs weighted out of that estimator's sums.
+    Runs the batch once. The sums of that pass weight each diverged run (of each estimator) out from
+    its divergence on; to remove its earlier samples, the diverged runs alone are replayed (same
+    seed, same draws, hence the same numbers) up to the last divergence, with each run counted in
+    the columns where it diverged, and those sums are subtracted. The replay costs a small batch
+    for as many samples as the latest divergence, not a second pass over the chunk.
 
     Parameters
     ----------
@@ -581,7 +603,8 @@ def simulate_chunk(
     Returns
     -------
     BatchResult
-        ``stats.n_valid`` counts the runs that did not diverge; ``diverged`` says which did.
+        ``stats`` sums over the runs that did not diverge (``stats.n_valid`` counts them, per
+        column); ``diverged`` and ``diverged_at`` say which runs diverged and when.
     """
     inputs = truth_inputs(
         scenario.motion, dt_s=scenario.dt_s, n_steps=scenario.n_steps, substeps=scenario.truth_substeps
@@ -598,18 +621,33 @@ def simulate_chunk(
     )
     if not first.diverged.any():
         return first
-    second = simulate_batch(
+    runs = np.flatnonzero(first.diverged.any(axis=0))
+    last = int(first.diverged_at[first.diverged].max())
+    replay = simulate_batch(
         scenario,
         n_runs,
         seed,
         sweep_periods=sweep_periods,
-        exclude=first.diverged,
-        record_trajectories=record_trajectories,
+        select=runs,
+        exclude=~first.diverged[:, runs],
+        n_steps=last,
         cond_every=cond_every,
         inputs=inputs,
     )
-    second.diverged, second.diverged_at = first.diverged, first.diverged_at
-    return second
+    if not np.array_equal(replay.diverged_at, first.diverged_at[:, runs]):
+        raise NumericalError(
+            "the replay of the diverged runs did not reproduce their divergence; the study is not "
+            "deterministic (please report this)"
+        )
+    st, rp = first.stats, replay.stats
+    rows, rows_c = rp.sum_err.shape[0], rp.sum_cond.shape[0]
+    for name in ("sum_err", "sum_sq_err", "sum_abs_err"):
+        getattr(st, name)[:rows] -= getattr(rp, name)
+    st.sum_cond[:rows_c] -= rp.sum_cond
+    # sums of squares and of |e| cannot go negative; clear the rounding left where all runs diverged
+    for name in ("sum_sq_err", "sum_abs_err"):
+        np.maximum(getattr(st, name), 0.0, out=getattr(st, name))
+    return first
 
 
 def run_scenario(
