@@ -184,7 +184,7 @@ def run_chunk(
     chunk : Chunk
     sweep_periods : sequence of int, optional
         Switching periods of extra switched-SDRE columns.
-    cond_every : int, default 10
+    cond_every : int, default 20
         Samples between records of the covariance eigenvalue ratio.
     progress_queue : queue-like, optional
         Gets ``(chunk.index, samples_advanced)`` every 500 samples (anything with ``put``).
@@ -316,7 +316,7 @@ def run_montecarlo(
         Address of a running Ray cluster (ray backend only).
     sweep_periods : sequence of int, optional
         Also run the switched SDRE filter at each of these switching periods (steps).
-    cond_every : int, default 10
+    cond_every : int, default 20
         Samples between records of ``λmax(P) / λmin(P)``.
     console : rich.console.Console, optional
         Where the progress bar goes (default: a new stderr console).

@@ -82,8 +82,9 @@ FILTER_LABELS: dict[str, str] = {
 }
 #: Samples per block of pre-drawn noise (fixes the order of the random draws).
 NOISE_BLOCK_STEPS = 1000
-#: The eigenvalue ratio of ``P`` is recorded every this many samples.
-DEFAULT_COND_EVERY = 10
+#: The eigenvalue ratio of ``P`` is recorded every this many samples (20 ms at 1 kHz: 25 points per
+#: switching period of the design).
+DEFAULT_COND_EVERY = 20
 
 
 def sweep_column(period_steps: int) -> str:
@@ -371,7 +372,7 @@ def simulate_batch(
         ``n_steps + 1`` rows.
     record_trajectories : bool, default False
         Also keep the full trajectories (memory ``O(T C B)``: only for a few runs).
-    cond_every : int, default 10
+    cond_every : int, default 20
         Samples between records of ``λmax(P) / λmin(P)``.
     inputs : TruthInputs, optional
         Pre-tabulated true inputs (computed if omitted).
@@ -450,6 +451,7 @@ def simulate_batch(
     if w.shape != (C, B):
         raise InputDataError(f"exclude: expected shape {(C, B)}, got {np.shape(exclude)}")
     excluded0 = w == 0.0
+    w_row = w[:, None, :]  # a view: follows the updates of w
     sum_err = np.zeros((T + 1, C, 3))
     sum_sq = np.zeros((T + 1, C, 3))
     sum_abs = np.zeros((T + 1, C, 3))
@@ -491,14 +493,15 @@ def simulate_batch(
             X_all[i_ekf] = X_e
             X_all[i_uio] = x_uio
         e = s[None] - X_all
-        sum_err[k] = np.einsum("cb,cbs->cs", w, e)
-        sum_sq[k] = np.einsum("cb,cbs,cbs->cs", w, e, e)
-        sum_abs[k] = np.einsum("cb,cbs->cs", w, np.abs(e))
+        # weighted sums over the runs as (C, 1, B) @ (C, B, 3): a few times faster than einsum here
+        sum_err[k] = (w_row @ e)[:, 0]
+        sum_sq[k] = (w_row @ (e * e))[:, 0]
+        sum_abs[k] = (w_row @ np.abs(e))[:, 0]
         if k % cond_every == 0:
             ratio = np.empty((G + 1, B))
             ratio[:G] = _cond_ratio(P_r)
             ratio[G] = _cond_ratio(P_e)
-            sum_cond[k // cond_every] = np.einsum("cb,cb->c", w[: G + 1], ratio)
+            sum_cond[k // cond_every] = (w_row[: G + 1] @ ratio[:, :, None])[:, 0, 0]
             if traj is not None:
                 traj.cond[k // cond_every] = ratio
         if traj is not None:
@@ -670,7 +673,7 @@ def run_scenario(
         Extra switched-SDRE columns.
     record_trajectories : bool, default True
         Keep the full trajectories for plots.
-    cond_every : int, default 10
+    cond_every : int, default 20
     progress : callable, optional
         See :func:`simulate_batch`.
 
