@@ -67,10 +67,14 @@ class EstimatorConfig:
         Random-walk intensity of the object's lateral and forward velocity (m/s² ~ per √s).
     height_walk_std_m : float
         Random walk of the object height per √s (m).
-    horizon_walk_std_px : float
-        Random walk of the horizon row per √s (px): pitch changes, road slope.
-    horizon_prior_std_px : float
-        Prior std of the horizon row around the calibrated value (px).
+    pitch_walk_std_radps : float
+        Random walk of the camera's pitch relative to the road, per √s (rad/√s): body pitch on
+        braking and bumps plus changes of road slope. The horizon-row state walks by
+        ``fy · pitch_walk_std_radps`` px/√s. Default 0.008 rad/√s (≈ 0.46°/√s; passenger-car body
+        pitch is a few tenths of a degree in normal driving).
+    pitch_prior_std_rad : float
+        Prior std of the pitch around the calibrated value (rad); the horizon row's prior std is
+        ``fy · pitch_prior_std_rad`` px. Default 0.0175 rad (1°: an uncalibrated mounting).
     velocity_prior_std_mps : tuple of 2 float
         Prior std of the object's lateral and forward velocity (relative velocity assumed 0).
     min_depth_m, max_depth_m : float
@@ -84,8 +88,8 @@ class EstimatorConfig:
     pixel_std_px: tuple[float, float, float] = (1.5, 1.5, 1.5)
     accel_std_mps2: tuple[float, float] = (1.0, 2.0)
     height_walk_std_m: float = 0.005
-    horizon_walk_std_px: float = 3.0
-    horizon_prior_std_px: float = 6.0
+    pitch_walk_std_radps: float = 0.008
+    pitch_prior_std_rad: float = 0.0175
     velocity_prior_std_mps: tuple[float, float] = (1.0, 4.0)
     min_depth_m: float = 0.5
     max_depth_m: float = 200.0
@@ -171,7 +175,7 @@ class TrackEstimatorBank:
         if "h_obj" in m.index:
             q[m.index["h_obj"]] = c.height_walk_std_m**2 * dt_s
         if "v_h" in m.index:
-            q[m.index["v_h"]] = c.horizon_walk_std_px**2 * dt_s
+            q[m.index["v_h"]] = (fy_px * c.pitch_walk_std_radps) ** 2 * dt_s
         self.Q = np.diag(q)
         std = dict(zip(("u", "v", "h"), c.pixel_std_px, strict=True))
         keys = ["u"] + (["v"] if "contact" in m.cues else []) + (["h"] if "height" in m.cues else [])
@@ -179,6 +183,11 @@ class TrackEstimatorBank:
 
     def __len__(self) -> int:
         return int(self.ids.size)
+
+    @property
+    def horizon_prior_std_px(self) -> float:
+        """Prior std of the horizon row (px), from the pitch prior and ``fy``."""
+        return float(self.model.fy_px * self.config.pitch_prior_std_rad)
 
     # -- observation-model inversion ----------------------------------------------------------
     def invert(self, y: NDArray, class_names: list[str], horizon_row_px: NDArray | None = None) -> tuple:
@@ -195,7 +204,7 @@ class TrackEstimatorBank:
             if isinstance(vert, GroundPlane):
                 s3c = vert.inverse_depth(y[:, col], horizon_row_px)
                 slope = vert.gain_px_m
-                extra = c.horizon_prior_std_px**2 if horizon_row_px is None else 0.0
+                extra = self.horizon_prior_std_px**2 if horizon_row_px is None else 0.0
                 var_c = (c.pixel_std_px[1] ** 2 + extra) / slope**2
             else:
                 s3c = vert.inverse_depth(y[:, col])
@@ -238,7 +247,7 @@ class TrackEstimatorBank:
             x[:, i], P[:, i, i] = h0, h_std**2
         if "v_h" in m.index:
             i = m.index["v_h"]
-            x[:, i], P[:, i, i] = m.vertical.horizon_row_px, c.horizon_prior_std_px**2
+            x[:, i], P[:, i, i] = m.vertical.horizon_row_px, self.horizon_prior_std_px**2
         return x, P
 
     # -- one frame ----------------------------------------------------------------------------
