@@ -260,3 +260,99 @@ def test_object_leaving_image_ends_cleanly(flow):
     # the box leaves at x = 320 (k = 20); the track must end before the object is gone
     assert seen_until is not None and 12 <= seen_until < 20
     assert mot.n_tracks == 0
+
+
+# --------------------------------------------------------------- ended tracks
+def _ended(states: list[TrackStates]) -> dict[int, list[int]]:
+    return {s.frame_index: s.ended_track_ids.tolist() for s in states if s.ended_track_ids.size}
+
+
+def test_tentative_track_is_reported_ended_at_its_miss():
+    out = run(stub_mot(), {0: dets(BOX_A), 5: dets()}, 6)
+    assert _ended(out) == {5: [0]}
+
+
+def test_track_ended_by_misses_without_reid_is_reported_at_once():
+    out = run(stub_mot(max_misses=2, reid_max_age=0), {0: dets(BOX_A), 5: dets(BOX_A), 10: dets(),
+                                                         15: dets()}, 17)  # fmt: skip
+    assert _ended(out) == {15: [0]}
+
+
+def test_track_in_the_reid_memory_is_ended_only_when_forgotten():
+    """Last detected at frame 5, ended by misses at 15, remembered 30 frames: reported at 36."""
+    mot = stub_mot(max_misses=2, reid_max_age=30)
+    out = run(mot, {0: dets(BOX_A), 5: dets(BOX_A), 10: dets(), 15: dets()}, 40)
+    assert len(out[15]) == 0 and mot.n_tracks == 0
+    assert _ended(out) == {36: [0]}
+
+
+def test_revived_track_is_never_reported_ended():
+    states = _occlusion_run(stub_mot(), back_box=BACK, back_colour=RED)
+    assert states[-1].track_id.tolist() == [0]
+    assert _ended(states) == {}
+
+
+def test_provisional_id_of_a_revived_tentative_track_is_reported_ended():
+    """Born too far from the remembered box at frame 20 (allowance 100 px at age 15, shift 110 px),
+    revived at its second hit (allowance 120 px at age 20): its provisional id 1 ends at frame 25."""
+    mot = stub_mot()
+    red_a = _coloured([(BOX_A, RED)])
+    out = [mot.update(red_a, k, 0.1 * k, detections={0: dets(BOX_A), 5: dets(BOX_A)}.get(k, None))
+           for k in range(10)]  # fmt: skip
+    out += [mot.update(_coloured([]), k, 0.1 * k, detections=dets()) for k in (10, 15)]
+    far = (BOX_A[0] + 110, BOX_A[1], BOX_A[2] + 110, BOX_A[3])
+    img = _coloured([(far, RED)])
+    out.append(mot.update(img, 20, 2.0, detections=dets(far)))
+    assert out[-1].track_id.tolist() == [1] and not out[-1].confirmed[0]
+    out.append(mot.update(img, 25, 2.5, detections=dets(far)))
+    assert out[-1].track_id.tolist() == [0] and bool(out[-1].confirmed[0])
+    assert _ended(out) == {25: [1]}
+
+
+def test_failed_box_tracker_ends_through_the_memory_or_at_once():
+    for age, when in ((0, 10), (30, 36)):
+        mot = stub_mot(max_misses=3, reid_max_age=age)
+        out = run(mot, {0: dets(BOX_A, BOX_B), 5: dets(BOX_A, BOX_B)}, 6)
+        StubBoxTracker.fail_next = [True, False]  # frame 6: track 0 fails (hidden)
+        out += [mot.update(BLANK, k, 0.1 * k, detections=dets(BOX_B) if k % 5 == 0 else None)
+                for k in range(6, 40)]  # fmt: skip
+        assert _ended(out) == {when: [0]}, age
+
+
+def test_states_check_and_keep_ended_ids():
+    s = run(stub_mot(), {0: dets(BOX_A, BOX_B)}, 1)[0]
+    assert s.ended_track_ids.dtype == np.int64 and s.ended_track_ids.size == 0
+    with pytest.raises(InputDataError, match=r"tracks \[1\] are both output and ended"):
+        TrackStates(s.frame_index, s.t_s, s.track_id, s.class_id, s.box_xyxy, s.contact_uv_px, s.score,
+                    s.truncated, s.source, s.confirmed, {}, np.array([1, 7]))  # fmt: skip
+    t = TrackStates(s.frame_index, s.t_s, s.track_id, s.class_id, s.box_xyxy, s.contact_uv_px, s.score,
+                    s.truncated, s.source, s.confirmed, {}, np.array([9, 7, 9]))  # fmt: skip
+    assert t.ended_track_ids.tolist() == [7, 9]
+    assert t.select(t.track_id == 0).ended_track_ids.tolist() == [7, 9]
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_ended_ids_never_come_back_and_every_id_ends(seed):
+    """Random objects appearing, hiding and coming back (colours, misses, box-tracker failures)."""
+    rng = np.random.default_rng(seed)
+    mot = stub_mot(max_misses=2, reid_max_age=int(rng.integers(0, 25)))
+    objs = [(float(rng.uniform(0, 260)), float(rng.uniform(20, 150)),
+             tuple(int(c) for c in rng.integers(0, 256, 3))) for _ in range(4)]  # fmt: skip
+    ended: dict[int, int] = {}
+    seen: set[int] = set()
+    n = 120
+    tail = 25 + 5 * 2 + 6  # longer than any memory + the misses that end a track
+    for k in range(n + tail):
+        visible = [o for o in objs if k < n and rng.random() < 0.7]
+        boxes = [(x, y, x + 40, y + 30) for x, y, _ in visible]
+        img = _coloured([(b, o[2]) for b, o in zip(boxes, visible, strict=True)])
+        StubBoxTracker.fail_next = [bool(f) for f in rng.random(8) < 0.05]
+        s = mot.update(img, k, 0.1 * k, detections=dets(*boxes) if k % 5 == 0 else None)
+        ids = set(s.track_id.tolist())
+        assert not ids & set(ended), f"frame {k}: ended ids {ids & set(ended)} came back"
+        for t in s.ended_track_ids.tolist():
+            assert t not in ended, f"id {t} reported ended twice"
+            ended[t] = k
+        seen |= ids
+    assert mot.n_tracks == 0
+    assert seen <= set(ended), f"ids never reported ended: {sorted(seen - set(ended))}"

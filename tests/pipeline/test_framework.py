@@ -370,21 +370,21 @@ class StubTracker:
         return self.states[frame_index]
 
 
-def _states(k, ids, confirmed, y2):
+def _states(k, ids, confirmed, y2, ended=()):
     n = len(ids)
     box = np.array([[100.0, y - 30.0, 140.0, y] for y in y2]).reshape(-1, 4)
     return TrackStates(
         frame_index=k, t_s=k * DT, track_id=np.array(ids, np.int64), class_id=np.full(n, 3),
         box_xyxy=box, contact_uv_px=np.stack([0.5 * (box[:, 0] + box[:, 2]), box[:, 3]], 1),
         score=np.ones(n), truncated=np.zeros(n, bool), source=np.array(["detector"] * n),
-        confirmed=np.array(confirmed, bool), class_names={3: "car"},
+        confirmed=np.array(confirmed, bool), class_names={3: "car"}, ended_track_ids=list(ended),
     )  # fmt: skip
 
 
-def test_perception_front_end_filters_and_reports_ended_tracks():
+def test_perception_front_end_filters_and_passes_the_trackers_ended_tracks():
     states = [_states(0, [0, 1], [True, False], [150, 150]),
               _states(1, [0, 1, 2], [True, True, True], [150, 150, 187.5])]  # fmt: skip
-    states += [_states(k, [1], [True], [150]) for k in range(2, 8)]
+    states += [_states(k, [1], [True], [150], ended=[0, 2] if k == 3 else ()) for k in range(2, 8)]
     frames = [Frame(k, k * DT, np.zeros((188, 620, 3), np.uint8)) for k in range(8)]
     out = list(perception_observations(frames, StubTracker(states), keep_images=True))
     assert out[0].track_ids.tolist() == [0]  # tentative track 1 left out
@@ -393,10 +393,38 @@ def test_perception_front_end_filters_and_reports_ended_tracks():
     np.testing.assert_allclose(out[1].box_height_px, [30.0, 30.0])
     assert out[0].image_bgr is frames[0].image_bgr
     ended = {k: b.ended_track_ids.tolist() for k, b in enumerate(out) if b.ended_track_ids.size}
-    # end_after_frames = detect_every * max_misses = 4: last seen at frame 1, ended at frame 6
-    assert ended == {6: [0, 2]}
+    assert ended == {3: [0, 2]}  # exactly when the tracker says so (no timeout of its own)
     incl = list(perception_observations(frames[:1], StubTracker(states), include_tentative=True))
     assert incl[0].track_ids.tolist() == [0, 1] and incl[0].image_bgr is None
+
+
+def test_tracker_ended_tracks_leave_the_bank():
+    """A real MultiObjectTracker over a fed detection schedule: the bank holds only live tracks."""
+    from frontal3d.perception.detections import Detections
+    from frontal3d.perception.tracking import MultiObjectTracker
+
+    class StillBox:
+        def init(self, frame_bgr, box_xyxy):
+            self.box = np.asarray(box_xyxy, float).copy()
+
+        def update(self, frame_bgr):
+            return True, self.box.copy()
+
+    class FedTracker(MultiObjectTracker):
+        def update(self, frame_bgr, frame_index, t_s, *, detections=None):
+            boxes = [[100, 120, 140, 150]] + ([[300, 110, 350, 150]] if frame_index < 12 else [])
+            d = Detections(np.array(boxes, float), [0.9] * len(boxes), [3] * len(boxes), {3: "car"})
+            return super().update(frame_bgr, frame_index, t_s,
+                                  detections=d if frame_index % 5 == 0 else None)  # fmt: skip
+
+    tracker = FedTracker(box_tracker_factory=StillBox, reid_max_age=0, max_misses=1)
+    frames = [Frame(k, k * DT, np.zeros((188, 620, 3), np.uint8)) for k in range(25)]
+    batches = list(perception_observations(frames, tracker))
+    ended = {b.frame_index: b.ended_track_ids.tolist() for b in batches if b.ended_track_ids.size}
+    assert ended == {15: [1]}  # track 1 last detected at 10, missed at 15
+    b = bank()
+    s = run_pipeline(batches, bank=b, ego=EGO)
+    assert s.max_live_tracks == 2 and len(b) == 1 and b.ids.tolist() == [0]
 
 
 def test_kitti_oracle_source_runs_through_the_framework(kitti_dir, tmp_path):

@@ -100,11 +100,18 @@ class ReidMemory:
             np.asarray(box_xyxy, np.float64).copy(), int(frame_index), appearance, int(class_id), float(score)
         )
 
-    def forget_older_than(self, frame_index: int) -> None:
-        """Drop the tracks last seen more than ``max_age_frames`` before ``frame_index``."""
-        self._entries = {
-            k: e for k, e in self._entries.items() if frame_index - e.frame_index <= self.max_age_frames
-        }
+    def forget_older_than(self, frame_index: int) -> list[int]:
+        """Drop the tracks last seen more than ``max_age_frames`` before ``frame_index``.
+
+        Returns
+        -------
+        list of int
+            The ids dropped now (sorted): they can no longer be revived.
+        """
+        old = sorted(k for k, e in self._entries.items() if frame_index - e.frame_index > self.max_age_frames)
+        for k in old:
+            del self._entries[k]
+        return old
 
     def match(
         self, boxes_xyxy: NDArray[np.float64], appearances: list[NDArray[np.float32]], frame_index: int

@@ -15,6 +15,17 @@ Lifecycle of a track (all counts at *detector frames*):
   (:mod:`~frontal3d.perception.reid`) takes its id again, confirmed (the object was hidden, e.g.
   behind a passing vehicle). A tentative track's id is therefore provisional.
 
+Ended tracks (:attr:`TrackStates.ended_track_ids`). Every :meth:`MultiObjectTracker.update`
+reports the ids that ended in that frame, and an id reported ended **never appears again**, so a
+consumer may finalise whatever it holds for it (the estimator bank drops its state). A track that
+can still be re-identified is *not* ended: a confirmed track ended by misses or by a box-tracker
+failure goes into the re-identification memory and its id is reported ended only when the memory
+forgets it (``reid_max_age`` frames after its last detection) -- until then it is merely absent
+from the frame's tracks and may come back under the same id. Reported at once are tracks that
+cannot come back: tracks leaving the image, tentative tracks that missed a detection, tracks
+without re-identification (``reid_max_age=0``) and the provisional id of a tentative track that
+re-identification gave an older id.
+
 Track ids are consecutive integers from 0, owned by the tracker instance.
 """
 
@@ -105,6 +116,9 @@ class TrackStates:
     confirmed : numpy.ndarray of bool, shape (K,)
     class_names : mapping of int to str
         Names of the class ids (from the detector).
+    ended_track_ids : numpy.ndarray of int, shape (M,)
+        Ids that ended in this frame (sorted; never among ``track_id`` and never seen again; see
+        the module docstring for when a track counts as ended). Not rows: :meth:`select` keeps them.
     """
 
     frame_index: int
@@ -118,11 +132,17 @@ class TrackStates:
     source: NDArray[np.str_]
     confirmed: NDArray[np.bool_]
     class_names: Mapping[int, str] = field(default_factory=dict)
+    ended_track_ids: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
 
     def __post_init__(self) -> None:
         for name in ("track_id", "class_id", "box_xyxy", "contact_uv_px", "score", "truncated",
                      "source", "confirmed"):  # fmt: skip
             object.__setattr__(self, name, _ro(getattr(self, name)))
+        ended = np.asarray(self.ended_track_ids, dtype=np.int64).reshape(-1)
+        both = np.intersect1d(ended, self.track_id)
+        if both.size:
+            raise InputDataError(f"TrackStates: tracks {both.tolist()} are both output and ended")
+        object.__setattr__(self, "ended_track_ids", _ro(np.unique(ended)))
         object.__setattr__(self, "class_names", MappingProxyType(dict(self.class_names)))
 
     def __len__(self) -> int:
@@ -149,7 +169,7 @@ class TrackStates:
         return TrackStates(
             self.frame_index, self.t_s, self.track_id[m], self.class_id[m], self.box_xyxy[m],
             self.contact_uv_px[m], self.score[m], self.truncated[m], self.source[m],
-            self.confirmed[m], dict(self.class_names),
+            self.confirmed[m], dict(self.class_names), self.ended_track_ids,
         )  # fmt: skip
 
 
@@ -242,6 +262,7 @@ class MultiObjectTracker:
 
         self._new_box_tracker = box_tracker_factory
         self._tracks: list[_Track] = []
+        self._ended: list[int] = []  # ids ended since the last update returned
         self._next_id = 0
         self._since_detection: int | None = None
         self._class_names: dict[int, str] = dict(getattr(detector, "class_names", {}) or {})
@@ -300,6 +321,8 @@ class MultiObjectTracker:
             )
         self._last_frame_index = int(frame_index)
         h, w = img.shape[:2]
+        if self._reid is not None:  # ids the memory forgets now can no longer come back
+            self._ended += self._reid.forget_older_than(int(frame_index))
         self._predict(img, w, h)
         if detections is None and self.detector is not None and self.is_detector_frame():
             detections = self.detector.detect(img)
@@ -334,12 +357,17 @@ class MultiObjectTracker:
                     tr.lost = True
             if self._visible_fraction(tr.box_xyxy, w, h) >= self.min_visible_fraction:
                 alive.append(tr)
+            else:
+                self._ended.append(tr.track_id)  # left the image: not coming back
         self._tracks = alive
 
     def _end(self, tr: _Track) -> None:
+        """Retire a track: into the re-identification memory, or ended for good."""
         if self._reid is not None and tr.confirmed and tr.appearance is not None:
             box = tr.box_xyxy if tr.last_detection_xyxy is None else tr.last_detection_xyxy
             self._reid.remember(tr.track_id, box, tr.last_seen_frame, tr.appearance, tr.class_id, tr.score)
+        else:
+            self._ended.append(tr.track_id)
 
     def _correct(self, img: NDArray[np.uint8], dets: Detections, frame_index: int) -> None:
         boxes = np.array([t.box_xyxy for t in self._tracks]).reshape(-1, 4)
@@ -391,6 +419,8 @@ class MultiObjectTracker:
             boxes_young = np.array([t.box_xyxy for t in young]).reshape(-1, 4)
             revived = self._reid.match(boxes_young, looks, frame_index)
             for k, old_id in revived.items():
+                if young[k].track_id >= 0:
+                    self._ended.append(young[k].track_id)  # its provisional id is dropped for good
                 young[k].track_id = old_id  # a tentative id is provisional: the object is back
                 young[k].confirmed = True
                 young[k].hits = max(young[k].hits, self.confirm_hits)
@@ -402,6 +432,7 @@ class MultiObjectTracker:
 
     def _states(self, frame_index: int, t_s: float, w: int, h: int) -> TrackStates:
         shown = [t for t in self._tracks if not t.lost]
+        ended, self._ended = self._ended, []
         raw = np.array([t.box_xyxy for t in shown], dtype=np.float64).reshape(-1, 4)
         box = np.clip(raw, 0.0, [w, h, w, h])
         m = self.border_margin_px
@@ -418,5 +449,6 @@ class MultiObjectTracker:
             truncated=truncated,
             source=np.array([t.source for t in shown], dtype="<U8"),
             confirmed=np.array([t.confirmed for t in shown], dtype=bool),
+            ended_track_ids=np.array(ended, dtype=np.int64),
             class_names=self._class_names,
         )

@@ -766,7 +766,6 @@ def perception_observations(
     *,
     keep_images: bool = False,
     include_tentative: bool = False,
-    end_after_frames: int | None = None,
     bottom_margin_px: float = 2.0,
 ) -> Iterator[ObservationBatch]:
     """The perception front end: frames -> 2-D tracks -> observation batches.
@@ -782,9 +781,6 @@ def perception_observations(
         Put the frame image into each batch (needed for the annotated video).
     include_tentative : bool, default False, keyword-only
         Also observe tracks that are not confirmed yet (default: confirmed tracks only).
-    end_after_frames : int, optional, keyword-only
-        A track not output by the tracker for more than this many frames is reported ended.
-        Default ``detect_every * max_misses`` of the tracker: a live track is never hidden longer.
     bottom_margin_px : float, default 2, keyword-only
         A box whose bottom is this close to the image's lower border has no visible ground contact;
         it is left out of that frame (the estimator predicts it open loop).
@@ -792,24 +788,17 @@ def perception_observations(
     Yields
     ------
     ObservationBatch
-        One per frame; ``sources`` are the tracker's (``"detector"`` or ``"tracker"``).
+        One per frame; ``sources`` are the tracker's (``"detector"`` or ``"tracker"``);
+        ``ended_track_ids`` are the tracker's
+        (:attr:`~frontal3d.perception.tracking.TrackStates.ended_track_ids`: an id reported ended
+        never comes back; a track that may still be re-identified is not ended yet).
     """
-    if end_after_frames is None:
-        end_after_frames = int(tracker.detect_every) * int(tracker.max_misses)
-    if end_after_frames < 1:
-        raise InputDataError(f"end_after_frames: expected >= 1, got {end_after_frames!r}")
-    last_seen: dict[int, int] = {}
     for frame in frames:
         st = tracker.update(frame.image_bgr, frame.index, frame.t_s)
         h_img = frame.image_bgr.shape[0]
         keep = st.box_xyxy[:, 3] < h_img - bottom_margin_px
         if not include_tentative:
             keep = keep & st.confirmed
-        for t in st.track_id:  # the tracker still knows them, even if not shown below
-            last_seen[int(t)] = frame.index
-        ended = [t for t, k in last_seen.items() if frame.index - k > end_after_frames]
-        for t in ended:
-            del last_seen[t]
         boxes = st.box_xyxy[keep]
         names = st.class_names
         yield ObservationBatch(
@@ -820,7 +809,7 @@ def perception_observations(
             contact_uv_px=st.contact_uv_px[keep],
             box_height_px=boxes[:, 3] - boxes[:, 1],
             box_xyxy=boxes,
-            ended_track_ids=np.array(sorted(ended), dtype=np.int64),
+            ended_track_ids=st.ended_track_ids,
             image_bgr=frame.image_bgr if keep_images else None,
             sources=tuple(str(s) for s in st.source[keep]),
         )
