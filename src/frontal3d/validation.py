@@ -1,15 +1,20 @@
-"""One shape-validation helper used by every public function of frontal3d."""
+"""One shape-validation helper used by every public function of frontal3d, and one text-file reader.
+
+:func:`as_array` checks array arguments; :func:`read_text` reads the text files users hand to the
+parsers, turning undecodable bytes and OS errors into the project's own error.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from frontal3d.errors import ShapeError
+from frontal3d.errors import Frontal3dError, InputDataError, ShapeError
 
-__all__ = ["as_array"]
+__all__ = ["as_array", "read_text"]
 
 
 def _describe(arr: NDArray) -> str:
@@ -79,3 +84,37 @@ def as_array(
         where = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         raise ShapeError(f"{name}: expected finite values, got non-finite at {where} ({_describe(arr)})")
     return arr
+
+
+def read_text(path: str | Path, *, what: str, error: type[Frontal3dError] = InputDataError) -> str:
+    """Read a user's text file as UTF-8 (a leading byte-order mark is dropped).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+    what : str
+        What the file is, for the message (e.g. ``"labels"``).
+    error : type, default InputDataError
+        The :class:`~frontal3d.errors.Frontal3dError` subclass to raise.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    Frontal3dError
+        ``error``, naming the file, when it cannot be read (missing, a folder, no permission) or
+        is not UTF-8 text (naming the first bad byte's offset).
+    """
+    p = Path(path)
+    try:
+        return p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise error(
+            f"{what}: {str(p)!r} is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
+            f"{exc.start})"
+        ) from exc
+    except OSError as exc:
+        raise error(f"{what}: cannot read {str(p)!r} ({exc.strerror or exc})") from exc

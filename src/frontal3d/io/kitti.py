@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import CalibrationError, InputDataError
-from frontal3d.validation import as_array
+from frontal3d.validation import as_array, read_text
 
 __all__ = [
     "LABEL_COLUMNS",
@@ -170,10 +170,14 @@ class TrackingCalib:
             _frozen(as_array(p, name=f"P{i}", shape=(3, 4))) for i, p in enumerate(self.P)
         )
         for i, p in enumerate(Ps):
-            if not (p[0, 0] > 0 and p[1, 1] > 0 and abs(p[2, 2] - 1.0) < 1e-9):
+            # K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (the tolerance of CameraIntrinsics.from_matrix),
+            # so translation_m's solve is always defined
+            off = np.abs(p[[0, 1, 2, 2], [1, 0, 0, 1]]).max()
+            tol = 1e-9 * max(1.0, float(np.abs(p[:, :3]).max()))
+            if not (p[0, 0] > 0 and p[1, 1] > 0 and abs(p[2, 2] - 1.0) < 1e-9 and off <= tol):
                 raise CalibrationError(
-                    f"P{i}: expected K [I | t] with fx, fy > 0 and P[2,2] == 1, got "
-                    f"{np.array2string(p, precision=4)}"
+                    f"P{i}: expected K [I | t] with K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], "
+                    f"fx, fy > 0, got {np.array2string(p, precision=4)}"
                 )
         object.__setattr__(self, "P", Ps)
         object.__setattr__(self, "R0_rect", _frozen(as_array(self.R0_rect, name="R0_rect",
@@ -338,7 +342,8 @@ def read_tracking_calib(
     """
     p = _check_file(path, "calibration")
     raw: dict[str, tuple[int, list[str]]] = {}
-    for lineno, line in enumerate(p.read_text().splitlines(), start=1):
+    text = read_text(p, what="calibration", error=CalibrationError)
+    for lineno, line in enumerate(text.splitlines(), start=1):
         tokens = line.split()
         if not tokens:
             continue
@@ -412,11 +417,12 @@ def read_labels(path: str | Path) -> pd.DataFrame:
     Raises
     ------
     InputDataError
-        If the file is missing or a line does not have 17 valid fields.
+        If the file is missing or not text, or a line does not have 17 valid fields (integers
+        that fit int64, finite numbers).
     """
     p = _check_file(path, "labels")
     rows: list[list[object]] = []
-    for lineno, line in enumerate(p.read_text().splitlines(), start=1):
+    for lineno, line in enumerate(read_text(p, what="labels").splitlines(), start=1):
         tokens = line.split()
         if not tokens:
             continue
@@ -427,18 +433,21 @@ def read_labels(path: str | Path) -> pd.DataFrame:
             )
         row: list[object] = []
         for col, tok in zip(LABEL_COLUMNS, tokens, strict=True):
+            if col == "type":
+                row.append(tok)
+                continue
+            integer = col in _INT_COLUMNS
             try:
-                if col in _INT_COLUMNS:
-                    row.append(int(tok))
-                elif col == "type":
-                    row.append(tok)
-                else:
-                    row.append(float(tok))
-            except ValueError as exc:
-                kind = "an integer" if col in _INT_COLUMNS else "a number"
+                value: float = int(tok) if integer else float(tok)
+            except ValueError:
+                value = math.nan
+            if not (-(2**63) <= value < 2**63 if integer else math.isfinite(value)):
+                kind = "an integer" if integer else "a finite number"
+                beyond = " (outside int64)" if integer and value == value else ""
                 raise InputDataError(
-                    f"{p}:{lineno}: field {col!r}: expected {kind}, got {tok!r}"
-                ) from exc
+                    f"{p}:{lineno}: field {col!r}: expected {kind}, got {tok!r:.40}{beyond}"
+                )
+            row.append(value)
         rows.append(row)
     if not rows:
         return _empty_labels()
@@ -504,16 +513,18 @@ def read_timestamps_ns(path: str | Path) -> NDArray[np.int64]:
     Returns
     -------
     numpy.ndarray of int64, shape (N,)
-        Exact to the nanosecond (no float or microsecond rounding).
+        Exact to the nanosecond (no float or microsecond rounding); non-negative, so differences
+        of two values never overflow.
 
     Raises
     ------
     InputDataError
-        If the file is missing, empty, or a line does not match the format.
+        If the file is missing, empty or not text, a line does not match the format, or a time
+        is outside 1970-01-01 .. 2262-04-11 (int64 nanoseconds since the epoch).
     """
     p = _check_file(path, "timestamps")
     out: list[int] = []
-    for lineno, line in enumerate(p.read_text().splitlines(), start=1):
+    for lineno, line in enumerate(read_text(p, what="timestamps").splitlines(), start=1):
         s = line.strip()
         if not s:
             continue
@@ -531,7 +542,13 @@ def read_timestamps_ns(path: str | Path) -> NDArray[np.int64]:
         if int(hh) > 23 or int(mm) > 59 or int(ss) > 60:
             raise InputDataError(f"{p}:{lineno}: invalid time of day in {s!r}")
         ns = int((frac or "").ljust(9, "0"))
-        out.append(((days * 24 + int(hh)) * 60 + int(mm)) * 60 * 10**9 + int(ss) * 10**9 + ns)
+        t_ns = ((days * 24 + int(hh)) * 60 + int(mm)) * 60 * 10**9 + int(ss) * 10**9 + ns
+        if not 0 <= t_ns < 2**63:
+            raise InputDataError(
+                f"{p}:{lineno}: {s!r} is outside 1970-01-01 .. 2262-04-11, the range of int64 "
+                "nanoseconds since the Unix epoch"
+            )
+        out.append(t_ns)
     if not out:
         raise InputDataError(f"{p}: no timestamps in file")
     return np.array(out, dtype=np.int64)

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
+from frontal3d.validation import read_text
 
 __all__ = [
     "IMAGE_SUFFIXES",
@@ -102,7 +103,7 @@ def read_timestamps_file(path: str | Path) -> NDArray[np.float64]:
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"timestamps file not found: {str(p)!r}")
-    lines = [s.strip() for s in p.read_text().splitlines() if s.strip()]
+    lines = [s.strip() for s in read_text(p, what="timestamps").splitlines() if s.strip()]
     if not lines:
         raise InputDataError(f"{p}: no timestamps in file")
     try:
@@ -111,9 +112,11 @@ def read_timestamps_file(path: str | Path) -> NDArray[np.float64]:
         from frontal3d.io.kitti import read_timestamps
 
         return read_timestamps(p)
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+    with np.errstate(over="ignore", invalid="ignore"):
+        rel = t - t[0]
+    if not np.all(np.isfinite(rel)) or np.any(np.diff(rel) <= 0):
         raise InputDataError(f"{p}: timestamps must be finite and strictly increasing")
-    return t - t[0]
+    return rel
 
 
 def _check_times(times_s: ArrayLike, n: int, where: str) -> NDArray[np.float64]:
