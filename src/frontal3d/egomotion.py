@@ -11,6 +11,7 @@ step ``k``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import InitVar, dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -21,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from frontal3d.errors import InputDataError, ShapeError
-from frontal3d.validation import as_array
+from frontal3d.validation import as_array, read_text
 
 if TYPE_CHECKING:
     from frontal3d.io.kitti import KittiSequence, TrackingCalib
@@ -360,13 +361,13 @@ def read_pose_file(path: str | Path) -> NDArray[np.float64]:
     Raises
     ------
     InputDataError
-        Missing or empty file, or a line without 12 numbers.
+        Missing, empty or non-text file, or a line without 12 numbers.
     """
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"poses: file not found: {str(p)!r}")
     rows: list[list[float]] = []
-    for lineno, line in enumerate(p.read_text().splitlines(), start=1):
+    for lineno, line in enumerate(read_text(p, what="poses").splitlines(), start=1):
         tokens = line.split()
         if not tokens:
             continue
@@ -495,13 +496,14 @@ def read_oxts_file(path: str | Path) -> OxtsRecords:
     Raises
     ------
     InputDataError
-        Missing or empty file, or a line without 30 numbers.
+        Missing, empty or non-text file, a line without 30 numbers, or a status/mode field that
+        is not an integer.
     """
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"oxts: file not found: {str(p)!r}")
     rows: list[list[float]] = []
-    for lineno, line in enumerate(p.read_text().splitlines(), start=1):
+    for lineno, line in enumerate(read_text(p, what="oxts").splitlines(), start=1):
         tokens = line.split()
         if not tokens:
             continue
@@ -516,7 +518,7 @@ def read_oxts_file(path: str | Path) -> OxtsRecords:
             raise InputDataError(f"{p}:{lineno}: expected numbers, got {line.strip()!r:.100}") from exc
         for name in _OXTS_INT:
             x = row[OXTS_FIELDS.index(name)]
-            if x != int(x):
+            if not (math.isfinite(x) and x == int(x) and -(2**63) <= x < 2**63):
                 raise InputDataError(f"{p}:{lineno}: field {name!r}: expected an integer, got {x}")
         rows.append(row)
     if not rows:
