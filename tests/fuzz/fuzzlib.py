@@ -189,9 +189,14 @@ def any_input(sample: str, *, sep: str | None = None) -> st.SearchStrategy[bytes
 HUGE_INTS = (2**63, -(2**63) - 1, 2**64, 10**30, 10**400, -(10**400))
 
 
-def json_scalars(*, huge_ints: bool = True, null: bool = True) -> st.SearchStrategy[Any]:
-    """Scalars of a JSON/TOML document: odd numbers first, strings and booleans."""
+def json_scalars(*, huge_ints: bool = True, null: bool = True, giant: bool = False) -> st.SearchStrategy[Any]:
+    """Scalars of a JSON/TOML document: odd numbers first, strings and booleans.
+
+    ``giant`` adds an integer of 5000 digits (its repr and str raise ValueError; json.dumps too).
+    """
     ints = st.integers() | st.sampled_from(HUGE_INTS) if huge_ints else st.integers(-(2**62), 2**62)
+    if giant:
+        ints = ints | st.just(5000).map(lambda n: 10**n)
     parts = [
         st.floats(allow_nan=True, allow_infinity=True),
         st.sampled_from((0, -1, 0.0, -0.0, 1e-300, 5e-324, 1e308, math.inf, -math.inf, math.nan)),
@@ -202,10 +207,10 @@ def json_scalars(*, huge_ints: bool = True, null: bool = True) -> st.SearchStrat
     return st.one_of(*parts)
 
 
-def json_values(*, huge_ints: bool = True, null: bool = True) -> st.SearchStrategy[Any]:
+def json_values(*, huge_ints: bool = True, null: bool = True, giant: bool = False) -> st.SearchStrategy[Any]:
     """Any document value: scalars, lists and objects nested a few levels."""
     return st.recursive(
-        json_scalars(huge_ints=huge_ints, null=null),
+        json_scalars(huge_ints=huge_ints, null=null, giant=giant),
         lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
         max_leaves=10,
     )
@@ -229,18 +234,24 @@ def _get(node: Any, path: tuple) -> Any:
 
 
 @st.composite
-def mutated_doc(draw: st.DrawFn, doc: dict, *, huge_ints: bool = True, null: bool = True) -> dict:
-    """``doc`` with 1-4 edits: a value replaced, a key or item dropped, a key added."""
+def mutated_doc(
+    draw: st.DrawFn, doc: dict, *, huge_ints: bool = True, null: bool = True, giant: bool = False
+) -> dict:
+    """``doc`` with 1-4 edits: a value replaced or nudged (a number scaled), a key or item
+    dropped, a key or item added."""
     doc = copy.deepcopy(doc)
-    values = json_values(huge_ints=huge_ints, null=null)
+    values = json_values(huge_ints=huge_ints, null=null, giant=giant)
     for _ in range(draw(st.integers(1, 4))):
         path = draw(st.sampled_from(_paths(doc)))
         if not path:
             doc[draw(st.text(max_size=8))] = draw(values)
             continue
         parent, key = _get(doc, path[:-1]), path[-1]
-        op = draw(st.sampled_from(("replace", "replace", "replace", "drop", "add")))
-        if op == "replace":
+        op = draw(st.sampled_from(("replace", "replace", "nudge", "nudge", "drop", "add")))
+        old = parent[key]
+        if op == "nudge" and isinstance(old, int | float) and not isinstance(old, bool):
+            parent[key] = type(old)(old * draw(st.sampled_from(_NUDGES)))  # keeps int an int
+        elif op in ("replace", "nudge"):
             parent[key] = draw(values)
         elif op == "drop":
             del parent[key]

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
+from frontal3d.validation import read_text
 
 __all__ = [
     "DEFAULT_STUDY_FILE",
@@ -237,6 +239,18 @@ class Study:
 # parsing
 
 
+_FLOAT_MAX = sys.float_info.max
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to 80 characters (the repr of an integer of > 4300 digits raises)."""
+    try:
+        text = repr(value)
+    except ValueError:
+        text = f"<{type(value).__name__} too large to show>"
+    return text[:80]
+
+
 def _fail(where: str, msg: str) -> InputDataError:
     return InputDataError(f"{where}: {msg}")
 
@@ -253,13 +267,16 @@ def _check_keys(table: Mapping[str, Any], *, required: set[str], optional: set[s
 def _table(doc: Mapping[str, Any], key: str, where: str) -> Mapping[str, Any]:
     value = doc.get(key)
     if not isinstance(value, Mapping):
-        raise _fail(where, f"expected a table [{key}], got {type(value).__name__}: {value!r:.80}")
+        raise _fail(where, f"expected a table [{key}], got {type(value).__name__}: {_short(value)}")
     return value
 
 
 def _number(value: Any, *, key: str, where: str, positive: bool = False, nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise _fail(where, f"{key}: expected a finite number, got {value!r:.80}")
+    # an integer beyond float range (TOML integers are unbounded in tomllib) is not finite either
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (
+        abs(value) <= _FLOAT_MAX and math.isfinite(value)
+    ):
+        raise _fail(where, f"{key}: expected a finite number, got {_short(value)}")
     if positive and value <= 0:
         raise _fail(where, f"{key}: expected a positive number, got {value!r}")
     if nonneg and value < 0:
@@ -269,7 +286,7 @@ def _number(value: Any, *, key: str, where: str, positive: bool = False, nonneg:
 
 def _integer(value: Any, *, key: str, where: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise _fail(where, f"{key}: expected an integer >= {minimum}, got {value!r:.80}")
+        raise _fail(where, f"{key}: expected an integer >= {minimum}, got {_short(value)}")
     return int(value)
 
 
@@ -277,7 +294,7 @@ def _vector(
     value: Any, *, key: str, where: str, length: int, positive: bool = False, nonneg: bool = False
 ) -> NDArray:
     if not isinstance(value, list) or len(value) != length:
-        raise _fail(where, f"{key}: expected a list of {length} numbers, got {value!r:.80}")
+        raise _fail(where, f"{key}: expected a list of {length} numbers, got {_short(value)}")
     return np.array(
         [
             _number(v, key=f"{key}[{i}]", where=where, positive=positive, nonneg=nonneg)
@@ -292,7 +309,7 @@ def _sinusoids(table: Mapping[str, Any], where: str) -> Sinusoids:
     )
     wave = table["waveform"]
     if not isinstance(wave, list) or len(wave) != 3 or any(w not in _WAVES for w in wave):
-        raise _fail(where, f"waveform: expected a list of 3 of {list(_WAVES)}, got {wave!r:.80}")
+        raise _fail(where, f"waveform: expected a list of 3 of {list(_WAVES)}, got {_short(wave)}")
     return Sinusoids(
         waveform=(wave[0], wave[1], wave[2]),
         amplitude=_vector(table["amplitude"], key="amplitude", where=where, length=3),
@@ -313,7 +330,7 @@ def _design(table: Mapping[str, Any], where: str) -> FilterDesign:
     _check_keys(table, required=keys, optional=set(), where=where)
     poles = table["uio_poles_ct"]
     if not isinstance(poles, list) or len(poles) != 3:
-        raise _fail(where, f"uio_poles_ct: expected a list of 3 negative numbers (1/s), got {poles!r:.80}")
+        raise _fail(where, f"uio_poles_ct: expected a list of 3 negative numbers (1/s), got {_short(poles)}")
     poles_t = tuple(_number(p, key="uio_poles_ct", where=where) for p in poles)
     if any(p >= 0 for p in poles_t):
         raise _fail(where, f"uio_poles_ct: expected negative (stable) poles in 1/s, got {list(poles_t)}")
@@ -396,7 +413,7 @@ def _scenario(
     merged = {**common, **table}
     desc = merged["description"]
     if not isinstance(desc, str):
-        raise _fail(where, f"description: expected a string, got {desc!r:.80}")
+        raise _fail(where, f"description: expected a string, got {_short(desc)}")
     vc_scale = vc_range = None
     if "vc_scale" in merged:
         vc_scale = _vector(merged["vc_scale"], key="vc_scale", where=where, length=3, nonneg=True)
@@ -455,6 +472,8 @@ def parse_study(doc: Mapping[str, Any], *, source: str = "<study>") -> Study:
     InputDataError
         On a missing or unknown key, a wrong type or length, or an inconsistent value.
     """
+    if not isinstance(doc, Mapping):
+        raise _fail(source, f"expected a document (a table), got {type(doc).__name__}")
     _check_keys(
         doc, required={"common", "motion", "design", "divergence", "scenarios"}, optional=set(), where=source
     )
@@ -525,12 +544,10 @@ def load_study(path: str | Path | None = None) -> Study:
     else:
         p = Path(path)
         source = str(p)
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise InputDataError(f"{source}: cannot read the study file ({exc.strerror})") from exc
+        text = read_text(p, what="study file")
     try:
         doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputDataError(f"{source}: not valid TOML ({exc})") from exc
+    except (ValueError, RecursionError) as exc:  # TOMLDecodeError, or an integer of > 4300 digits
+        detail = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)
+        raise InputDataError(f"{source}: not valid TOML ({detail:.200})") from None
     return parse_study(doc, source=source)
