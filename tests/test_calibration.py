@@ -20,6 +20,7 @@ from frontal3d.calibration import (
     contact_pairs,
     fit_ground_plane,
     load_calibration,
+    load_camera_file,
     save_calibration,
 )
 from frontal3d.camera import CameraIntrinsics
@@ -220,6 +221,110 @@ def test_non_json_and_missing_files(tmp_path):
         load_calibration(tmp_path / "absent.json")
     with pytest.raises(CalibrationError, match="where.x"):
         calibration_from_dict({"format": CALIBRATION_FORMAT, "version": 1}, where="where.x")
+
+
+# ------------------------------------------------------------- the camera file of `run --calib`
+def test_camera_file_reads_a_calibration(tmp_path):
+    cal = _cal()
+    cam = load_camera_file(save_calibration(cal, tmp_path / "calib.json", report={"n": 1}))
+    assert cam.kind == "calibration" and cam.calibration == cal
+    assert (cam.fx_px, cam.fy_px, cam.cx_px, cam.cy_px) == (INTR.fx, INTR.fy, INTR.cx, INTR.cy)
+    assert (cam.width_px, cam.height_px, cam.camera_height_m, cam.pitch_rad) == (621, 187, 1.65, -0.007)
+    assert cam.fps is None and cam.intrinsics(621, 187) == INTR
+    assert cam.vertical_model("fitted", intrinsics=INTR, camera_height_m=1.65) == TRUE_DE
+    gp = cam.vertical_model("ground_plane", intrinsics=INTR, camera_height_m=1.65)
+    assert gp == cal.ground_plane
+    with pytest.raises(CalibrationError, match="width_px = 621 but the frames are 1242x374"):
+        cam.intrinsics(1242, 374)
+    with pytest.raises(CalibrationError, match="vertical: expected"):
+        cam.vertical_model("spline", intrinsics=INTR, camera_height_m=1.65)  # type: ignore[arg-type]
+    bare = Calibration(intrinsics=INTR, camera_height_m=1.3)
+    bare = load_camera_file(save_calibration(bare, tmp_path / "b.json"))
+    with pytest.raises(CalibrationError, match="a calibration without one"):
+        bare.vertical_model("fitted", intrinsics=INTR, camera_height_m=1.3)
+
+
+def test_camera_file_reads_plain_intrinsics(tmp_path):
+    p = tmp_path / "cam.json"
+    p.write_text(json.dumps({"fx": 721.5, "fy": 720.0, "cx": 609.6, "cy": 172.9, "fps": 10,
+                             "camera_height_m": 1.4, "pitch_rad": 0.01}))  # fmt: skip
+    cam = load_camera_file(p)
+    assert cam.kind == "intrinsics" and cam.calibration is None
+    assert (cam.fx_px, cam.fy_px, cam.cx_px, cam.cy_px, cam.fps) == (721.5, 720.0, 609.6, 172.9, 10.0)
+    assert cam.width_px is None and cam.intrinsics(1242, 375).width_px == 1242
+    gp = cam.vertical_model("ground_plane", intrinsics=cam.intrinsics(1242, 375), camera_height_m=1.4)
+    assert gp.pitch_rad == 0.01 and gp.camera_height_m == 1.4
+    with pytest.raises(CalibrationError, match="plain intrinsics file"):
+        cam.vertical_model("fitted", intrinsics=cam.intrinsics(1242, 375), camera_height_m=1.4)
+    p.write_text(json.dumps({"K": [[700, 0, 600], [0, 710, 180], [0, 0, 1]], "width_px": 1200}))
+    cam = load_camera_file(p)
+    assert (cam.fx_px, cam.fy_px, cam.cx_px, cam.cy_px, cam.width_px) == (700, 710, 600, 180, 1200)
+    assert cam.pitch_rad is None and cam.camera_height_m is None
+
+
+def test_camera_file_checks_intrinsics_against_the_images(tmp_path):
+    cam = load_camera_file(save_calibration(_cal(), tmp_path / "c.json"))
+    cam.check_intrinsics(INTR)
+    other = CameraIntrinsics(fx=INTR.fx, fy=INTR.fy, cx=INTR.cx + 3.0, cy=INTR.cy, width_px=621,
+                             height_px=187)  # fmt: skip
+    with pytest.raises(CalibrationError, match=r"another camera or image scale: cx 310\.000 px vs 313\.000"):
+        cam.check_intrinsics(other)
+    bigger = CameraIntrinsics(fx=INTR.fx, fy=INTR.fy, cx=INTR.cx, cy=INTR.cy, width_px=622, height_px=187)
+    with pytest.raises(CalibrationError, match="width_px = 621"):
+        cam.check_intrinsics(bigger)
+
+
+BIG = "1" + "0" * 400
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("{", "not valid JSON"),
+        ("[1]", "expected a JSON object"),
+        ('{"fx": 1, "fy": 1}', "missing intrinsics"),
+        ('{"fx": "700", "fy": 1, "cx": 1, "cy": 1}', "fx: expected a number, got '700'"),
+        ('{"fx": true, "fy": 1, "cx": 1, "cy": 1}', "fx: expected a number, got True"),
+        ('{"fx": -7, "fy": 1, "cx": 1, "cy": 1}', "fx: expected a positive focal length"),
+        ('{"fx": NaN, "fy": 1, "cx": 1, "cy": 1}', "fx: expected a finite number"),
+        ('{"fx": ' + BIG + ', "fy": 1, "cx": 1, "cy": 1}', "fx: expected a finite number, got an integer"),
+        ('{"fx": ' + "7" * 5000 + ', "fy": 1, "cx": 1, "cy": 1}', "not valid JSON"),
+        ('{"K": ' + "[" * 100_000, "nested too deeply"),
+        ('{"K": "abc"}', "K: expected a 3x3 matrix"),
+        ('{"K": [[1, 2], [3]]}', "K: expected a 3x3 matrix"),
+        ('{"K": [[{"a": 1}, 0, 0], [0, 1, 0], [0, 0, 1]]}', r"K\[0\]\[0\]: expected a number"),
+        ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "width_px": 10.5}', "width_px: expected a positive integer"),
+        ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "camera_height_m": 0}', "camera_height_m: expected a posi"),
+        ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "fps": -5}', "fps: expected a positive frame rate"),
+        ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "pitch_rad": 0.6}', r"pitch_rad: expected \|pitch\| < 0"),
+        ('{"format": "other", "fx": 1, "fy": 1, "cx": 1, "cy": 1}', "format: expected 'frontal3d-calib"),
+    ],
+)
+def test_camera_file_errors(tmp_path, text, match):
+    p = tmp_path / "cam.json"
+    p.write_text(text)
+    with pytest.raises(CalibrationError, match=match):
+        load_camera_file(p)
+
+
+def test_camera_file_missing_and_calibration_edge_values(tmp_path):
+    with pytest.raises(InputDataError, match="not found"):
+        load_camera_file(tmp_path / "absent.json")
+    p = tmp_path / "c.json"
+    for edit, match in ((lambda d: d.update(camera_height_m=10**400), "camera_height_m: expected a finite"),
+                        (lambda d: d["intrinsics"].update(fx_px=10**400), "fx_px: expected a finite"),
+                        (lambda d: d.update(depth_range_m=[1, 10**400]), r"depth_range_m\[1\]: expected"),
+                        ):  # fmt: skip
+        _mutated(p, edit)
+        for load in (load_calibration, load_camera_file):
+            with pytest.raises(CalibrationError, match=match):
+                load(p)
+    p.write_text("[" * 100_000)
+    with pytest.raises(CalibrationError, match="nested too deeply"):
+        load_calibration(p)
+    p.write_text(json.dumps(calibration_to_dict(_cal())).replace("1.65", "1" * 5000))
+    with pytest.raises(CalibrationError, match="not valid JSON"):
+        load_calibration(p)
 
 
 def test_calibration_value_checks():

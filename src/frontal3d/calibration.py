@@ -26,6 +26,10 @@ the key. Schema (version 1)::
 
 ``horizon_row_px`` and ``gain_px_m`` are derived from the pitch and written for readers; when
 present they must agree with it.
+
+The camera file of ``frontal3d run --calib`` is read by :func:`load_camera_file`, the one reader
+of both formats: the calibration above, or a plain intrinsics JSON (documented there). It is
+what :mod:`frontal3d.pipeline.framework` uses.
 """
 
 from __future__ import annotations
@@ -72,6 +76,8 @@ __all__ = [
     "calibration_from_dict",
     "save_calibration",
     "load_calibration",
+    "CameraFile",
+    "load_camera_file",
 ]
 
 CALIBRATION_FORMAT = "frontal3d-calibration"
@@ -517,10 +523,20 @@ def _get(d: Mapping[str, Any], key: str, where: str) -> Any:
 def _number(d: Mapping[str, Any], key: str, where: str) -> float:
     val = _get(d, key, where)
     if isinstance(val, bool) or not isinstance(val, int | float):
-        raise CalibrationError(f"{where}.{key}: expected a number, got {val!r}")
-    if not math.isfinite(val):
-        raise CalibrationError(f"{where}.{key}: expected a finite number, got {val!r}")
-    return float(val)
+        raise CalibrationError(f"{where}.{key}: expected a number, got {val!r:.80}")
+    return _finite(val, f"{where}.{key}")
+
+
+def _finite(val: int | float, where: str) -> float:
+    try:
+        out = float(val)
+    except OverflowError as exc:  # an integer beyond the float range
+        raise CalibrationError(
+            f"{where}: expected a finite number, got an integer of {len(str(abs(int(val))))} digits"
+        ) from exc
+    if not math.isfinite(out):
+        raise CalibrationError(f"{where}: expected a finite number, got {val!r}")
+    return out
 
 
 def _integer(d: Mapping[str, Any], key: str, where: str) -> int:
@@ -600,7 +616,8 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
         if not (isinstance(rng, list) and len(rng) == 2 and all(
                 isinstance(r, int | float) and not isinstance(r, bool) for r in rng)):
             raise CalibrationError(f"{where}.depth_range_m: expected null or [lo, hi] in m, got {rng!r:.80}")
-        depth_range = (float(rng[0]), float(rng[1]))
+        lo, hi = (_finite(r, f"{where}.depth_range_m[{i}]") for i, r in enumerate(rng))
+        depth_range = (lo, hi)
     source = doc.get("source", "")
     if not isinstance(source, str):
         raise CalibrationError(f"{where}.source: expected a string, got {source!r:.80}")
@@ -631,6 +648,19 @@ def save_calibration(
     return p
 
 
+def _read_json(path: str | Path) -> tuple[Path, Any]:
+    """Parse a JSON file; every way it can be unreadable is an error of this module's family."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputDataError(f"calibration: file not found: {str(p)!r}")
+    try:
+        return p, json.loads(p.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:  # JSONDecodeError, or > 4300-digit integers
+        raise CalibrationError(f"{p}: not valid JSON: {exc}") from exc
+    except RecursionError as exc:
+        raise CalibrationError(f"{p}: not valid JSON: nested too deeply") from exc
+
+
 def load_calibration(path: str | Path) -> Calibration:
     """Read a calibration JSON file written by :func:`save_calibration`.
 
@@ -641,11 +671,209 @@ def load_calibration(path: str | Path) -> Calibration:
     CalibrationError
         If it is not valid JSON or not a valid calibration (the message names the key).
     """
-    p = Path(path)
-    if not p.is_file():
-        raise InputDataError(f"calibration: file not found: {str(p)!r}")
-    try:
-        doc = json.loads(p.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CalibrationError(f"{p}: not valid JSON: {exc}") from exc
+    p, doc = _read_json(path)
     return calibration_from_dict(doc, where=str(p))
+
+
+# ====================================================================== the camera file of `run`
+@dataclass(frozen=True)
+class CameraFile:
+    """A camera file as ``frontal3d run --calib`` reads it (:func:`load_camera_file`).
+
+    Attributes
+    ----------
+    path : pathlib.Path
+    kind : {"calibration", "intrinsics"}
+        A ``frontal3d calibrate`` file, or a plain intrinsics JSON.
+    fx_px, fy_px, cx_px, cy_px : float
+        Intrinsics (px).
+    width_px, height_px : int or None
+        Image size the intrinsics are for (always given by a calibration).
+    camera_height_m : float or None
+        Height of the optical centre above the road (m).
+    pitch_rad : float or None
+        Camera pitch, positive looking down (rad).
+    fps : float or None
+        Frame rate of an image folder (intrinsics JSON only).
+    calibration : Calibration or None
+        The whole calibration (``kind == "calibration"``), with its fitted model if any.
+    """
+
+    path: Path
+    kind: Literal["calibration", "intrinsics"]
+    fx_px: float
+    fy_px: float
+    cx_px: float
+    cy_px: float
+    width_px: int | None = None
+    height_px: int | None = None
+    camera_height_m: float | None = None
+    pitch_rad: float | None = None
+    fps: float | None = None
+    calibration: Calibration | None = None
+
+    def intrinsics(self, width_px: int, height_px: int) -> CameraIntrinsics:
+        """The intrinsics for frames of ``width_px`` x ``height_px`` px.
+
+        Raises
+        ------
+        CalibrationError
+            When the file states another image size.
+        """
+        for key, want, got in (("width_px", self.width_px, width_px),
+                               ("height_px", self.height_px, height_px)):  # fmt: skip
+            if want is not None and want != got:
+                raise CalibrationError(
+                    f"{self.path}: {key} = {want} but the frames are {width_px}x{height_px} px; scale "
+                    "the intrinsics to the frames (or calibrate on them)"
+                )
+        return CameraIntrinsics(fx=self.fx_px, fy=self.fy_px, cx=self.cx_px, cy=self.cy_px,
+                                width_px=int(width_px), height_px=int(height_px))  # fmt: skip
+
+    def check_intrinsics(self, intrinsics: CameraIntrinsics, *, tol_px: float = 0.5) -> None:
+        """Check that the file is for a camera with these intrinsics (KITTI: the sequence's own).
+
+        Raises
+        ------
+        CalibrationError
+            When a focal length or the principal point differs by more than ``tol_px`` px, or the
+            image size differs.
+        """
+        ours = {"fx": self.fx_px, "fy": self.fy_px, "cx": self.cx_px, "cy": self.cy_px}
+        off = {k: (v, float(getattr(intrinsics, k))) for k, v in ours.items()
+               if abs(v - float(getattr(intrinsics, k))) > tol_px}  # fmt: skip
+        if off:
+            raise CalibrationError(
+                f"{self.path}: the file is for another camera or image scale: "
+                + ", ".join(f"{k} {a:.3f} px vs {b:.3f} px" for k, (a, b) in off.items())
+                + " (file vs images); calibrate on these images (e.g. the same --camera)"
+            )
+        self.intrinsics(intrinsics.width_px, intrinsics.height_px)
+
+    def vertical_model(
+        self, kind: VerticalKind, *, intrinsics: CameraIntrinsics, camera_height_m: float
+    ) -> VerticalModel:
+        """The contact-row model the file gives for images with ``intrinsics``.
+
+        Parameters
+        ----------
+        kind : {"ground_plane", "fitted"}
+            The pinhole ground plane with the file's pitch (0 when it has none), or the fitted double
+            exponential of a calibration.
+        intrinsics : CameraIntrinsics, keyword-only
+            Of the frames.
+        camera_height_m : float, keyword-only
+            Height of the camera above the road (m), for the ground plane.
+
+        Raises
+        ------
+        CalibrationError
+            ``"fitted"`` from a file without a fitted model, or an unknown kind.
+        """
+        if kind == "ground_plane":
+            return GroundPlane(fy_px=intrinsics.fy, cy_px=intrinsics.cy, camera_height_m=camera_height_m,
+                               pitch_rad=self.pitch_rad or 0.0)  # fmt: skip
+        if kind == "fitted":
+            if self.calibration is None or self.calibration.double_exponential is None:
+                what = "a plain intrinsics file" if self.calibration is None else "a calibration without one"
+                raise CalibrationError(
+                    f"{self.path}: --vertical fitted needs the fitted double exponential of "
+                    f"`frontal3d calibrate`; this is {what}"
+                )
+            return self.calibration.double_exponential
+        raise CalibrationError(f"vertical: expected 'ground_plane' or 'fitted', got {kind!r}")
+
+
+def _plain_number(raw: Mapping[str, Any], key: str, where: str) -> float:
+    val = raw[key]
+    if isinstance(val, bool) or not isinstance(val, int | float):
+        raise CalibrationError(f"{where}: {key}: expected a number, got {val!r:.80}")
+    return _finite(val, f"{where}: {key}")
+
+
+def _intrinsics_file(p: Path, raw: dict[str, Any]) -> CameraFile:
+    where = str(p)
+    vals: dict[str, float] = {}
+    if "K" in raw and not all(k in raw for k in ("fx", "fy", "cx", "cy")):
+        K = raw["K"]
+        rows = K if isinstance(K, list) and len(K) == 3 and all(isinstance(r, list) and len(r) == 3
+                                                               for r in K) else None  # fmt: skip
+        if rows is None:
+            raise CalibrationError(f"{where}: K: expected a 3x3 matrix (list of 3 rows of 3), got {K!r:.80}")
+        cells = {f"K[{i}][{j}]": rows[i][j] for i in range(3) for j in range(3)}
+        num = {k: _plain_number(cells, k, where) for k in cells}
+        vals = {"fx": num["K[0][0]"], "fy": num["K[1][1]"], "cx": num["K[0][2]"], "cy": num["K[1][2]"]}
+    else:
+        missing = [k for k in ("fx", "fy", "cx", "cy") if k not in raw]
+        if missing:
+            raise CalibrationError(
+                f"{where}: missing intrinsics {missing}; expected keys fx, fy, cx, cy (px) or K (3x3), "
+                f"or a `frontal3d calibrate` file; found {sorted(raw)}"
+            )
+        vals = {k: _plain_number(raw, k, where) for k in ("fx", "fy", "cx", "cy")}
+    for k in ("fx", "fy"):
+        if vals[k] <= 0:
+            raise CalibrationError(f"{where}: {k}: expected a positive focal length in px, got {vals[k]!r}")
+    opt = {k: _plain_number(raw, k, where) for k in ("width_px", "height_px", "camera_height_m", "pitch_rad",
+                                                     "fps") if k in raw}  # fmt: skip
+    size: dict[str, int] = {}
+    for k in ("width_px", "height_px"):
+        if k in opt:
+            if opt[k] != int(opt[k]) or opt[k] < 1:
+                raise CalibrationError(f"{where}: {k}: expected a positive integer, got {raw[k]!r}")
+            size[k] = int(opt[k])
+    for k, unit in (("camera_height_m", "height in m"), ("fps", "frame rate")):
+        if k in opt and opt[k] <= 0:
+            raise CalibrationError(f"{where}: {k}: expected a positive {unit}, got {raw[k]!r}")
+    if "pitch_rad" in opt and abs(opt["pitch_rad"]) >= _MAX_PITCH_RAD:
+        raise CalibrationError(
+            f"{where}: pitch_rad: expected |pitch| < {_MAX_PITCH_RAD} rad, got {raw['pitch_rad']!r}"
+        )
+    return CameraFile(
+        path=p, kind="intrinsics", fx_px=vals["fx"], fy_px=vals["fy"], cx_px=vals["cx"], cy_px=vals["cy"],
+        width_px=size.get("width_px"), height_px=size.get("height_px"),
+        camera_height_m=opt.get("camera_height_m"), pitch_rad=opt.get("pitch_rad"), fps=opt.get("fps"),
+    )  # fmt: skip
+
+
+def load_camera_file(path: str | Path) -> CameraFile:
+    """Read the camera file of ``frontal3d run --calib``: a calibration, or plain intrinsics.
+
+    Two formats, told apart by the ``"format"`` key:
+
+    * the JSON ``frontal3d calibrate`` writes (``"format": "frontal3d-calibration"``, module
+      docstring; read by :func:`calibration_from_dict`): intrinsics with the image size, camera
+      height, pitch and, usually, the fitted double exponential;
+    * a plain intrinsics JSON: ``fx, fy, cx, cy`` (px) -- or ``K``, a 3x3 matrix -- and optionally
+      ``width_px, height_px`` (px), ``camera_height_m`` (m), ``pitch_rad`` (rad, positive down) and
+      ``fps`` (frames per second, for image folders)::
+
+          {"fx": 721.5, "fy": 721.5, "cx": 609.6, "cy": 172.9, "camera_height_m": 1.65}
+
+    Returns
+    -------
+    CameraFile
+
+    Raises
+    ------
+    InputDataError
+        If the file does not exist.
+    CalibrationError
+        Malformed JSON; missing, non-numeric, non-finite or out-of-range values (the message names
+        the key); a ``"format"`` other than the calibration's.
+    """
+    p, raw = _read_json(path)
+    if not isinstance(raw, dict):
+        raise CalibrationError(
+            f"{p}: expected a JSON object (fx, fy, cx, cy, or a `frontal3d calibrate` file), got "
+            f"{type(raw).__name__}"
+        )
+    if "format" not in raw:
+        return _intrinsics_file(p, raw)
+    cal = calibration_from_dict(raw, where=str(p))
+    intr = cal.intrinsics
+    return CameraFile(
+        path=p, kind="calibration", fx_px=intr.fx, fy_px=intr.fy, cx_px=intr.cx, cy_px=intr.cy,
+        width_px=intr.width_px, height_px=intr.height_px, camera_height_m=cal.camera_height_m,
+        pitch_rad=cal.pitch_rad, calibration=cal,
+    )  # fmt: skip

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 import cv2
@@ -123,3 +124,49 @@ def test_ctrl_c_leaves_complete_outputs(kitti_dir, tmp_path):
     video.release()
     assert n == n_frames
     assert (out / "tracks.parquet").is_file()
+
+
+def test_calibrate_then_run_with_that_file(kitti_dir, tmp_path, monkeypatch, capsys):
+    """Round trip: the JSON `frontal3d calibrate` writes is what `frontal3d run --calib` reads; the
+    ground plane takes its pitch, ``--vertical fitted`` its double exponential."""
+    from frontal3d.calibration import load_calibration
+
+    cal = tmp_path / "calib.json"
+    assert cli(monkeypatch, "calibrate", "--kitti", str(kitti_dir), "--out", str(cal)) == 0
+    capsys.readouterr()
+    c = load_calibration(cal)
+    runs = {}
+    for vertical in ("ground_plane", "fitted"):
+        out = tmp_path / vertical
+        code = cli(monkeypatch, "run", str(kitti_dir), "--calib", str(cal), "--vertical", vertical,
+                   "--max-frames", "25", "--no-video", "--no-plots", "--out", str(out))  # fmt: skip
+        cap = capsys.readouterr()
+        assert code == 0, cap.err
+        runs[vertical] = read_tracks_csv(out / "tracks.csv")
+        assert len(runs[vertical]) > 0 and runs[vertical].notna().all().all()
+        text = " ".join(cap.out.split())
+        if vertical == "ground_plane":
+            assert f"pitch {math.degrees(c.pitch_rad):+.3f}°" in text and "calib.json" in text
+        else:
+            assert f"double exponential a1={c.double_exponential.a1:.4g}" in text
+    level = tmp_path / "level"
+    assert cli(monkeypatch, "run", str(kitti_dir), "--max-frames", "25", "--no-video", "--no-plots",
+               "--out", str(level)) == 0  # fmt: skip
+    assert "pitch +0.000°" in " ".join(capsys.readouterr().out.split())
+    base = read_tracks_csv(level / "tracks.csv")
+    # the same detections and tracks, other distances
+    for df in runs.values():
+        assert df[["frame", "track_id"]].equals(base[["frame", "track_id"]])
+        assert not np.allclose(df.z_long_m, base.z_long_m)
+
+
+def test_run_vertical_errors(kitti_dir, tmp_path, monkeypatch, capsys):
+    out = str(tmp_path / "o")
+    assert cli(monkeypatch, "run", str(kitti_dir), "--vertical", "fitted", "--out", out) == 2
+    assert "needs --calib" in capsys.readouterr().err
+    assert cli(monkeypatch, "run", str(kitti_dir), "--vertical", "spline", "--out", out) == 2
+    assert "--vertical" in capsys.readouterr().err
+    plain = tmp_path / "cam.json"
+    plain.write_text(json.dumps({"fx": 1.0, "fy": 1.0, "cx": 1.0, "cy": 1.0}))
+    assert cli(monkeypatch, "run", str(kitti_dir), "--calib", str(plain), "--out", out) == 2
+    assert "another camera or image scale" in capsys.readouterr().err

@@ -493,6 +493,68 @@ def test_read_calib_json_accepts_K(tmp_path):
     assert (c["fx"], c["fy"], c["cx"], c["cy"], c["camera_height_m"]) == (700, 710, 600, 180, 1.4)
 
 
+def _calibration_file(tmp_path: Path, intr: CameraIntrinsics, *, fitted: bool = True) -> Path:
+    from frontal3d.calibration import Calibration, save_calibration
+    from frontal3d.models.observation import DoubleExponential
+
+    de = DoubleExponential(a1=120.0, b1=0.12, a2=60.0, b2=0.01, c0=30.0) if fitted else None
+    cal = Calibration(intrinsics=intr, camera_height_m=1.4, pitch_rad=-0.01, double_exponential=de,
+                      depth_range_m=(5.0, 40.0), source="test")  # fmt: skip
+    return save_calibration(cal, tmp_path / "calib.json")
+
+
+def test_open_source_reads_a_calibration_file_and_its_vertical_models(tmp_path):
+    from frontal3d.models.observation import DoubleExponential, GroundPlane
+
+    d = _image_folder(tmp_path)
+    intr = CameraIntrinsics(fx=50.0, fy=51.0, cx=32.0, cy=24.0, width_px=64, height_px=48)
+    cal = _calibration_file(tmp_path, intr)
+    src = open_source(d, calib=cal, fps=5.0)
+    assert src.intrinsics == intr and src.camera_file is not None and src.camera_file.kind == "calibration"
+    assert (src.camera_height_m, src.pitch_rad) == (1.4, -0.01)
+    gp = src.vertical_model()
+    assert isinstance(gp, GroundPlane) and (gp.camera_height_m, gp.pitch_rad, gp.fy_px) == (1.4, -0.01, 51.0)
+    assert isinstance(src.vertical_model("fitted"), DoubleExponential)
+    assert src.vertical_model(camera_height_m=1.4) == gp
+    with pytest.raises(CalibrationError, match="--camera-height 1.6 m disagrees with the calibration's 1.4"):
+        src.vertical_model(camera_height_m=1.6)
+    with pytest.raises(InputDataError, match="vertical: expected"):
+        src.vertical_model("spline")  # type: ignore[arg-type]
+    b = make_bank(src.intrinsics, dt_s=0.2, vertical=src.vertical_model("fitted"))
+    assert isinstance(b.model.vertical, DoubleExponential)
+    assert read_calib_json(cal) == {"fx": 50.0, "fy": 51.0, "cx": 32.0, "cy": 24.0, "width_px": 64.0,
+                                    "height_px": 48.0, "camera_height_m": 1.4,
+                                    "pitch_rad": -0.01}  # fmt: skip
+    wrong = _calibration_file(tmp_path, CameraIntrinsics(fx=50.0, fy=51.0, cx=32.0, cy=24.0, width_px=128,
+                                                         height_px=96))  # fmt: skip
+    with pytest.raises(CalibrationError, match="width_px = 128 but the frames are 64x48 px"):
+        open_source(d, calib=wrong, fps=5.0)
+    # a plain intrinsics file: the level (or its pitched) ground plane; no fitted model
+    plain = tmp_path / "cam.json"
+    plain.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0, "camera_height_m": 1.2}))
+    src = open_source(d, calib=plain, fps=5.0)
+    assert src.vertical_model().pitch_rad == 0.0 and src.vertical_model().camera_height_m == 1.2
+    assert src.vertical_model(camera_height_m=1.7).camera_height_m == 1.7  # overrides a plain file's
+    with pytest.raises(CalibrationError, match="plain intrinsics file"):
+        src.vertical_model("fitted")
+
+
+def test_open_source_on_kitti_takes_a_calibration_for_its_own_camera(kitti_dir, tmp_path):
+    from frontal3d.io.kitti import KittiSequence
+
+    seq = KittiSequence.open(kitti_dir, camera=3)
+    src = open_source(kitti_dir, calib=_calibration_file(tmp_path, seq.intrinsics))
+    assert src.intrinsics == seq.intrinsics and src.camera_height_m == 1.4
+    assert src.vertical_model().pitch_rad == -0.01
+    i = seq.intrinsics
+    other = CameraIntrinsics(fx=i.fx, fy=i.fy, cx=i.cx + 2.0, cy=i.cy, width_px=i.width_px,
+                             height_px=i.height_px)  # e.g. another camera of the rig  # fmt: skip
+    with pytest.raises(CalibrationError, match="another camera or image scale"):
+        open_source(kitti_dir, calib=_calibration_file(tmp_path, other))
+    with pytest.raises(CalibrationError, match="needs --calib"):
+        open_source(kitti_dir).vertical_model("fitted")
+
+
 def test_resolve_ego(tmp_path):
     d = _image_folder(tmp_path)
     cal = tmp_path / "cam.json"

@@ -29,7 +29,10 @@ def calibrate(
     plot: Annotated[Path | None, typer.Option(
         "--plot", help="PNG of the fit (default: OUT with the suffix .png).")] = None,
 ) -> None:
-    """Fit the double-exponential contact-row model and the camera pitch to ground truth."""
+    """Fit the double-exponential contact-row model and the camera pitch to ground truth.
+
+    OUT is the calibration `frontal3d run --calib` and `frontal3d evaluate --calib` read.
+    """
     from frontal3d.calibration import calibrate_kitti, save_calibration
     from frontal3d.errors import CalibrationError
     from frontal3d.eval.metrics import metrics_table

@@ -16,7 +16,9 @@ from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
 __all__ = ["register", "run"]
 
 
-def _summary_table(summary: object, paths: object, *, ego_source: str, filter_name: str) -> Table:
+def _summary_table(
+    summary: object, paths: object, *, ego_source: str, filter_name: str, vertical: str
+) -> Table:
     s = summary
     t = Table(title="frontal3d run", show_header=False, title_justify="left")
     t.add_column("item", style="bold")
@@ -31,6 +33,7 @@ def _summary_table(summary: object, paths: object, *, ego_source: str, filter_na
     t.add_row("estimator / object-step", "-" if not math.isfinite(us) else f"{us:.0f} µs")
     t.add_row("wall time", f"{s.wall_s:.2f} s (+ {s.close_s:.2f} s writing)")  # type: ignore[attr-defined]
     t.add_row("filter", filter_name)
+    t.add_row("contact row", vertical)
     t.add_row("ego-motion", ego_source)
     for name in ("csv", "parquet", "video", "plots_dir"):
         p = getattr(paths, name, None)
@@ -44,8 +47,14 @@ def run(
     out: Annotated[Path, typer.Option("--out", help="Output folder (created).")],
     calib: Annotated[
         Path | None,
-        typer.Option("--calib", help="Camera JSON (fx, fy, cx, cy); required for a video or images."),
+        typer.Option("--calib", help="Camera file: the JSON of `frontal3d calibrate`, or intrinsics "
+                     "(fx, fy, cx, cy); required for a video or images."),
     ] = None,
+    vertical: Annotated[
+        str,
+        typer.Option("--vertical", help="Contact-row model: ground_plane (with the --calib pitch, level "
+                     "without) or fitted (the double exponential of a `frontal3d calibrate` file)."),
+    ] = "ground_plane",
     ego: Annotated[
         Path | None, typer.Option("--ego", help="Twist CSV: t_s, vx_mps..wz_radps in the camera frame.")
     ] = None,
@@ -80,14 +89,24 @@ def run(
     OUT/plots/track_NNNN.png. Ctrl-C stops cleanly: the outputs hold every frame estimated so far.
     """
     from frontal3d.errors import InputDataError
-    from frontal3d.pipeline.framework import PipelineError, open_source, resolve_ego, run_source
+    from frontal3d.pipeline.framework import (
+        PipelineError,
+        describe_vertical,
+        open_source,
+        resolve_ego,
+        run_source,
+    )
 
     err = Console(stderr=True)
     if filter_name not in FILTERS:
         raise InputDataError(f"--filter: expected one of {', '.join(FILTERS)}, got {filter_name!r}")
     if camera_height is not None and not (math.isfinite(camera_height) and camera_height > 0):
         raise InputDataError(f"--camera-height: expected a positive height in m, got {camera_height}")
+    if vertical not in ("ground_plane", "fitted"):
+        raise InputDataError(f"--vertical: expected ground_plane or fitted, got {vertical!r}")
     src = open_source(source, calib=calib, fps=fps, camera=camera)
+    model = src.vertical_model(vertical, camera_height_m=camera_height)  # type: ignore[arg-type]
+    vertical_text = describe_vertical(model) + (f" ({calib.name})" if calib is not None else "")
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
     if note:
         err.print(f"[yellow]warning:[/] {note}", highlight=False)
@@ -107,16 +126,18 @@ def run(
         try:
             summary, paths = run_source(
                 src, ego=ego_motion, out_dir=out, config=config, detect_every=detect_every,
-                camera_height_m=camera_height, max_frames=max_frames, video=video, plots=plots,
-                progress=progress,
+                camera_height_m=camera_height, vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
+                video=video, plots=plots, progress=progress,
             )  # fmt: skip
         except PipelineError as exc:
             bar.stop()
-            table = _summary_table(exc.summary, None, ego_source=ego_motion.source, filter_name=filter_name)
+            table = _summary_table(exc.summary, None, ego_source=ego_motion.source, filter_name=filter_name,
+                                   vertical=vertical_text)  # fmt: skip
             err.print(table)
             raise
     console = Console()
-    console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name))
+    console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name,
+                                 vertical=vertical_text))  # fmt: skip
     if summary is not None and summary.status == "interrupted":
         err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
         # not typer.Exit / KeyboardInterrupt: with standalone_mode=False typer returns their exit

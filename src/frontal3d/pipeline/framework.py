@@ -34,7 +34,6 @@ ego-motion's clock; estimates in the camera frame (x right, y down, z forward, m
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import queue
@@ -54,10 +53,11 @@ from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import EgoMotion
 from frontal3d.errors import CalibrationError, Frontal3dError, InputDataError
 from frontal3d.io.video import Frame
-from frontal3d.models.observation import GroundPlane
+from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.pipeline.estimation import EstimatorConfig, TrackEstimates, TrackEstimatorBank
 
 if TYPE_CHECKING:
+    from frontal3d.calibration import CameraFile
     from frontal3d.io.kitti import KittiSequence
     from frontal3d.perception.tracking import MultiObjectTracker
 
@@ -79,6 +79,7 @@ __all__ = [
     "resolve_ego",
     "run_source",
     "is_kitti_sequence_dir",
+    "describe_vertical",
 ]
 
 log = logging.getLogger(__name__)
@@ -432,8 +433,9 @@ def make_bank(
     camera_height_m: float = 1.65,
     pitch_rad: float = 0.0,
     config: EstimatorConfig | None = None,
+    vertical: VerticalModel | None = None,
 ) -> TrackEstimatorBank:
-    """An estimator bank on the pinhole ground plane of a camera.
+    """An estimator bank on the pinhole ground plane of a camera (or another contact-row model).
 
     Parameters
     ----------
@@ -447,6 +449,9 @@ def make_bank(
         Camera pitch, positive looking down (rad).
     config : EstimatorConfig, optional, keyword-only
         Filter and noise settings (default :class:`EstimatorConfig`).
+    vertical : VerticalModel, optional, keyword-only
+        The contact-row model (e.g. :meth:`OpenedSource.vertical_model`); when given,
+        ``camera_height_m`` and ``pitch_rad`` are not used.
 
     Returns
     -------
@@ -454,9 +459,10 @@ def make_bank(
     """
     if not (math.isfinite(dt_s) and dt_s > 0):
         raise InputDataError(f"dt_s: expected a positive frame interval in s, got {dt_s!r}")
-    vertical = GroundPlane(
-        fy_px=intrinsics.fy, cy_px=intrinsics.cy, camera_height_m=camera_height_m, pitch_rad=pitch_rad
-    )
+    if vertical is None:
+        vertical = GroundPlane(
+            fy_px=intrinsics.fy, cy_px=intrinsics.cy, camera_height_m=camera_height_m, pitch_rad=pitch_rad
+        )
     return TrackEstimatorBank(
         fx_px=intrinsics.fx, fy_px=intrinsics.fy, cx_px=intrinsics.cx, vertical=vertical,
         dt_s=dt_s, config=config,
@@ -885,57 +891,33 @@ def kitti_oracle_observations(
 
 # ====================================================================== calibration file
 def read_calib_json(path: str | Path) -> dict[str, Any]:
-    """Read a camera JSON: intrinsics and optional mounting.
+    """The intrinsics and mounting of a camera file, as a dict of floats.
 
-    The file holds ``fx, fy, cx, cy`` (px) -- or ``K``, a 3x3 matrix -- and optionally
-    ``width_px, height_px`` (px), ``camera_height_m`` (m), ``pitch_rad`` (rad, positive down) and
-    ``fps`` (frames per second, for image folders)::
-
-        {"fx": 721.5, "fy": 721.5, "cx": 609.6, "cy": 172.9, "camera_height_m": 1.65}
+    A thin view of :func:`frontal3d.calibration.load_camera_file` (the one reader; both formats:
+    a ``frontal3d calibrate`` file or a plain intrinsics JSON such as
+    ``{"fx": 721.5, "fy": 721.5, "cx": 609.6, "cy": 172.9, "camera_height_m": 1.65}``).
 
     Returns
     -------
     dict
-        ``fx, fy, cx, cy`` as floats and the optional keys present.
+        ``fx, fy, cx, cy`` (px) and those of ``width_px, height_px`` (px), ``camera_height_m`` (m),
+        ``pitch_rad`` (rad, positive down) and ``fps`` the file gives, as floats.
 
     Raises
     ------
+    InputDataError
+        Missing file.
     CalibrationError
-        Missing file, malformed JSON, missing or non-numeric intrinsics.
+        Malformed JSON, missing or non-numeric intrinsics.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise CalibrationError(f"calibration file not found: {str(p)!r}")
-    try:
-        raw = json.loads(p.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CalibrationError(f"{p}: not valid JSON: {exc}") from exc
-    if not isinstance(raw, dict):
-        raise CalibrationError(f"{p}: expected a JSON object with fx, fy, cx, cy, got {type(raw).__name__}")
-    out: dict[str, Any] = {}
-    if "K" in raw and not all(k in raw for k in ("fx", "fy", "cx", "cy")):
-        K = np.asarray(raw["K"], dtype=float)
-        if K.shape != (3, 3):
-            raise CalibrationError(f"{p}: K must be a 3x3 matrix, got shape {K.shape}")
-        out.update(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
-    else:
-        missing = [k for k in ("fx", "fy", "cx", "cy") if k not in raw]
-        if missing:
-            raise CalibrationError(
-                f"{p}: missing intrinsics {missing}; expected keys fx, fy, cx, cy (px) or K "
-                f"(3x3), found {sorted(raw)}"
-            )
-        out.update({k: raw[k] for k in ("fx", "fy", "cx", "cy")})
+    from frontal3d.calibration import load_camera_file
+
+    cam = load_camera_file(path)
+    out: dict[str, Any] = {"fx": cam.fx_px, "fy": cam.fy_px, "cx": cam.cx_px, "cy": cam.cy_px}
     for key in ("width_px", "height_px", "camera_height_m", "pitch_rad", "fps"):
-        if key in raw:
-            out[key] = raw[key]
-    for key, val in out.items():
-        try:
+        val = getattr(cam, key)
+        if val is not None:
             out[key] = float(val)
-        except (TypeError, ValueError) as exc:
-            raise CalibrationError(f"{p}: {key}: expected a number, got {val!r}") from exc
-        if not math.isfinite(out[key]):
-            raise CalibrationError(f"{p}: {key}: expected a finite number, got {val!r}")
     return out
 
 
@@ -961,7 +943,7 @@ class OpenedSource:
     dt_s : float
         Nominal frame interval (s): the median of the time steps.
     camera_height_m, pitch_rad : float or None
-        From the calibration JSON, when it gives them.
+        From the camera file (``--calib``), when it gives them.
     kitti : KittiSequence or None
         The sequence, for a KITTI source.
     camera : int or None
@@ -969,6 +951,8 @@ class OpenedSource:
     fps : float or None
         Frame rate imposed on the frames (``--fps``): a video's frame ``k`` is then at ``k / fps``
         instead of the container's time; an image folder's rate.
+    camera_file : frontal3d.calibration.CameraFile or None
+        The ``--calib`` file (a ``frontal3d calibrate`` calibration or plain intrinsics).
     """
 
     kind: SourceKind
@@ -981,6 +965,52 @@ class OpenedSource:
     kitti: KittiSequence | None = None
     camera: int | None = None
     fps: float | None = None
+    camera_file: CameraFile | None = None
+
+    def vertical_model(
+        self,
+        kind: Literal["ground_plane", "fitted"] = "ground_plane",
+        *,
+        camera_height_m: float | None = None,
+    ) -> VerticalModel:
+        """The contact-row model of a run on this source.
+
+        Parameters
+        ----------
+        kind : {"ground_plane", "fitted"}, default "ground_plane"
+            The pinhole ground plane -- with the camera file's pitch when it gives one, level
+            otherwise -- or the double exponential fitted by ``frontal3d calibrate`` (needs such a
+            file).
+        camera_height_m : float, optional, keyword-only
+            Overrides the file's camera height (default: the file's, else 1.65 m). With a
+            ``frontal3d calibrate`` file it must agree with the height the pitch was fitted for.
+
+        Raises
+        ------
+        CalibrationError
+            ``"fitted"`` without a fitted model; a camera height that disagrees with a calibration.
+        """
+        cam = self.camera_file
+        if camera_height_m is not None and not (math.isfinite(camera_height_m) and camera_height_m > 0):
+            raise InputDataError(f"camera_height_m: expected a positive height in m, got {camera_height_m!r}")
+        if (cam is not None and cam.kind == "calibration" and camera_height_m is not None
+                and abs(camera_height_m - float(cam.camera_height_m or 0.0)) > 1e-9):  # fmt: skip
+            raise CalibrationError(
+                f"--camera-height {camera_height_m} m disagrees with the calibration's "
+                f"{cam.camera_height_m} m ({cam.path}): its pitch was fitted for that height; leave "
+                "--camera-height out, or calibrate again with it"
+            )
+        height = camera_height_m if camera_height_m is not None else (self.camera_height_m or 1.65)
+        if kind not in ("ground_plane", "fitted"):
+            raise InputDataError(f"vertical: expected 'ground_plane' or 'fitted', got {kind!r}")
+        if cam is None:
+            if kind == "fitted":
+                raise CalibrationError(
+                    "--vertical fitted needs --calib FILE written by `frontal3d calibrate`"
+                )
+            return GroundPlane(fy_px=self.intrinsics.fy, cy_px=self.intrinsics.cy, camera_height_m=height,
+                               pitch_rad=self.pitch_rad or 0.0)  # fmt: skip
+        return cam.vertical_model(kind, intrinsics=self.intrinsics, camera_height_m=height)
 
     @property
     def n_frames(self) -> int:
@@ -1000,6 +1030,19 @@ class OpenedSource:
             return iter(reader)
         rate = self.fps
         return (Frame(index=f.index, t_s=f.index / rate, image_bgr=f.image_bgr) for f in reader)
+
+
+def describe_vertical(model: VerticalModel) -> str:
+    """One line naming a contact-row model and its parameters (for run summaries)."""
+    from frontal3d.models.observation import DoubleExponential
+
+    if isinstance(model, GroundPlane):
+        return (f"ground plane, H {model.camera_height_m:g} m, pitch {math.degrees(model.pitch_rad):+.3f}° "
+                f"(horizon row {float(model.horizon_row_px):.2f} px)")  # fmt: skip
+    if isinstance(model, DoubleExponential):
+        return (f"double exponential a1={model.a1:.4g} b1={model.b1:.4g} a2={model.a2:.4g} "
+                f"b2={model.b2:.4g} c0={model.c0:.4g}")  # fmt: skip
+    return type(model).__name__
 
 
 def is_kitti_sequence_dir(path: str | Path) -> bool:
@@ -1023,8 +1066,10 @@ def open_source(
         KITTI sequence folder (intrinsics from its ``calib/``, times from its ``raw_*_meta``
         timestamps), a video file, or a folder of images (natural sort order).
     calib : path, optional, keyword-only
-        Camera JSON (:func:`read_calib_json`); required for a video or an image folder, ignored
-        (with a log warning) for a KITTI folder.
+        Camera file (:func:`frontal3d.calibration.load_camera_file`: a ``frontal3d calibrate``
+        JSON or a plain intrinsics JSON); required for a video or an image folder. For a KITTI
+        folder the intrinsics come from the sequence, and the file -- which must be for the same
+        intrinsics -- gives the camera height, pitch and fitted contact-row model.
     fps : float, optional, keyword-only
         Frame rate of a video (default the container's times) or an image folder (default the
         JSON's ``fps``, else a ``timestamps.txt`` beside the images).
@@ -1040,9 +1085,10 @@ def open_source(
     InputDataError
         A missing source, an unreadable video, no frame timing for an image folder.
     CalibrationError
-        No ``calib`` for a video or an image folder, a malformed one, or an image size that does
-        not match it.
+        No ``calib`` for a video or an image folder, a malformed one, an image size that does
+        not match it, or (KITTI) a file for other intrinsics.
     """
+    from frontal3d.calibration import load_camera_file
     from frontal3d.io.video import ImageFolderReader, VideoFileReader
 
     p = Path(path)
@@ -1053,14 +1099,18 @@ def open_source(
     if is_kitti_sequence_dir(p):
         from frontal3d.io.kitti import KittiSequence
 
-        if calib is not None:
-            log.warning("--calib %s ignored: the KITTI sequence has its own calibration", calib)
         if camera is None:
             camera = next(c for c in (3, 2, 0, 1) if (p / f"image_0{c}").is_dir())
         seq = KittiSequence.open(p, camera=camera)
         t = np.asarray(seq.timestamps_s, dtype=np.float64)
         dt = float(np.median(np.diff(t))) if t.size > 1 else 0.1
-        return OpenedSource("kitti", p, seq.intrinsics, t, dt, kitti=seq, camera=camera)
+        cam = None
+        if calib is not None:
+            cam = load_camera_file(calib)
+            cam.check_intrinsics(seq.intrinsics)
+        return OpenedSource("kitti", p, seq.intrinsics, t, dt, kitti=seq, camera=camera,
+                            camera_height_m=None if cam is None else cam.camera_height_m,
+                            pitch_rad=None if cam is None else cam.pitch_rad, camera_file=cam)  # fmt: skip
     kind: SourceKind = "images" if p.is_dir() else "video"
     if calib is None:
         raise CalibrationError(
@@ -1068,10 +1118,10 @@ def open_source(
             "sequence: pass --calib FILE, a JSON with the intrinsics, e.g. "
             '{"fx": 721.5, "fy": 721.5, "cx": 609.6, "cy": 172.9}'
         )
-    cal = read_calib_json(calib)
+    cam = load_camera_file(calib)
     rate: float | None
     if kind == "images":
-        rate = fps if fps is not None else cal.get("fps")
+        rate = fps if fps is not None else cam.fps
         images = ImageFolderReader(p, fps=rate)
         t = np.asarray(images.times_s, dtype=np.float64)
         first = next(iter(images), None)
@@ -1085,18 +1135,10 @@ def open_source(
         first = next(iter(video), None)
     if first is None:
         raise InputDataError(f"{str(p)!r}: no decodable frame")
-    size = (first.image_bgr.shape[1], first.image_bgr.shape[0])
-    for key, got in (("width_px", size[0]), ("height_px", size[1])):
-        if key in cal and int(cal[key]) != got:
-            raise CalibrationError(
-                f"{calib}: {key} = {int(cal[key])} but the frames of {str(p)!r} are "
-                f"{size[0]}x{size[1]} px; scale the intrinsics to the frames"
-            )
-    intr = CameraIntrinsics(fx=cal["fx"], fy=cal["fy"], cx=cal["cx"], cy=cal["cy"],
-                            width_px=size[0], height_px=size[1])  # fmt: skip
+    intr = cam.intrinsics(first.image_bgr.shape[1], first.image_bgr.shape[0])
     dt = float(np.median(np.diff(t))) if t.size > 1 else (1.0 / rate if rate else 0.1)
-    return OpenedSource(kind, p, intr, t, dt, cal.get("camera_height_m"), cal.get("pitch_rad"),
-                        None, None, rate)  # fmt: skip
+    return OpenedSource(kind, p, intr, t, dt, cam.camera_height_m, cam.pitch_rad, None, None, rate,
+                        camera_file=cam)  # fmt: skip
 
 
 def resolve_ego(
@@ -1157,6 +1199,7 @@ def run_source(
     config: EstimatorConfig | None = None,
     detect_every: int = 5,
     camera_height_m: float | None = None,
+    vertical: Literal["ground_plane", "fitted"] = "ground_plane",
     max_frames: int | None = None,
     video: bool = True,
     plots: bool = True,
@@ -1182,7 +1225,11 @@ def run_source(
     detect_every : int, default 5, keyword-only
         The detector runs every ``detect_every`` frames; Median-flow in between.
     camera_height_m : float, optional, keyword-only
-        Default: the calibration JSON's, else 1.65 m.
+        Default: the camera file's, else 1.65 m.
+    vertical : {"ground_plane", "fitted"}, default "ground_plane", keyword-only
+        Contact-row model (:meth:`OpenedSource.vertical_model`): the pinhole ground plane with the
+        camera file's pitch (level without one), or the double exponential of a
+        ``frontal3d calibrate`` file.
     max_frames : int, optional, keyword-only
     video, plots, parquet : bool, keyword-only
         Which outputs besides ``tracks.csv``.
@@ -1206,13 +1253,12 @@ def run_source(
 
     if max_frames is not None and (int(max_frames) != max_frames or max_frames < 1):
         raise InputDataError(f"max_frames: expected an integer >= 1, got {max_frames!r}")
+    model = source.vertical_model(vertical, camera_height_m=camera_height_m)
     if detector is None:
         from frontal3d.perception.detectors.ssd_mobilenet import SsdMobilenetDetector
 
         detector = SsdMobilenetDetector()
-    height = camera_height_m if camera_height_m is not None else (source.camera_height_m or 1.65)
-    bank = make_bank(source.intrinsics, dt_s=source.dt_s, camera_height_m=height,
-                     pitch_rad=source.pitch_rad or 0.0, config=config)  # fmt: skip
+    bank = make_bank(source.intrinsics, dt_s=source.dt_s, config=config, vertical=model)
     tracker = MultiObjectTracker(detector, detect_every=detect_every)
     sinks, paths = make_output_sinks(out_dir, video_fps=1.0 / source.dt_s if video else None,
                                      parquet=parquet, plots=plots)  # fmt: skip
