@@ -4,8 +4,13 @@ A :class:`TrackEstimatorBank` keeps, for every live track, the state of the plan
 (:mod:`frontal3d.models.planar`) and its covariance in stacked arrays, and steps all tracks observed
 in a frame with one batched filter call (switched SDRE, SDRE or EKF), or inverts the observation
 model per frame (``"geometry"``, the no-filter baseline). New tracks are initialised by inverting the
-observation model at their first observation; tracks whose estimate leaves the physical range are
-re-initialised from the current observation with a logged reason.
+observation model at their first observation (not born when it inverts outside the physical range).
+A track whose filter step fails -- singular or non-finite innovation covariance, a non-finite
+estimate, a covariance no longer positive definite, an inverse depth <= 0 or a depth outside
+``[min_depth_m, max_depth_m]`` -- is re-initialised from its current observation, or ended when that
+observation cannot re-initialise it; an unobserved track whose open-loop prediction fails the same
+checks is ended. Each reset or end is logged with its reason and counted (``n_reinit``,
+``n_ended``); the other tracks of the batch are not affected.
 
 The filters run in predictor form on the nominal frame interval ``dt_s``; the estimate reported at
 frame ``k`` is the filtered one, ``x(k|k) = x̂(k|k−1) + P Cᵀ S⁻¹ (y − C x̂ − D u)``. A track missing
@@ -129,6 +134,17 @@ def _mv(M: NDArray, v: NDArray) -> NDArray:
     return (M @ v[..., None])[..., 0]
 
 
+def _positive_definite(P: NDArray) -> NDArray[np.bool_]:
+    """Per matrix of ``P (N, n, n)``: finite and numerically positive definite (Cholesky)."""
+    finite = np.isfinite(P).all(axis=(-2, -1))
+    safe = np.where(finite[:, None, None], P, np.eye(P.shape[-1]))
+    try:
+        np.linalg.cholesky(safe)
+    except np.linalg.LinAlgError:  # at least one is not: find which
+        return finite & (np.linalg.eigvalsh(safe)[:, 0] > 0)
+    return finite
+
+
 class TrackEstimatorBank:
     """One estimator state per live track, all stepped in one batched call per frame.
 
@@ -167,6 +183,7 @@ class TrackEstimatorBank:
         self.k = np.zeros(0, dtype=np.int64)
         self.last_frame = np.zeros(0, dtype=np.int64)
         self.n_reinit = 0
+        self.n_ended = 0
         q = np.zeros(n)
         q[m.index["q1"]] = c.accel_std_mps2[0] ** 2 * dt_s
         q[m.index["q3"]] = c.accel_std_mps2[1] ** 2 * dt_s
@@ -278,7 +295,8 @@ class TrackEstimatorBank:
         -------
         TrackEstimates
             Estimates of the observed tracks, in the order of ``track_ids``; tracks whose
-            observation is unusable (non-finite, above the horizon) are left out.
+            observation is unusable (non-finite, above the horizon, inverting outside the depth
+            range) and tracks ended in this frame are left out.
         """
         m, c = self.model, self.config
         ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
@@ -300,16 +318,16 @@ class TrackEstimatorBank:
         if c.filter == "geometry":
             return self._geometry(ids, y, names, u)
 
+        # Open-loop predictions for frames a known track missed (ends those that diverge).
+        self._catch_up(frame_index, u)
         pos = {int(t): i for i, t in enumerate(self.ids)}
         known = np.array([int(t) in pos for t in ids], dtype=bool)
-        # Open-loop predictions for frames a known track missed.
-        self._catch_up(frame_index, u)
         # New tracks.
         new = ~known
         reinit = np.zeros(ids.size, dtype=bool)
         if new.any():
             x0, P0 = self._init_states(y[new], u, [n for n, f in zip(names, new, strict=True) if f])
-            ok0 = np.isfinite(x0).all(axis=1)
+            ok0 = self._failure(x0, P0) == 0
             sel = np.flatnonzero(new)[ok0]
             self._append(ids[sel], x0[ok0], P0[ok0], frame_index)
             reinit[sel] = True
@@ -321,26 +339,72 @@ class TrackEstimatorBank:
 
         x, P = self.x[rows], self.P[rows]
         xf, Pf, res = self._filter(x, P, y, u, self.k[rows], self.P0[rows])
-        # Physical range check: re-initialise diverged tracks from this observation.
-        s3f = xf[:, 1]
-        bad = ~res.ok | ~np.isfinite(s3f) | (s3f < 1 / c.max_depth_m) | (s3f > 1 / c.min_depth_m)
-        bad &= ~reinit
+        # Failed steps: re-initialise from this observation, or end the track when it cannot.
+        why = self._failure(xf, Pf, res)
+        bad = (why > 0) & ~reinit
+        keep = np.ones(ids.size, dtype=bool)
         if bad.any():
-            for t in ids[bad]:
-                log.info("track %d re-initialised: estimate left the range [%g, %g] m or was singular",
-                         t, c.min_depth_m, c.max_depth_m)
-            self.n_reinit += int(bad.sum())
-            x0, P0 = self._init_states(y[bad], u, [n for n, b in zip(names, bad, strict=True) if b])
-            xf[bad], Pf[bad] = x0, P0
-            step_bad = FilterStep(*self._predict(x0, P0, u))
-            res.x[bad], res.P[bad] = step_bad.x, step_bad.P
-            self.P0[rows[bad]] = P0
-            self.k[rows[bad]] = 0
-            reinit |= bad
+            b_idx = np.flatnonzero(bad)
+            x0, P0 = self._init_states(y[bad], u, [names[i] for i in b_idx])
+            step0 = FilterStep(*self._predict(x0, P0, u))
+            why0 = np.maximum(self._failure(x0, P0), self._failure(step0.x, step0.P))
+            for j, i in enumerate(b_idx):
+                if why0[j] == 0:
+                    log.info("track %d re-initialised from its observation: %s", ids[i], self._why(why[i]))
+                else:
+                    log.info("track %d ended: %s; its observation cannot re-initialise it (%s)",
+                             ids[i], self._why(why[i]), self._why(why0[j]))  # fmt: skip
+            ok0 = why0 == 0
+            sel = b_idx[ok0]
+            self.n_reinit += int(ok0.sum())
+            xf[sel], Pf[sel] = x0[ok0], P0[ok0]
+            res.x[sel], res.P[sel] = step0.x[ok0], step0.P[ok0]
+            self.P0[rows[sel]] = P0[ok0]
+            self.k[rows[sel]] = 0
+            reinit[sel] = True
+            keep[b_idx[~ok0]] = False
         self.x[rows], self.P[rows] = res.x, res.P
         self.k[rows] += 1
         self.last_frame[rows] = frame_index
-        return self._estimates(ids, xf, Pf, u, reinit)
+        if not keep.all():
+            self.n_ended += int((~keep).sum())
+            self.remove(ids[~keep])
+        return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep])
+
+    #: Reasons a step fails, by code (0: none); the first that applies is reported.
+    _REASONS = ("", "singular or non-finite innovation covariance", "non-finite estimate",
+                "covariance lost positive definiteness", "inverse depth <= 0 (behind the camera)",
+                "beyond max_depth_m = {max} m", "nearer than min_depth_m = {min} m")  # fmt: skip
+
+    def _why(self, code: int) -> str:
+        c = self.config
+        return self._REASONS[int(code)].format(max=f"{c.max_depth_m:g}", min=f"{c.min_depth_m:g}")
+
+    def _failure(self, x: NDArray, P: NDArray, res: FilterStep | None = None) -> NDArray:
+        """Per track, the code (index into ``_REASONS``) of the first check it fails, 0 if none.
+
+        ``x``, ``P`` are the estimate and its covariance; ``res`` the filter step (its ``ok`` and
+        the predicted covariance it stores), when there was one.
+        """
+        c = self.config
+        s3 = x[:, 1]
+        finite = np.isfinite(x).all(axis=1) & np.isfinite(P).all(axis=(1, 2))
+        pd = _positive_definite(P)
+        if res is not None:
+            finite &= np.isfinite(res.x).all(axis=1) & np.isfinite(res.P).all(axis=(1, 2))
+            pd &= _positive_definite(res.P)
+        checks = (
+            np.ones(s3.shape, dtype=bool) if res is None else res.ok,
+            finite,
+            pd,
+            ~(s3 <= 0),
+            ~(s3 < 1 / c.max_depth_m),
+            ~(s3 > 1 / c.min_depth_m),
+        )
+        code = np.zeros(s3.shape, dtype=np.int64)
+        for i, passed in reversed(list(enumerate(checks, start=1))):
+            code = np.where(passed, code, i)
+        return code
 
     def _filter(
         self, x: NDArray, P: NDArray, y: NDArray, u: NDArray, k: NDArray, P0: NDArray
@@ -386,15 +450,27 @@ class TrackEstimatorBank:
     def _catch_up(self, frame_index: int, u: NDArray) -> None:
         gap = frame_index - self.last_frame - 1
         rows = np.flatnonzero(gap > 0)
+        diverged: list[int] = []
         for _ in range(int(gap.max()) if rows.size else 0):
             rows = rows[gap[rows] > 0]
             if rows.size == 0:
                 break
-            xn, Pn, ok = self._predict(self.x[rows], self.P[rows], u)
-            self.x[rows], self.P[rows] = xn, Pn
+            xn, Pn, _ = self._predict(self.x[rows], self.P[rows], u)
+            why = self._failure(xn, Pn)
+            for r, code in zip(rows[why > 0], why[why > 0], strict=True):
+                missed = int(frame_index - self.last_frame[r] - 1)
+                log.info("track %d ended: its open-loop prediction over %d missed frame(s) failed: %s",
+                         self.ids[r], missed, self._why(code))  # fmt: skip
+                diverged.append(int(self.ids[r]))
+            ok = why == 0
+            rows = rows[ok]
+            self.x[rows], self.P[rows] = xn[ok], Pn[ok]
             self.last_frame[rows] += 1
             self.k[rows] += 1
             gap = frame_index - self.last_frame - 1
+        if diverged:
+            self.n_ended += len(diverged)
+            self.remove(diverged)
 
     def _append(self, ids: NDArray, x0: NDArray, P0: NDArray, frame_index: int) -> None:
         self.ids = np.concatenate([self.ids, ids])
