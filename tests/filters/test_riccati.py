@@ -37,9 +37,10 @@ def reference(x, P, x_pred, innovation, A, C, Q, R):
     return x_pred + L @ innovation, A @ P @ A.T + Q - A @ P @ C.T @ S_inv @ C @ P @ A.T
 
 
+@pytest.mark.parametrize("p", [1, 2, 3])  # the closed-form paths (p <= 2) and the general solve
 @pytest.mark.parametrize("batch", [(), (1,), (5,), (2, 3)])
-def test_update_matches_explicit_formula(rng, batch):
-    args = problem(rng, batch)
+def test_update_matches_explicit_formula(rng, batch, p):
+    args = problem(rng, batch, p=p)
     copies = {k: v.copy() for k, v in args.items()}
     res = riccati_predictor_update(**args)
     assert isinstance(res, FilterStep)
@@ -130,3 +131,58 @@ def test_failed_unbatched_step_returns_inputs(rng):
     assert res.ok.shape == () and not res.ok
     np.testing.assert_array_equal(res.x, args["x"])
     np.testing.assert_array_equal(res.P, args["P"])
+
+
+@pytest.mark.parametrize("p", [1, 3])
+@pytest.mark.parametrize("fault", ["nan_x_pred", "inf_innovation", "zero_S", "indefinite_S", "inf_Q"])
+@pytest.mark.filterwarnings("error")
+def test_faulty_element_is_flagged_for_one_and_three_outputs(rng, fault, p):
+    args = problem(rng, (4,), p=p)
+    bad = 2
+    if fault == "nan_x_pred":
+        args["x_pred"][bad, 1] = np.nan
+    elif fault == "inf_innovation":
+        args["innovation"][bad, 0] = -np.inf
+    elif fault == "zero_S":
+        args["P"][bad] = 0.0
+        args["R"][bad] = 0.0
+    elif fault == "indefinite_S":
+        args["P"][bad] = 0.0
+        args["R"][bad] = -np.eye(p)
+    elif fault == "inf_Q":
+        args["Q"][bad, 0, 0] = np.inf
+    res = riccati_predictor_update(**args)
+    np.testing.assert_array_equal(res.ok, [True, True, False, True])
+    np.testing.assert_array_equal(res.x[bad], args["x"][bad])
+    np.testing.assert_array_equal(res.P[bad], args["P"][bad])
+
+
+def test_empty_batch(rng):
+    args = {k: v[:0] for k, v in problem(rng, (3,)).items()}
+    res = riccati_predictor_update(**args)
+    assert res.x.shape == (0, 3) and res.P.shape == (0, 3, 3) and res.ok.shape == (0,)
+
+
+def test_broadcast_output_matrix_equals_a_materialised_one(rng):
+    # models return a constant C as a zero-stride view over the batch; it takes a 2-D fast path
+    args = problem(rng, (2, 4))
+    C = rng.normal(size=(2, 3))
+    view = riccati_predictor_update(**args | {"C": np.broadcast_to(C, (2, 4, 2, 3))})
+    full = riccati_predictor_update(**args | {"C": np.tile(C, (2, 4, 1, 1))})
+    np.testing.assert_array_equal(view.x, full.x)
+    np.testing.assert_array_equal(view.P, full.P)
+    np.testing.assert_array_equal(view.ok, full.ok)
+
+
+def test_prediction_batch_larger_than_the_covariance_batch(rng):
+    # a shared P with a batch of predictions: every output carries the full batch
+    args = problem(rng, (4,))
+    one = problem(rng)
+    args.update(P=one["P"], A=one["A"], C=one["C"], Q=one["Q"], R=one["R"])
+    res = riccati_predictor_update(**args)
+    assert res.x.shape == (4, 3) and res.P.shape == (4, 3, 3) and res.ok.shape == (4,)
+    for i in range(4):
+        single = riccati_predictor_update(**{k: (v[i] if k in ("x", "x_pred", "innovation") else v)
+                                             for k, v in args.items()})
+        np.testing.assert_allclose(res.x[i], single.x, rtol=1e-15, atol=1e-17)
+        np.testing.assert_allclose(res.P[i], single.P, rtol=1e-15, atol=1e-17)

@@ -2,6 +2,12 @@
 
 All functions are pure and batched: states ``(..., n)``, covariances ``(..., n, n)``. Nothing
 here knows about cameras or models; the callers evaluate the matrices.
+
+For one or two outputs (``p <= 2``, every model of the package) ``S G = Kᵀ`` is solved in closed
+form (Cramer's rule, ``G = adj(S) Kᵀ / det S``) and the definiteness of ``S`` tested directly
+(``det``, diagonal); larger ``p`` use a batched Cholesky test and ``numpy.linalg.solve``. Either
+way ``S⁻¹`` is never formed and multiplied. Non-finite numbers are not screened on the way in:
+they reach ``x⁺`` or ``P⁺``, which are checked once at the end.
 """
 
 from __future__ import annotations
@@ -13,8 +19,10 @@ from numpy.typing import NDArray
 
 __all__ = ["FilterStep", "riccati_predictor_update", "symmetrize"]
 
-#: Innovation covariances whose smallest eigenvalue is below this fraction of the largest are
-#: treated as singular (about 1e4 times machine epsilon).
+#: Innovation covariances whose smallest eigenvalue is below (about) this fraction of the largest
+#: are treated as singular (about 1e4 times machine epsilon). For ``p = 2`` the test is
+#: ``det S > SINGULAR_RTOL (trace S)²``: ``det / trace² = λmin λmax / (λmin + λmax)²`` lies between
+#: ``λmin / (4 λmax)`` and ``λmin / λmax``.
 SINGULAR_RTOL = 1e-12
 
 
@@ -42,22 +50,37 @@ def symmetrize(P: NDArray) -> NDArray:
     return 0.5 * (P + np.swapaxes(P, -1, -2))
 
 
-def _mv(M: NDArray, v: NDArray) -> NDArray:
-    return (M @ v[..., None])[..., 0]
+def _collapse(M: NDArray) -> NDArray:
+    """A matrix broadcast over the whole batch (zero strides, e.g. a constant ``C``) as one 2-D matrix."""
+    if M.ndim > 2 and M.size and not any(M.strides[:-2]):
+        return M[(0,) * (M.ndim - 2)]
+    return M
 
 
-def _definite_mask(S: NDArray, finite: NDArray) -> NDArray:
-    """True where the symmetric ``S`` is finite and numerically positive definite."""
+def _transpose(M: NDArray) -> NDArray:
+    """``Mᵀ`` over the last two axes, C-contiguous (stacked matmul is ~3x slower on a view)."""
+    return np.ascontiguousarray(np.swapaxes(M, -1, -2))
+
+
+def _solve_general(
+    S: NDArray, K: NDArray, innovation: NDArray
+) -> tuple[NDArray, NDArray, NDArray]:
+    """``p > 2``: Cholesky definiteness test, ``G = S⁻¹ Kᵀ`` by LU; returns ok, ``L v``, ``K G``."""
+    finite = np.isfinite(S).all(axis=(-2, -1))
     eye = np.eye(S.shape[-1])
     S_safe = np.where(finite[..., None, None], S, eye)
     try:
         Lc = np.linalg.cholesky(S_safe)
     except np.linalg.LinAlgError:
         ev = np.linalg.eigvalsh(S_safe)
-        return finite & (ev[..., 0] > SINGULAR_RTOL * np.abs(ev[..., -1]))
-    d = np.diagonal(Lc, axis1=-2, axis2=-1)
-    # Cholesky succeeded; still reject numerically singular S (condition ~ (dmax/dmin)^2).
-    return finite & (d.min(axis=-1) ** 2 > SINGULAR_RTOL * d.max(axis=-1) ** 2)
+        ok = finite & (ev[..., 0] > SINGULAR_RTOL * np.abs(ev[..., -1]))
+    else:
+        d = np.diagonal(Lc, axis1=-2, axis2=-1)
+        # Cholesky succeeded; still reject numerically singular S (condition ~ (dmax/dmin)^2).
+        ok = finite & (d.min(axis=-1) ** 2 > SINGULAR_RTOL * d.max(axis=-1) ** 2)
+    S_safe = np.where(ok[..., None, None], S, eye)
+    G = np.linalg.solve(S_safe, np.swapaxes(K, -1, -2))  # (..., p, n); L = Gᵀ
+    return ok, (innovation[..., None, :] @ G)[..., 0, :], K @ G
 
 
 def riccati_predictor_update(
@@ -101,30 +124,50 @@ def riccati_predictor_update(
     Returns
     -------
     FilterStep
-        ``x⁺``, ``P⁺`` and the per-element ``ok`` mask. Uses linear solves, never an inverse.
+        ``x⁺``, ``P⁺`` and the per-element ``ok`` mask: False where ``S`` (symmetrised) is not
+        numerically positive definite (see :data:`SINGULAR_RTOL`) or non-finite, or where ``x⁺``
+        or ``P⁺`` is non-finite (any non-finite input reaches them). Linear solves (closed form
+        for ``p <= 2``), never an inverse. Non-finite inputs raise no ``RuntimeWarning``: they
+        are reported through ``ok``.
     """
-    CT = np.swapaxes(C, -1, -2)
-    AT = np.swapaxes(A, -1, -2)
-    PCT = P @ CT
-    S = symmetrize(C @ PCT + R)
-    K = A @ PCT  # (..., n, p)
-    finite = (
-        np.isfinite(S).all(axis=(-2, -1))
-        & np.isfinite(K).all(axis=(-2, -1))
-        & np.isfinite(x_pred).all(axis=-1)
-        & np.isfinite(innovation).all(axis=-1)
-    )
-    ok = _definite_mask(S, finite)
-    if not finite.all():
-        # the failed elements are discarded below; keep inf * 0 from raising a RuntimeWarning
-        innovation = np.where(finite[..., None], innovation, 0.0)
-    eye = np.broadcast_to(np.eye(S.shape[-1]), S.shape)
-    S_safe = np.where(ok[..., None, None], S, eye)
-    # G = S⁻¹ Kᵀ, so that L = Gᵀ.
-    G = np.linalg.solve(S_safe, np.swapaxes(K, -1, -2))
-    x_new = x_pred + _mv(np.swapaxes(G, -1, -2), innovation)
-    P_new = symmetrize(A @ P @ AT + Q - K @ G)
-    ok = ok & np.isfinite(x_new).all(axis=-1) & np.isfinite(P_new).all(axis=(-2, -1))
+    C = _collapse(C)
+    p = C.shape[-2]
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        PCT = P @ _transpose(C)  # (..., n, p)
+        S = C @ PCT + R  # (..., p, p), symmetrised below
+        K = A @ PCT  # A P Cᵀ, (..., n, p)
+        APAT = (A @ P) @ _transpose(A)
+        if p == 1:
+            s = S[..., 0, 0]
+            ok = s > 0.0
+            w = innovation[..., 0] / s  # S⁻¹ v
+            k0 = K[..., 0]
+            gain = k0 * w[..., None]
+            KG = k0[..., :, None] * (k0 / s[..., None])[..., None, :]
+        elif p == 2:
+            a, d = S[..., 0, 0], S[..., 1, 1]
+            b = 0.5 * (S[..., 0, 1] + S[..., 1, 0])
+            det = a * d - b * b
+            tr = a + d
+            ok = (det > SINGULAR_RTOL * (tr * tr)) & (a > 0.0) & (d > 0.0)
+            # S G = Kᵀ by Cramer's rule, adj(S) = [[d, -b], [-b, a]]: rows g0, g1 of G (L = Gᵀ)
+            k0, k1 = K[..., 0], K[..., 1]
+            r = (1.0 / det)[..., None]
+            g0 = (d[..., None] * k0 - b[..., None] * k1) * r
+            g1 = (a[..., None] * k1 - b[..., None] * k0) * r
+            gain = g0 * innovation[..., 0, None] + g1 * innovation[..., 1, None]
+            KG = k0[..., :, None] * g0[..., None, :] + k1[..., :, None] * g1[..., None, :]
+        else:
+            ok, gain, KG = _solve_general(0.5 * (S + np.swapaxes(S, -1, -2)), K, innovation)
+        x_new = x_pred + gain
+        P_new = symmetrize(APAT + Q - KG)
+    batch = np.broadcast_shapes(ok.shape, x_new.shape[:-1], P_new.shape[:-2])
+    if ok.shape != batch or x_new.shape[:-1] != batch or P_new.shape[:-2] != batch:
+        ok = np.broadcast_to(ok, batch).copy()
+        x_new = np.broadcast_to(x_new, batch + x_new.shape[-1:]).copy()
+        P_new = np.broadcast_to(P_new, batch + P_new.shape[-2:]).copy()
+    if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()):
+        ok = ok & np.isfinite(x_new).all(axis=-1) & np.isfinite(P_new).all(axis=(-2, -1))
     if not ok.all():
         x_new = np.where(ok[..., None], x_new, np.broadcast_to(x, x_new.shape))
         P_new = np.where(ok[..., None, None], P_new, np.broadcast_to(P, P_new.shape))
