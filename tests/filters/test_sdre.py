@@ -9,6 +9,8 @@ import scipy.linalg
 from frontal3d.errors import NumericalError, ShapeError
 from frontal3d.filters.sdre import SDREFilter, sdre_step
 from frontal3d.models.linear import LinearModel
+from frontal3d.models.observation import GroundPlane
+from frontal3d.models.planar import PlanarCarModel
 from frontal3d.models.sfm3d import SFM3DModel, sfm_input
 
 
@@ -237,8 +239,49 @@ def test_nominal_sfm_run_recovers_depth(nominal_run, run_filter):
     run = nominal_run
     xs, Ps = run_filter(SDREFilter(run.model, run.x0, run.P0, run.Q, run.R), run)
     e3 = np.abs(xs[:, 2] - run.s_true[:, 2])
-    # measured: e3(0)/e3(1 s) = 4.7e4, e3(0)/max e3(last second) = 1.6e13 (rounding level)
+    # measured: e3(0)/e3(1 s) = 4.7e4, e3(0)/max e3(last second) = 3.7e13 (rounding level)
     assert e3[0] / e3[1000] > 4e4
-    assert e3[0] / e3[-1000:].max() > 1e12
+    assert e3[0] > 1e12 * e3[-1000:].max()  # multiplied out: the last second may be exactly 0
     np.testing.assert_array_equal(Ps, np.swapaxes(Ps, -1, -2))
     assert np.linalg.eigvalsh(Ps).min() > 0
+
+
+def _planar_models():
+    gp = GroundPlane(fy_px=362.0, cy_px=86.0, camera_height_m=1.65, pitch_rad=0.01)
+    return [
+        PlanarCarModel(dt_s=0.1, fx_px=360.0, cx_px=305.0, fy_px=362.0, vertical=gp, cues=cues,
+                       estimate_horizon=True)
+        for cues in (("contact",), ("contact", "height"))  # two and three outputs
+    ]
+
+
+@pytest.mark.parametrize("which", ["sfm3d", "planar_2_outputs", "planar_3_outputs"])
+def test_step_equals_the_sdc_formula_written_out(rng, which):
+    # sdre_step predicts with model.step / model.measure; the SDC contract makes that A x + B u and
+    # C x + D u, so the step equals the paper's eqs 5-7 written with all four matrices
+    if which == "sfm3d":
+        model = SFM3DModel(dt_s=0.01)
+        x = np.column_stack([rng.normal(0, 0.3, (4, 2)), rng.uniform(0.05, 0.5, 4)])
+        u = sfm_input(rng.normal(size=(4, 3)), 0.1 * rng.normal(size=(4, 3)))
+    else:
+        model = _planar_models()[0 if which == "planar_2_outputs" else 1]
+        x = np.zeros((4, model.n_x))
+        x[:, 0], x[:, 1] = rng.uniform(-0.5, 0.5, 4), 1.0 / rng.uniform(5.0, 60.0, 4)
+        x[:, 2], x[:, 3] = rng.normal(0, 1, 4), rng.normal(0, 5, 4)
+        x[:, 4:] = [1.5, 88.0][: model.n_x - 4]
+        u = np.column_stack([rng.normal(0, 1, (4, 2)), rng.uniform(5, 20, 4), rng.normal(0, 0.1, (4, 3)),
+                             np.ones(4)])
+    n, p = model.n_x, model.n_y
+    P = np.stack([random_spd(rng, n, floor=0.01) for _ in range(4)])
+    Q, R = random_spd(rng, n, floor=0.01), random_spd(rng, p, floor=1.0)
+    y = model.measure(x, u) + rng.normal(size=(4, p))
+    res = sdre_step(model, x, P, y, u, Q, R)
+    assert res.ok.all()
+    for i in range(4):
+        A, B, C, D = (getattr(model, name)(x[i], u[i]) for name in "ABCD")
+        S = C @ P[i] @ C.T + R
+        G = np.linalg.solve(S, C @ P[i] @ A.T)
+        x_ref = A @ x[i] + B @ u[i] + G.T @ (y[i] - C @ x[i] - D @ u[i])
+        P_ref = A @ P[i] @ A.T + Q - A @ P[i] @ C.T @ G
+        np.testing.assert_allclose(res.x[i], x_ref, rtol=1e-12, atol=1e-12 * np.abs(x_ref).max())
+        np.testing.assert_allclose(res.P[i], P_ref, rtol=1e-12, atol=1e-12 * np.abs(P_ref).max())

@@ -166,9 +166,10 @@ def test_nominal_sfm_run_recovers_depth(nominal_run, run_filter):
     filt = SwitchedSDREFilter(run.model, run.x0, run.P0, run.Q, run.R, period=500)
     xs, Ps = run_filter(filt, run)
     e3 = np.abs(xs[:, 2] - run.s_true[:, 2])
-    # measured: e3(0)/e3(1 s) = 1.2e7 (vs 4.7e4 without resets), e3(0)/max e3(last second) = 3.3e12
+    # measured: e3(0)/e3(1 s) = 1.2e7 (vs 4.7e4 without resets); max e3(last second) = 0: the filter
+    # predicts with model.step, the very Euler step that made the truth (multiplied out: no 0/0)
     assert e3[0] / e3[1000] > 1e7
-    assert e3[0] / e3[-1000:].max() > 1e12
+    assert e3[0] > 1e12 * e3[-1000:].max()
     assert filt.n_resets == 20  # P(500), P(1000), ..., P(10000)
     np.testing.assert_array_equal(Ps[500::500], np.broadcast_to(run.P0, (20, 3, 3)))
     np.testing.assert_array_equal(Ps, np.swapaxes(Ps, -1, -2))

@@ -17,10 +17,6 @@ from frontal3d.validation import as_array
 __all__ = ["sdre_step", "SDREFilter"]
 
 
-def _mv(M: NDArray, v: NDArray) -> NDArray:
-    return (M @ v[..., None])[..., 0]
-
-
 def sdre_step(
     model: SDCModel,
     x: NDArray,
@@ -31,6 +27,12 @@ def sdre_step(
     R: NDArray,
 ) -> FilterStep:
     """One batched SDRE predictor step.
+
+    The open-loop prediction and the innovation come from the model's direct evaluation,
+    ``model.step(x, u)`` and ``model.measure(x, u)``, which the :class:`~frontal3d.models.protocol.SDCModel`
+    contract makes equal to ``A(x, u) x + B(x, u) u`` and ``C(x, u) x + D(x, u) u`` (each model's
+    tests check it): ``B`` and ``D`` are never formed. ``A`` and ``C`` enter the gain and the
+    Riccati update.
 
     Parameters
     ----------
@@ -56,11 +58,9 @@ def sdre_step(
         :func:`~frontal3d.filters.riccati.riccati_predictor_update`).
     """
     A = model.A(x, u)
-    B = model.B(x, u)
     C = model.C(x, u)
-    D = model.D(x, u)
-    x_pred = _mv(A, x) + _mv(B, u)
-    innovation = y - _mv(C, x) - _mv(D, u)
+    x_pred = model.step(x, u)  # == A x + B u (the model contract)
+    innovation = y - model.measure(x, u)  # == y - C x - D u
     return riccati_predictor_update(x, P, x_pred, innovation, A, C, Q, R)
 
 
