@@ -688,6 +688,8 @@ def read_twist_csv(path: str | Path, *, on_bad: OnBad = "raise") -> EgoMotion:
         df = pd.read_csv(p)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise InputDataError(f"{p}: cannot parse as CSV: {exc}") from exc
+    except OSError as exc:
+        raise InputDataError(f"twist CSV: cannot read {str(p)!r} ({exc.strerror or exc})") from exc
     found = [str(c) for c in df.columns]
     if sorted(found) != sorted(TWIST_CSV_COLUMNS):
         raise InputDataError(

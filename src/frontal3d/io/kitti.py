@@ -23,6 +23,7 @@ The on-disk layout :meth:`KittiSequence.open` understands (the one of ``../share
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 import struct
@@ -80,6 +81,8 @@ LABEL_COLUMNS: tuple[str, ...] = (
     "rotation_y",
 )
 _INT_COLUMNS = ("frame", "track_id", "occluded")
+
+log = logging.getLogger(__name__)
 
 #: Track id of the ``DontCare`` regions in KITTI tracking labels.
 DONTCARE_TRACK_ID = -1
@@ -588,8 +591,11 @@ def read_timestamps(path: str | Path, *, require_increasing: bool = True) -> NDA
 # ====================================================================== images
 def _png_size(path: Path) -> tuple[int, int]:
     """``(width, height)`` from a PNG header, without decoding the image."""
-    with path.open("rb") as fh:
-        head = fh.read(24)
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(24)
+    except OSError as exc:
+        raise InputDataError(f"{str(path)!r}: cannot read ({exc.strerror or exc})") from exc
     if len(head) < 24 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
         raise InputDataError(f"{str(path)!r}: not a PNG file")
     w, h = struct.unpack(">II", head[16:24])
@@ -694,7 +700,8 @@ class KittiSequence:
         InputDataError
             Missing folder, images, calibration or timestamps; a frame count that differs between
             images and timestamps; images of different sizes or of an aspect ratio that does not
-            match full resolution.
+            match full resolution; no image with a PNG header (files without one are kept in
+            ``image_paths``, with one warning, and skipped by the readers).
         CalibrationError
             A malformed calibration file.
         """
@@ -707,7 +714,21 @@ class KittiSequence:
         image_paths = _list_images(img_dir)
         if not image_paths:
             raise InputDataError(f"no images: {str(img_dir)!r} has no *.png (nor data/*.png)")
-        sizes = {_png_size(pth) for pth in image_paths}
+        sizes: set[tuple[int, int]] = set()
+        unreadable: list[Path] = []
+        for pth in image_paths:
+            try:
+                sizes.add(_png_size(pth))
+            except InputDataError:
+                unreadable.append(pth)
+        if not sizes:
+            raise InputDataError(
+                f"{img_dir}: no readable image: none of the {len(image_paths)} *.png files has a PNG "
+                f"header (e.g. {unreadable[0].name!r})"
+            )
+        if unreadable:  # kept, so indices and timestamps stay aligned; the readers skip them
+            log.warning("%s: %d image(s) are not PNG files (first %s); they are skipped when read",
+                        img_dir, len(unreadable), unreadable[0].name)  # fmt: skip
         if len(sizes) != 1:
             raise InputDataError(f"{img_dir}: images of different sizes {sorted(sizes)}")
         (w, h) = sizes.pop()
