@@ -70,6 +70,21 @@ def test_known_values_of_the_rhs():
                                [0.0, 0.0, -0.25], atol=1e-17)
 
 
+@pytest.mark.parametrize(("s_batch", "u_batch"), [((), ()), ((5,), ()), ((), (5,)), ((2, 3), (3,))])
+def test_rhs_broadcast_batch_and_values(rng, s_batch, u_batch):
+    # one preallocated output of the broadcast batch; each element equals the unbatched evaluation
+    s = np.concatenate([rng.normal(size=s_batch + (2,)), rng.uniform(0.1, 1.0, s_batch + (1,))], axis=-1)
+    u = sfm_input(rng.normal(size=u_batch + (3,)), rng.normal(size=u_batch + (3,)))
+    q = rng.normal(size=u_batch + (3,))
+    batch = np.broadcast_shapes(s_batch, u_batch)
+    f, g = sfm_rhs(s, u), unknown_input_rhs(s, q)
+    assert f.shape == g.shape == batch + (3,) and f.dtype == g.dtype == np.float64
+    s_b, u_b, q_b = (np.broadcast_to(a, batch + a.shape[-1:]) for a in (s, u, q))
+    for idx in np.ndindex(*batch):
+        np.testing.assert_array_equal(f[idx], sfm_rhs(s_b[idx], u_b[idx]))
+        np.testing.assert_array_equal(g[idx], unknown_input_rhs(s_b[idx], q_b[idx]))
+
+
 def _trajectory(t):
     """A point r(t) (m), its derivative, and the camera twist; v_q then follows from eq. 60."""
     r = np.array([0.5 + 0.3 * np.sin(0.7 * t), -0.2 + 0.1 * np.cos(1.3 * t), 4.0 - 0.5 * t + 0.2 * np.sin(t)])

@@ -63,6 +63,12 @@ def sfm_input(v_cam_mps: ArrayLike, omega_cam_radps: ArrayLike) -> NDArray:
     return np.concatenate([v, w, np.ones(v.shape[:-1] + (1,))], axis=-1)
 
 
+def _out(s: NDArray, u: NDArray) -> NDArray:
+    """The ``(..., 3)`` output of a right-hand side: batch of ``s`` and ``u`` broadcast, float."""
+    batch = np.broadcast_shapes(s.shape[:-1], u.shape[:-1])
+    return np.empty(batch + (N_X,), dtype=np.result_type(s, u, 1.0))
+
+
 def sfm_rhs(s: NDArray, u: NDArray) -> NDArray:
     """Continuous-time right-hand side ``ds/dt`` of eq. 61-62 for a static point (``v_q = 0``).
 
@@ -76,12 +82,13 @@ def sfm_rhs(s: NDArray, u: NDArray) -> NDArray:
     -------
     numpy.ndarray, shape (..., 3), units 1/s.
     """
+    out = _out(s, u)
     s1, s2, s3 = s[..., 0], s[..., 1], s[..., 2]
     v1, v2, v3, w1, w2, w3 = (u[..., i] for i in range(6))
-    d1 = (w3 * s2 - w2 - w2 * s1**2 + w1 * s1 * s2) + (v3 * s1 - v1) * s3
-    d2 = (-w3 * s1 + w1 - w2 * s1 * s2 + w1 * s2**2) + (v3 * s2 - v2) * s3
-    d3 = v3 * s3**2 - (w2 * s1 - w1 * s2) * s3
-    return np.stack(np.broadcast_arrays(d1, d2, d3), axis=-1)
+    out[..., 0] = (w3 * s2 - w2 - w2 * s1**2 + w1 * s1 * s2) + (v3 * s1 - v1) * s3
+    out[..., 1] = (-w3 * s1 + w1 - w2 * s1 * s2 + w1 * s2**2) + (v3 * s2 - v2) * s3
+    out[..., 2] = v3 * s3**2 - (w2 * s1 - w1 * s2) * s3
+    return out
 
 
 def unknown_input_rhs(s: NDArray, v_obj_mps: NDArray) -> NDArray:
@@ -89,11 +96,13 @@ def unknown_input_rhs(s: NDArray, v_obj_mps: NDArray) -> NDArray:
 
     ``[q1 s3 - s1 q3 s3, q2 s3 - s2 q3 s3, -q3 s3^2]`` (eq. 61).
     """
+    out = _out(s, v_obj_mps)
     s1, s2, s3 = s[..., 0], s[..., 1], s[..., 2]
     q1, q2, q3 = v_obj_mps[..., 0], v_obj_mps[..., 1], v_obj_mps[..., 2]
-    return np.stack(
-        np.broadcast_arrays(q1 * s3 - s1 * q3 * s3, q2 * s3 - s2 * q3 * s3, -q3 * s3**2), axis=-1
-    )
+    out[..., 0] = q1 * s3 - s1 * q3 * s3
+    out[..., 1] = q2 * s3 - s2 * q3 * s3
+    out[..., 2] = -q3 * s3**2
+    return out
 
 
 def state_from_point(r_cam_m: ArrayLike) -> NDArray:
