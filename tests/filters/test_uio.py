@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -319,6 +321,35 @@ def test_uio_step_flags_non_finite_elements(rng) -> None:
     assert res.ok.tolist() == [True, False, True, False, True]
     np.testing.assert_array_equal(res.z[[1, 3]], z[[1, 3]])  # held
     np.testing.assert_array_equal(res.z[[0, 2, 4]], clean.z[[0, 2, 4]])  # others untouched
+
+
+def test_uio_step_memoised_design_follows_the_values(rng) -> None:
+    # the direction and poles are resolved once per value: equal values in other containers share
+    # it, changed values (even in the same list object) get their own, errors quote the caller's value
+    model = SFM3DModel(1e-3)
+    z, y, u = random_sfm_batch(rng, (4,))
+    poles_ct = [-20.0, -4.0, -5.0]
+    first = uio_step(model, z, y, u, poles_ct=poles_ct)
+    np.testing.assert_array_equal(first.z, uio_step(model, z, y, u, poles_ct=np.array(poles_ct)).z)
+    np.testing.assert_array_equal(first.z, uio_step(model, z, y, u).z)  # the defaults
+    poles_ct[2] = -9.0
+    moved = uio_step(model, z, y, u, poles_ct=poles_ct)
+    fresh = sfm_uio_design(model.A(moved.x_hat, u), dt_s=1e-3, poles_ct=[-20.0, -4.0, -9.0])
+    lit = uio_update(fresh, z, y, np.einsum("...ij,...j->...i", model.B(moved.x_hat, u), u))
+    np.testing.assert_allclose(moved.z, lit.z, rtol=0, atol=1e-12)
+    assert not np.allclose(moved.z, first.z, rtol=0, atol=1e-12)
+    for _ in range(2):  # a failure is not memoised, and says the same thing each time
+        with pytest.raises(DesignError, match=r"negative real parts \(rad/s\), got \[-1.0, 2.0, -3.0\]"):
+            uio_step(model, z, y, u, poles_ct=[-1.0, 2.0, -3.0])
+    with pytest.raises(DesignError, match="spanning e1"):
+        uio_step(model, z, y, u, D_dir=E3)
+
+
+def test_importing_the_uio_does_not_import_scipy_signal() -> None:
+    # scipy.signal costs ~0.8 s of every Monte Carlo worker's start-up; only design_uio needs it
+    code = "import sys, frontal3d.filters.uio; print('scipy.signal' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
 
 
 def test_uio_step_rejects_unsupported_models_and_shapes(rng) -> None:

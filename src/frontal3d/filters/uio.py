@@ -76,11 +76,11 @@ instant of ``y(k)``, at which ``A`` and ``f`` were evaluated). Compare it with t
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import DesignError, NumericalError
@@ -312,6 +312,8 @@ def design_uio(A: ArrayLike, C: ArrayLike, D: ArrayLike, poles: ArrayLike) -> UI
             f"(M A, C) is not observable: unobservable mode(s) {modes}; the pair is "
             f"{verdict}; the requested poles cannot be placed"
         )
+    import scipy.signal  # here, not at module level: it costs ~0.8 s of every worker's start-up
+
     try:
         res = scipy.signal.place_poles(MA.T, C.T, p)
     except (ValueError, np.linalg.LinAlgError) as exc:
@@ -446,6 +448,47 @@ def _resolve_poles(plan: _Plan, poles: ArrayLike | None, poles_ct: ArrayLike | N
         raise DesignError(f"poles[1:3]: expected two reals or a conjugate pair, got {[p1, p2]}")
     # (p0, p1 + p2, p1 p2): all real
     return np.array([np.real(p[0]), (p1 + p2).real, (p1 * p2).real])
+
+
+_Key = tuple[str, tuple[int, ...], bytes] | None
+
+
+def _key(a: ArrayLike | None) -> _Key:
+    """Hashable value of an array-like (dtype, shape, bytes); None stays None."""
+    if a is None:
+        return None
+    arr = np.asarray(a)
+    if arr.dtype.hasobject:
+        raise TypeError("object arrays have no byte key")
+    return arr.dtype.str, arr.shape, arr.tobytes()
+
+
+def _unkey(key: _Key) -> NDArray | None:
+    return None if key is None else np.frombuffer(key[2], dtype=key[0]).reshape(key[1])
+
+
+@functools.lru_cache(maxsize=32)
+def _resolved_by_key(d_key: _Key, poles_key: _Key, poles_ct_key: _Key, dt_s: float) -> tuple[_Plan, NDArray]:
+    plan = _plan(_unkey(d_key))
+    coeffs = _resolve_poles(plan, _unkey(poles_key), _unkey(poles_ct_key), dt_s)
+    coeffs.setflags(write=False)
+    return plan, coeffs
+
+
+def _resolved(
+    D_dir: ArrayLike, poles: ArrayLike | None, poles_ct: ArrayLike | None, dt_s: float
+) -> tuple[_Plan, NDArray]:
+    """:func:`_plan` and :func:`_resolve_poles`, memoised on the values (a pure function).
+
+    Saves the direction's classification (an SVD for two columns) and the pole mapping on every
+    call of :func:`uio_step`. Bad arguments are re-checked unmemoised, so that the error quotes
+    the caller's own values.
+    """
+    try:
+        return _resolved_by_key(_key(D_dir), _key(poles), _key(poles_ct), float(dt_s))
+    except (DesignError, TypeError, ValueError):
+        plan = _plan(D_dir)
+        return plan, _resolve_poles(plan, poles, poles_ct, dt_s)
 
 
 def _gain(A: NDArray, plan: _Plan, coeffs: NDArray, a_floor: float) -> tuple[NDArray, NDArray]:
@@ -622,9 +665,8 @@ def _step(
             raise DesignError(
                 "the closed-form UIO needs C = [I2 0] (y = [x1, x2]); use design_uio and uio_update"
             )
-        f = _mv(model.B(x_hat, u), u)
         corr, clamped = _correction(A, plan, coeffs, a_floor, y - x_hat[..., :2])
-        z_new = (_mv(A, x_hat) + f) * plan.m_diag + corr
+        z_new = model.step(x_hat, u) * plan.m_diag + corr  # step == A x̂ + B u (model contract)
     return _finish(z, z_new, x_hat), clamped
 
 
@@ -641,9 +683,14 @@ def uio_step(
 ) -> UIOStep:
     """One batched UIO step with the gain redesigned at the current estimate.
 
-    ``x̂(k) = z(k) − E y(k)``; ``A = A(x̂, u)`` and ``f = B(x̂, u) u`` of the SDC model (so that
-    ``A x̂ + f`` is the model's step); the closed-form gain ``K(A)`` of :func:`sfm_uio_gain`; then
-    ``z(k+1) = M (A x̂ + f) + K (y − C x̂)``, which equals ``N z + L y + M f``.
+    ``x̂(k) = z(k) − E y(k)``; ``A = A(x̂, u)`` of the SDC model and ``f = B(x̂, u) u``; the
+    closed-form gain ``K(A)`` of :func:`sfm_uio_gain`; then
+    ``z(k+1) = M (A x̂ + f) + K (y − C x̂)``, which equals ``N z + L y + M f``. ``A x̂ + f`` is
+    evaluated as ``model.step(x̂, u)``, equal to it by the
+    :class:`~frontal3d.models.protocol.SDCModel` contract (``B`` is never formed). The direction
+    and the poles are resolved once per distinct ``(D_dir, poles, poles_ct, dt_s)`` and memoised
+    (read-only results), so that stepping with this function costs what
+    :meth:`UnknownInputObserver.step` costs.
 
     Parameters
     ----------
@@ -676,8 +723,7 @@ def uio_step(
     z = as_array(z, name="z", shape=("...", 3), finite=False)
     y = as_array(y, name="y", shape=("...", 2), finite=False)
     u = as_array(u, name="u", shape=("...", model.n_u), finite=False)
-    plan = _plan(D_dir)
-    coeffs = _resolve_poles(plan, poles, poles_ct, model.dt_s)
+    plan, coeffs = _resolved(D_dir, poles, poles_ct, model.dt_s)
     res, _ = _step(model, z, y, u, plan, coeffs, _floor(parallax_floor_mps, model.dt_s))
     return res
 
