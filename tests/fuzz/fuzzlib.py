@@ -249,7 +249,7 @@ def mutated_doc(
         parent, key = _get(doc, path[:-1]), path[-1]
         op = draw(st.sampled_from(("replace", "replace", "nudge", "nudge", "drop", "add")))
         old = parent[key]
-        if op == "nudge" and isinstance(old, int | float) and not isinstance(old, bool):
+        if op == "nudge" and isinstance(old, int | float) and not isinstance(old, bool) and abs(old) < 1e300:
             parent[key] = type(old)(old * draw(st.sampled_from(_NUDGES)))  # keeps int an int
         elif op in ("replace", "nudge"):
             parent[key] = draw(values)
@@ -262,14 +262,19 @@ def mutated_doc(
     return doc
 
 
-def has_huge_int(node: Any) -> bool:
-    """Whether ``node`` holds an integer too large for a float (beyond ``sys.float_info.max``)."""
+def has_huge_int(node: Any, *, beyond: int = int(sys.float_info.max)) -> bool:
+    """Whether ``node`` holds an integer of magnitude above ``beyond`` (default: too large for a
+    float; ``GIANT`` for one whose str/repr raises)."""
     if isinstance(node, bool):
         return False
     if isinstance(node, int):
-        return abs(node) > int(sys.float_info.max)
+        return abs(node) > beyond
     if isinstance(node, dict):
-        return any(has_huge_int(v) for v in node.values())
+        return any(has_huge_int(k, beyond=beyond) or has_huge_int(v, beyond=beyond) for k, v in node.items())
     if isinstance(node, list):
-        return any(has_huge_int(v) for v in node)
+        return any(has_huge_int(v, beyond=beyond) for v in node)
     return False
+
+
+#: Integers above this have more than 4300 digits: ``str``/``repr`` raise ValueError on them.
+GIANT = 10**4300
