@@ -1,0 +1,115 @@
+"""``frontal3d demo``: the embedded default -- a synthetic drive with exact truth, end to end."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from frontal3d.pipeline.estimation import FILTERS
+
+__all__ = ["register", "demo"]
+
+
+def demo(
+    out: Annotated[Path, typer.Option("--out", help="Output folder (created).")] = Path("runs/demo"),
+    frames: Annotated[int | None, typer.Option(
+        "--frames", min=2, help="Only the first N frames of the 300-frame (30 s, 10 Hz) drive.")] = None,
+    seed: Annotated[int, typer.Option(
+        "--seed", help="Seed of the scenario's variations and the detector faults.")] = 0,
+    filter_name: Annotated[list[str] | None, typer.Option(
+        "--filter", help="Filter (repeatable): switched_sdre, sdre, ekf, geometry. The first one runs the "
+        "full framework with the video; the others estimation only on the same observations.")] = None,
+    all_filters: Annotated[bool, typer.Option(
+        "--all-filters", help="Run every filter (the default when no --filter is given).")] = False,
+    detector: Annotated[bool, typer.Option(
+        "--detector", help="Run the SSD detector on the rendered frames, not the simulated one.")] = False,
+    detect_every: Annotated[int | None, typer.Option(
+        "--detect-every", min=1, help="Detector period, frames (default 1; 5 with --detector).")] = None,
+    video: Annotated[bool, typer.Option("--video/--no-video", help="Write annotated.mp4.")] = True,
+    plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
+) -> None:
+    """Simulate a drive with exact ground truth and run the whole framework on it.
+
+    A host car with a forward camera drives 30 s on a three-lane road with a curve, behind, beside
+    and towards six vehicles, among them the paper's case: an oncoming car swerving towards the
+    host's lane from about 70 m to about 10 m. The frames are rendered, detections simulated from
+    the projected truth (or the SSD detector run with --detector), tracked, and every filter is
+    scored per range bin. Writes OUT/tracks.csv, tracks.parquet, annotated.mp4, plots/,
+    metrics.json, estimates.csv, truth.csv, error_vs_range.png and vs_truth/vehicle_NN.png.
+    No data files and no network are needed.
+    """
+    import time
+
+    from frontal3d.errors import InputDataError
+    from frontal3d.eval.demo_report import demo_table
+    from frontal3d.eval.metrics import metrics_table
+    from frontal3d.sim.demo import DemoOptions, run_demo
+
+    t0 = time.perf_counter()
+    err = Console(stderr=True)
+    if filter_name and all_filters:
+        raise InputDataError("give either --filter NAME (repeatable) or --all-filters, not both")
+    bad = [f for f in (filter_name or []) if f not in FILTERS]
+    if bad:
+        raise InputDataError(f"--filter: expected names from {', '.join(FILTERS)}, got {bad}")
+    filters = tuple(dict.fromkeys(filter_name)) if filter_name else FILTERS
+    opts = DemoOptions(out_dir=out, n_frames=frames, seed=seed, filters=filters, detector=detector,
+                       detect_every=detect_every, video=video, plots=plots)  # fmt: skip
+    with Progress(
+        TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(), console=err, transient=True,
+    ) as bar:  # fmt: skip
+        task = bar.add_task("demo", total=frames or 300, info=f"{filters[0]}: render, track, estimate")
+
+        def progress(result: object) -> None:
+            bar.update(task, advance=1, info=f"{filters[0]}  frame {result.frame_index}  "  # type: ignore[attr-defined]
+                       f"tracks {len(result)}")  # type: ignore[arg-type]
+
+        res = run_demo(opts, progress=progress)
+    console = Console()
+    doc = res.doc
+    d = doc["demo"]
+    console.print(f"[bold]synthetic drive[/], seed {seed}: {d['n_frames']} frames at {d['fps']:g} Hz, "
+                  f"{d['camera']['width_px']}x{d['camera']['height_px']} px, camera "
+                  f"{d['camera']['height_m']} m high, pitch {d['camera']['pitch_rad']} rad; {doc['boxes']} "
+                  f"boxes; ego-motion exact", highlight=False)
+    console.print(f"scored: {doc['selection']}; matching: {doc['matching']}", highlight=False)
+    console.print(demo_table({f: s.near for f, s in res.scores.items()},
+                             title="errors by range bin (truth: near-edge midpoint of the footprint)"))
+    console.print(metrics_table([(f, sc.near) for f, sc in res.scores.items()], by="label",
+                                title="overall, every filter"))
+    curly = d["curly_vehicle_id"]
+    rows = []
+    for f, s in res.scores.items():
+        pv = s.per_vehicle().get(curly)
+        if pv is not None:
+            rows.append((f, pv))
+    if rows:
+        console.print(metrics_table(rows, by="label",
+                                    title=f"the paper's case: vehicle {curly}, the swerving oncoming car"))
+    main = filters[0]
+    s = res.summaries[main]
+    t = Table(title="frontal3d demo", show_header=False, title_justify="left")
+    t.add_column("item", style="bold")
+    t.add_column("value")
+    t.add_row("status", s.status)
+    t.add_row("framework", f"{main}: {s.n_frames} frames, {s.n_tracks} tracks, {s.n_rows} rows, "
+              f"{s.fps:.1f} FPS, estimator {s.estimator_us_per_object_step:.0f} µs per object-step")
+    t.add_row("wall time", f"{time.perf_counter() - t0:.1f} s")
+    for key in ("metrics", "csv", "parquet", "video", "plots_dir", "truth", "estimates", "error_vs_range"):
+        if key in res.paths:
+            t.add_row(key, str(res.paths[key]))
+    console.print(t)
+    if s.status == "interrupted":
+        err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
+        raise SystemExit(130)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``demo`` command to the app."""
+    app.command("demo")(demo)
