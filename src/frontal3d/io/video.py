@@ -5,19 +5,28 @@ than once. A frame that cannot be decoded in the middle of a source is skipped w
 warning per reader (``n_skipped`` counts them); the indices and times of the other frames are those
 they would have had anyway. A missing or empty source raises :class:`~frontal3d.errors.InputDataError`
 when the reader is created.
+
+FFmpeg's own log lines (``moov atom not found``, ``error while decoding MB ...``) are silenced when
+this module is imported, by ``OPENCV_FFMPEG_LOGLEVEL=-8`` unless that variable is already set: the
+readers report undecodable input themselves (one error, or one warning per reader), and a corrupt
+frame must not print a line per frame. Set the variable (e.g. ``24``, warnings) to see them.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import os
 import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
 
-import cv2
+# before the first VideoCapture/VideoWriter: OpenCV reads it when it initialises FFmpeg
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET
+
+import cv2  # noqa: E402
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
