@@ -80,10 +80,11 @@ def test_short_demo_runs_offline_and_writes_every_output(offline, monkeypatch, c
 
 def test_filter_options(offline, monkeypatch, capsys):
     code = cli(monkeypatch, "demo", "--frames", "15", "--filter", "geometry", "--filter", "ekf", "--no-video",
-               "--no-plots", "--out", "d")
+               "--no-plots", "--no-horizon-state", "--out", "d")
     assert code == 0, capsys.readouterr().err
     doc = json.loads((offline / "d" / "metrics.json").read_text())
     assert list(doc["results"]) == ["geometry", "ekf"] and doc["demo"]["main_filter"] == "geometry"
+    assert doc["vertical_model"]["horizon_estimated_online"] is False
     assert not (offline / "d" / "annotated.mp4").exists()
     assert set(read_tracks_csv(offline / "d" / "tracks.csv")["filter"]) <= {"geometry"}
     code = cli(monkeypatch, "demo", "--frames", "15", "--filter", "kalman", "--out", "e")

@@ -30,6 +30,9 @@ def demo(
         "--detector", help="Run the SSD detector on the rendered frames, not the simulated one.")] = False,
     detect_every: Annotated[int | None, typer.Option(
         "--detect-every", min=1, help="Detector period, frames (default 1; 5 with --detector).")] = None,
+    no_horizon_state: Annotated[bool, typer.Option(
+        "--no-horizon-state", help="Keep the ground plane's horizon fixed (it is exact in the simulation) "
+        "instead of estimating it; not the default.")] = False,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write annotated.mp4.")] = True,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
 ) -> None:
@@ -44,10 +47,12 @@ def demo(
     No data files and no network are needed.
     """
     import time
+    from dataclasses import replace
 
     from frontal3d.errors import InputDataError
     from frontal3d.eval.demo_report import demo_table
     from frontal3d.eval.metrics import metrics_table
+    from frontal3d.pipeline.estimation import EstimatorConfig
     from frontal3d.sim.demo import DemoOptions, run_demo
 
     t0 = time.perf_counter()
@@ -59,7 +64,8 @@ def demo(
         raise InputDataError(f"--filter: expected names from {', '.join(FILTERS)}, got {bad}")
     filters = tuple(dict.fromkeys(filter_name)) if filter_name else FILTERS
     opts = DemoOptions(out_dir=out, n_frames=frames, seed=seed, filters=filters, detector=detector,
-                       detect_every=detect_every, video=video, plots=plots)  # fmt: skip
+                       detect_every=detect_every, video=video, plots=plots,
+                       config=replace(EstimatorConfig(), estimate_horizon=not no_horizon_state))  # fmt: skip
     with Progress(
         TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
         TimeElapsedColumn(), console=err, transient=True,
@@ -77,7 +83,9 @@ def demo(
     console.print(f"[bold]synthetic drive[/], seed {seed}: {d['n_frames']} frames at {d['fps']:g} Hz, "
                   f"{d['camera']['width_px']}x{d['camera']['height_px']} px, camera "
                   f"{d['camera']['height_m']} m high, pitch {d['camera']['pitch_rad']} rad; {doc['boxes']} "
-                  f"boxes; ego-motion exact", highlight=False)
+                  f"boxes; ego-motion exact; horizon "
+                  f"{'estimated online' if doc['vertical_model']['horizon_estimated_online'] else 'fixed'}",
+                  highlight=False)
     console.print(f"scored: {doc['selection']}; matching: {doc['matching']}", highlight=False)
     console.print(demo_table({f: s.near for f, s in res.scores.items()},
                              title="errors by range bin (truth: near-edge midpoint of the footprint)"))

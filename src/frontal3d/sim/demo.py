@@ -79,6 +79,9 @@ class DemoOptions:
         Write ``annotated.mp4`` and the figures.
     noise : DetectionNoise
         Faults of the simulated detector.
+    config : EstimatorConfig, optional
+        Base estimator configuration (its ``filter`` is replaced per run); default
+        :class:`~frontal3d.pipeline.estimation.EstimatorConfig` ``()``.
     """
 
     out_dir: Path = Path("runs/demo")
@@ -90,6 +93,7 @@ class DemoOptions:
     video: bool = True
     plots: bool = True
     noise: DetectionNoise = field(default_factory=DetectionNoise)
+    config: EstimatorConfig | None = None
 
     def __post_init__(self) -> None:
         f = self.filters
@@ -259,10 +263,11 @@ def run_demo(
 
     intr = drive.intrinsics
     main, *others = opt.filters
+    base = opt.config or EstimatorConfig()
 
     def bank_for(name: str):  # noqa: ANN202
         return make_bank(intr, dt_s=drive.dt_s, camera_height_m=drive.camera_height_m,
-                         pitch_rad=drive.pitch_rad, config=EstimatorConfig(filter=name))  # fmt: skip
+                         pitch_rad=drive.pitch_rad, config=replace(base, filter=name))  # fmt: skip
 
     t2 = time.perf_counter()
     sinks, out_paths = make_output_sinks(out, video_fps=scenario.fps if opt.video else None,
@@ -296,8 +301,8 @@ def run_demo(
         vertical_model={"kind": "ground_plane", "source": "the simulated camera's height and pitch (exact)",
                         "camera_height_m": cam.height_m, "pitch_rad": cam.pitch_rad,
                         "horizon_row_px": float(intr.cy - intr.fy * np.tan(cam.pitch_rad)),
-                        "horizon_estimated_online": bool(EstimatorConfig().estimate_horizon)},
-        dt_s=drive.dt_s, estimator_config=_config_doc(EstimatorConfig()),
+                        "horizon_estimated_online": bool(base.estimate_horizon)},
+        dt_s=drive.dt_s, estimator_config=_config_doc(base),
         demo={
             "seed": opt.seed, "n_frames": drive.n_frames, "fps": scenario.fps, "main_filter": main,
             "observations": obs_desc, "detect_every": every, "n_detections": n_det,
