@@ -263,12 +263,28 @@ class ExternalDetectionFeed:
         """The tracker's ``max_misses``."""
         return self.tracker.max_misses
 
-    def update(self, frame_bgr: NDArray[np.uint8], frame_index: int, t_s: float) -> TrackStates:
-        """Advance the tracker to ``frame_index`` with that frame's detections on detector frames."""
+    @property
+    def detector(self) -> None:
+        """No detector of its own: the detections come from the feed."""
+        return None
+
+    def update(
+        self,
+        frame_bgr: NDArray[np.uint8],
+        frame_index: int,
+        t_s: float,
+        *,
+        detections: Detections | None = None,
+    ) -> TrackStates:
+        """Advance the tracker to ``frame_index`` with that frame's detections on detector frames.
+
+        ``detections``, when given, replace the feed's for this frame (the tracker's own signature).
+        """
         if not 0 <= frame_index < len(self.detections):
             raise InputDataError(f"no detections for frame {frame_index} (have {len(self.detections)})")
-        dets = self.detections[frame_index] if frame_index % self.detect_every == 0 else None
-        return self.tracker.update(frame_bgr, frame_index, t_s, detections=dets)
+        if detections is None and frame_index % self.detect_every == 0:
+            detections = self.detections[frame_index]
+        return self.tracker.update(frame_bgr, frame_index, t_s, detections=detections)
 
 
 def rendered_frames(drive: Drive, renderer: SceneRenderer) -> Iterator[Frame]:
