@@ -91,6 +91,8 @@ def test_filter_options(offline, monkeypatch, capsys):
     assert code == 2 and "--filter" in capsys.readouterr().err
     code = cli(monkeypatch, "demo", "--filter", "sdre", "--all-filters", "--out", "e")
     assert code == 2 and "--all-filters" in capsys.readouterr().err
+    code = cli(monkeypatch, "demo", "--frames", "301", "--out", "e")
+    assert code == 2 and "300 frames" in capsys.readouterr().err
 
 
 def _within(measured: dict, golden: dict, where: str) -> None:

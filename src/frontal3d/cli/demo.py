@@ -54,6 +54,7 @@ def demo(
     from frontal3d.eval.metrics import metrics_table
     from frontal3d.pipeline.estimation import EstimatorConfig
     from frontal3d.sim.demo import DemoOptions, run_demo
+    from frontal3d.sim.drive import default_scenario
 
     t0 = time.perf_counter()
     err = Console(stderr=True)
@@ -63,6 +64,9 @@ def demo(
     if bad:
         raise InputDataError(f"--filter: expected names from {', '.join(FILTERS)}, got {bad}")
     filters = tuple(dict.fromkeys(filter_name)) if filter_name else FILTERS
+    total = default_scenario(seed=seed).n_frames
+    if frames is not None and frames > total:
+        raise InputDataError(f"--frames: the drive has {total} frames, got {frames}")
     opts = DemoOptions(out_dir=out, n_frames=frames, seed=seed, filters=filters, detector=detector,
                        detect_every=detect_every, video=video, plots=plots,
                        config=replace(EstimatorConfig(), estimate_horizon=not no_horizon_state))  # fmt: skip
@@ -70,7 +74,7 @@ def demo(
         TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
         TimeElapsedColumn(), console=err, transient=True,
     ) as bar:  # fmt: skip
-        task = bar.add_task("demo", total=frames or 300, info=f"{filters[0]}: render, track, estimate")
+        task = bar.add_task("demo", total=frames or total, info=f"{filters[0]}: render, track, estimate")
 
         def progress(result: object) -> None:
             bar.update(task, advance=1, info=f"{filters[0]}  frame {result.frame_index}  "  # type: ignore[attr-defined]
