@@ -161,8 +161,8 @@ def riccati_predictor_update(
             ok, gain, KG = _solve_general(0.5 * (S + np.swapaxes(S, -1, -2)), K, innovation)
         x_new = x_pred + gain
         P_new = symmetrize(APAT + Q - KG)
-    batch = np.broadcast_shapes(ok.shape, x_new.shape[:-1], P_new.shape[:-2])
-    if ok.shape != batch or x_new.shape[:-1] != batch or P_new.shape[:-2] != batch:
+    if not ok.shape == x_new.shape[:-1] == P_new.shape[:-2]:  # e.g. one P, a batch of predictions
+        batch = np.broadcast_shapes(ok.shape, x_new.shape[:-1], P_new.shape[:-2])
         ok = np.broadcast_to(ok, batch).copy()
         x_new = np.broadcast_to(x_new, batch + x_new.shape[-1:]).copy()
         P_new = np.broadcast_to(P_new, batch + P_new.shape[-2:]).copy()

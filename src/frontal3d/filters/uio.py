@@ -365,6 +365,8 @@ def uio_update(design: UIODesign, z: ArrayLike, y: ArrayLike, f: ArrayLike) -> U
 
 
 def _finish(z: NDArray, z_new: NDArray, x_hat: NDArray) -> UIOStep:
+    if np.isfinite(z_new).all():  # one global check; per element only when something is off
+        return UIOStep(z_new, x_hat, np.ones(z_new.shape[:-1], dtype=bool))
     ok = np.isfinite(z_new).all(axis=-1)
     if not ok.all():
         z_new = np.where(ok[..., None], z_new, np.broadcast_to(z, z_new.shape))
@@ -534,7 +536,8 @@ def _correction(
     a_safe = np.where(clamped, np.copysign(a_floor, a_i3), a_i3)
     n_ii = c1 - a33
     n_3i = (n_ii * a33 - c2) / a_safe
-    out = np.empty(np.broadcast_shapes(A.shape[:-2], r.shape[:-1]) + (3,))
+    batch = A.shape[:-2] if A.shape[:-2] == r.shape[:-1] else np.broadcast_shapes(A.shape[:-2], r.shape[:-1])
+    out = np.empty(batch + (3,))
     out[..., j] = -p0 * rj
     out[..., i] = A[..., i, j] * rj + (A[..., i, i] - n_ii) * ri
     out[..., 2] = A[..., 2, j] * rj + (A[..., 2, i] - n_3i) * ri
@@ -655,8 +658,10 @@ def _step(
     model: SDCModel, z: NDArray, y: NDArray, u: NDArray, plan: _Plan, coeffs: NDArray, a_floor: float
 ) -> tuple[UIOStep, NDArray]:
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        batch = np.broadcast_shapes(z.shape[:-1], y.shape[:-1], u.shape[:-1])
-        x_hat = np.broadcast_to(z, batch + (3,)).copy()
+        batch = z.shape[:-1]
+        if not batch == y.shape[:-1] == u.shape[:-1]:
+            batch = np.broadcast_shapes(batch, y.shape[:-1], u.shape[:-1])
+        x_hat = z.copy() if batch == z.shape[:-1] else np.broadcast_to(z, batch + (3,)).copy()
         for j in plan.cancelled:  # x̂ = z − E y with E = −Σ e_j e_jᵀ
             x_hat[..., j] += y[..., j]
         A = model.A(x_hat, u)

@@ -63,10 +63,24 @@ def sfm_input(v_cam_mps: ArrayLike, omega_cam_radps: ArrayLike) -> NDArray:
     return np.concatenate([v, w, np.ones(v.shape[:-1] + (1,))], axis=-1)
 
 
+def _batch(x: NDArray, u: NDArray) -> tuple[int, ...]:
+    """Broadcast batch shape of ``x (..., n)`` and ``u (..., m)``.
+
+    ``np.broadcast_shapes`` costs microseconds per call, and the filters call the model several
+    times per step; the usual cases (equal batches, or one a trailing part of the other) are
+    decided here directly.
+    """
+    a, b = np.shape(x)[:-1], np.shape(u)[:-1]
+    if len(a) < len(b):
+        a, b = b, a
+    if a[len(a) - len(b):] == b:
+        return a
+    return np.broadcast_shapes(a, b)
+
+
 def _out(s: NDArray, u: NDArray) -> NDArray:
     """The ``(..., 3)`` output of a right-hand side: batch of ``s`` and ``u`` broadcast, float."""
-    batch = np.broadcast_shapes(s.shape[:-1], u.shape[:-1])
-    return np.empty(batch + (N_X,), dtype=np.result_type(s, u, 1.0))
+    return np.empty(_batch(s, u) + (N_X,), dtype=np.result_type(s, u, 1.0))
 
 
 def sfm_rhs(s: NDArray, u: NDArray) -> NDArray:
@@ -145,7 +159,7 @@ class SFM3DModel:
     def A(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
-        batch = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        batch = _batch(x, u)
         s1, s2, s3 = x[..., 0], x[..., 1], x[..., 2]
         v1, v2, v3, w1, w2, w3 = (u[..., i] for i in range(6))
         dt = self.dt_s
@@ -163,18 +177,18 @@ class SFM3DModel:
     def B(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
-        batch = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        batch = _batch(x, u)
         B = np.zeros(batch + (3, 7))
         B[..., 0, 4] = -self.dt_s
         B[..., 1, 3] = self.dt_s
         return B
 
     def C(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
-        batch = np.broadcast_shapes(np.shape(x)[:-1], np.shape(u)[:-1])
+        batch = _batch(x, u)
         return np.broadcast_to(np.eye(2, 3), batch + (2, 3))
 
     def D(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
-        batch = np.broadcast_shapes(np.shape(x)[:-1], np.shape(u)[:-1])
+        batch = _batch(x, u)
         return np.zeros(batch + (2, 7))
 
     # -- direct evaluation --------------------------------------------------------------------
@@ -186,14 +200,16 @@ class SFM3DModel:
     def measure(self, x: NDArray, u: NDArray) -> NDArray:
         """``y = [s1, s2]``."""
         x = np.asarray(x, dtype=float)
-        batch = np.broadcast_shapes(x.shape[:-1], np.shape(u)[:-1])
+        batch = _batch(x, u)
+        if batch == x.shape[:-1]:
+            return x[..., :2].copy()
         return np.broadcast_to(x[..., :2], batch + (2,)).copy()
 
     def step_jacobian(self, x: NDArray, u: NDArray) -> NDArray:
         """``I + dt df/ds`` of the Euler step, shape ``(..., 3, 3)``."""
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
-        batch = np.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        batch = _batch(x, u)
         s1, s2, s3 = x[..., 0], x[..., 1], x[..., 2]
         v1, v2, v3, w1, w2, w3 = (u[..., i] for i in range(6))
         dt = self.dt_s
