@@ -170,3 +170,33 @@ def test_run_vertical_errors(kitti_dir, tmp_path, monkeypatch, capsys):
     plain.write_text(json.dumps({"fx": 1.0, "fy": 1.0, "cx": 1.0, "cy": 1.0}))
     assert cli(monkeypatch, "run", str(kitti_dir), "--calib", str(plain), "--out", out) == 2
     assert "another camera or image scale" in capsys.readouterr().err
+
+
+def test_run_detector_modes(kitti_dir, tmp_path, monkeypatch, capsys):
+    """ahead (default) and --sync-detect write the same rows; async applies the detections late."""
+    monkeypatch.setenv("COLUMNS", "200")
+    rows = {}
+    for name, args in (("ahead", []), ("sync", ["--sync-detect"]),
+                       ("async", ["--detect-mode", "async", "--detect-latency", "2"])):  # fmt: skip
+        out = tmp_path / name
+        code = cli(monkeypatch, "run", str(kitti_dir), "--max-frames", "20", "--no-video", "--no-plots",
+                   "--out", str(out), *args)  # fmt: skip
+        cap = capsys.readouterr()
+        assert code == 0, cap.err
+        text = " ".join(cap.out.split())
+        assert {"ahead": "every 5 frames, ahead", "sync": "every 5 frames, sync",
+                "async": "every 5 frames, async (2 frames late, median)"}[name] in text  # fmt: skip
+        rows[name] = read_tracks_csv(out / "tracks.csv")
+    assert rows["ahead"].equals(rows["sync"]) and len(rows["ahead"]) > 0
+    assert len(rows["async"]) > 0 and rows["async"].frame.min() > rows["sync"].frame.min()
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [(["--detect-latency", "2"], "--detect-latency is for --detect-mode async"),
+     (["--sync-detect", "--detect-mode", "async"], "contradicts"),
+     (["--detect-mode", "later"], "--detect-mode: expected")],
+)
+def test_run_detector_mode_errors(kitti_dir, tmp_path, monkeypatch, capsys, args, match):
+    code = cli(monkeypatch, "run", str(kitti_dir), "--out", str(tmp_path / "o"), *args)
+    assert code == 2 and match in capsys.readouterr().err

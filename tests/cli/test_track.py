@@ -56,3 +56,25 @@ def test_track_errors_are_one_line(tmp_path, monkeypatch, capsys):
     assert code == 2 and ("DependencyError" in err or "InputDataError" in err)
     code = cli(monkeypatch, "track", str(tmp_path), "--out", str(tmp_path / "o"), "--flow", "sift")
     assert code == 2 and "--flow" in capsys.readouterr().err
+    code = cli(monkeypatch, "track", str(tmp_path), "--out", str(tmp_path / "o"), "--detect-mode", "later")
+    assert code == 2 and "--detect-mode" in capsys.readouterr().err
+    code = cli(monkeypatch, "track", str(tmp_path), "--out", str(tmp_path / "o"), "--detect-mode", "async",
+               "--sync-detect")  # fmt: skip
+    assert code == 2 and "contradicts" in capsys.readouterr().err
+
+
+@pytest.mark.data
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_track_kitti_other_detector_modes(kitti_dir, tmp_path, monkeypatch, capsys, mode):
+    """`ahead` (the default, above) gives the rows of `sync`; `async` applies detections late."""
+    out = tmp_path / mode
+    code = cli(monkeypatch, "track", str(kitti_dir), "--out", str(out), "--max-frames", "12", "--no-video",
+               "--detect-mode", mode)  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    with (out / "tracks_2d.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    frames = {int(r["frame"]) for r in rows}
+    if mode == "sync":
+        assert min(frames) == 5 and {r["source"] for r in rows if r["frame"] == "5"} == {"detector"}
+    else:  # frame 5's detections confirm the tracks when they arrive: at frame 6 at the earliest
+        assert rows and min(frames) >= 6 and max(frames) == 11

@@ -6,7 +6,7 @@ import pytest
 
 from frontal3d.errors import InputDataError, ShapeError
 from frontal3d.perception.detections import Detections
-from frontal3d.perception.tracking import MultiObjectTracker, TrackState, TrackStates
+from frontal3d.perception.tracking import MultiObjectTracker, TrackState, TrackStates, transfer_box
 
 W, H = 320, 200
 BLANK = np.zeros((H, W, 3), np.uint8)
@@ -286,6 +286,13 @@ def test_track_in_the_reid_memory_is_ended_only_when_forgotten():
     assert _ended(out) == {36: [0]}
 
 
+def test_track_too_old_for_the_memory_is_reported_at_once_even_with_new_tracks():
+    """Regression: re-identification with other objects in the frame used to forget it silently."""
+    mot = stub_mot(max_misses=2, reid_max_age=3)
+    out = run(mot, {0: dets(BOX_A), 5: dets(BOX_A), 10: dets(), 15: dets(BOX_B)}, 17)
+    assert _ended(out) == {15: [0]}
+
+
 def test_revived_track_is_never_reported_ended():
     states = _occlusion_run(stub_mot(), back_box=BACK, back_colour=RED)
     assert states[-1].track_id.tolist() == [0]
@@ -356,3 +363,190 @@ def test_ended_ids_never_come_back_and_every_id_ends(seed):
         seen |= ids
     assert mot.n_tracks == 0
     assert seen <= set(ended), f"ids never reported ended: {sorted(seen - set(ended))}"
+
+
+# --------------------------------------------------------------- asynchronous detection
+def test_transfer_box_follows_shift_and_scale():
+    det = np.array([12.0, 22.0, 32.0, 42.0])
+    then = np.array([10.0, 20.0, 30.0, 40.0])
+    np.testing.assert_allclose(transfer_box(det, then, then + [5, -3, 5, -3]), det + [5, -3, 5, -3])
+    # the track doubled in size about its centre (20, 30): the detection's offset and size double
+    now = np.array([0.0, 10.0, 40.0, 50.0])
+    np.testing.assert_allclose(transfer_box(det, then, now), [4.0, 14.0, 44.0, 54.0])
+    np.testing.assert_allclose(transfer_box(then, then, now), now)
+
+
+def _indexed(img: np.ndarray, k: int) -> np.ndarray:
+    """Write the frame index into the top-left pixel (a detector stand-in reads it back)."""
+    out = img.copy()
+    out[0, 0, :2] = (k % 256, k // 256)
+    return out
+
+
+class FeedDetector:
+    """Returns the detections fed for the frame whose index is written in its top-left pixel."""
+
+    class_names = {3: "car"}
+
+    def __init__(self, feed, *, delay_s=0.0, gate=None):
+        self.feed, self.delay_s, self.gate = feed, delay_s, gate
+        self.seen: list[int] = []
+        self.thread_names: set[str] = set()
+
+    def detect(self, frame_bgr):
+        import threading
+        import time
+
+        self.thread_names.add(threading.current_thread().name)
+        if self.gate is not None:
+            assert self.gate.wait(10.0)
+        if self.delay_s:
+            time.sleep(self.delay_s)
+        k = int(frame_bgr[0, 0, 0]) + 256 * int(frame_bgr[0, 0, 1])
+        self.seen.append(k)
+        return self.feed(k) if callable(self.feed) else self.feed.get(k, dets())
+
+
+def _moving_scene(k: int, v_px: float = 3.0) -> tuple[np.ndarray, tuple]:
+    x = 60.0 + v_px * k
+    return _indexed(_textured_scene(x), k), (x, 80.0, x + 60.0, 120.0)
+
+
+@pytest.mark.parametrize("latency", [1, 3, 5])
+def test_async_detections_are_carried_to_the_frame_they_arrive_in(latency):
+    """A textured object at 3 px/frame, exact detections every 5 frames, applied `latency` frames
+    late: the corrected box is where the object is now (within 1.5 px), the id is kept."""
+    det = FeedDetector(lambda k: dets(_moving_scene(k)[1]), delay_s=0.01)
+    mot = MultiObjectTracker(det, detect_every=5, flow="klt", detect_mode="async",
+                             detect_latency_frames=latency)  # fmt: skip
+    with mot:
+        out = []
+        for k in range(31):
+            img, truth = _moving_scene(k)
+            s = mot.update(img, k, 0.1 * k)
+            out.append(s)
+            if k >= latency:
+                assert s.track_id.tolist() == [0], k
+                assert np.max(np.abs(s.box_xyxy[0] - truth)) < 1.5, (k, s.box_xyxy[0], truth)
+        assert det.seen[:6] == list(range(0, 26, 5))
+        assert det.thread_names and all(n.startswith("frontal3d-detector") for n in det.thread_names)
+    assert [len(s) for s in out[:latency]] == [0] * latency  # nothing until the first call is applied
+    applied = [k for k, s in enumerate(out) if len(s) and str(s.source[0]) == "detector"]
+    assert applied == list(range(latency, 31, 5))
+    assert bool(out[5 + latency].confirmed[0]) and not bool(out[5 + latency - 1].confirmed[0])
+    assert mot.detection_latencies_frames == [latency] * len(applied)
+
+
+def test_async_with_a_fixed_latency_is_the_sync_run_shifted():
+    """Stub box trackers (boxes stand still): the async run with latency L reports at frame k + L
+    what the sync run reported at frame k, up to the ids' sources."""
+    feed = {0: dets(BOX_A), 5: dets(BOX_A, BOX_B), 10: dets(BOX_B), 15: dets(BOX_B), 20: dets(), 25: dets()}
+
+    def states(**kw):
+        StubBoxTracker.fail_next = []
+        mot = MultiObjectTracker(FeedDetector(feed), detect_every=5, box_tracker_factory=StubBoxTracker,
+                                 reid_max_age=0, **kw)  # fmt: skip
+        with mot:
+            return [mot.update(_indexed(BLANK, k), k, 0.1 * k) for k in range(32)]
+
+    sync, late = states(), states(detect_mode="async", detect_latency_frames=2)
+    for k in range(30):
+        a, b = sync[k], late[k + 2]
+        assert a.track_id.tolist() == b.track_id.tolist(), k
+        np.testing.assert_array_equal(a.box_xyxy, b.box_xyxy)
+        assert a.confirmed.tolist() == b.confirmed.tolist()
+        assert a.ended_track_ids.tolist() == b.ended_track_ids.tolist(), k
+
+
+def test_async_applies_when_ready_and_waits_at_the_next_detector_frame():
+    import threading
+    import time
+
+    gate = threading.Event()
+    det = FeedDetector({0: dets(BOX_A), 5: dets(BOX_A)}, gate=gate)
+    StubBoxTracker.fail_next = []
+    mot = MultiObjectTracker(det, detect_every=5, box_tracker_factory=StubBoxTracker, detect_mode="async")
+    with mot:
+        for k in range(5):  # the detector is held back: nothing is applied
+            assert len(mot.update(_indexed(BLANK, k), k, 0.1 * k)) == 0
+        threading.Timer(0.3, gate.set).start()
+        t0 = time.perf_counter()
+        s5 = mot.update(_indexed(BLANK, 5), 5, 0.5)  # must wait for frame 0's detections
+        assert time.perf_counter() - t0 >= 0.25
+        assert s5.track_id.tolist() == [0] and str(s5.source[0]) == "detector"
+        deadline = time.monotonic() + 5
+        while len(det.seen) < 2 and time.monotonic() < deadline:  # frame 5's call has returned
+            time.sleep(0.01)
+        time.sleep(0.05)
+        s6 = mot.update(_indexed(BLANK, 6), 6, 0.6)  # ready: applied at the next update
+        assert bool(s6.confirmed[0]) and str(s6.source[0]) == "detector"
+    assert mot.detection_latencies_frames == [5, 1]
+
+
+def test_async_detector_reads_a_copy_of_the_frame():
+    det = FeedDetector({0: dets(BOX_A)}, delay_s=0.05)
+    buffer = _indexed(BLANK, 0)
+    mot = MultiObjectTracker(det, detect_every=5, box_tracker_factory=StubBoxTracker, detect_mode="async",
+                             detect_latency_frames=3)  # fmt: skip
+    with mot:
+        for k in range(4):
+            buffer[:] = _indexed(BLANK, k)  # the caller reuses one buffer
+            s = mot.update(buffer, k, 0.1 * k)
+    assert det.seen == [0] and s.track_id.tolist() == [0]
+
+
+def test_async_detector_error_surfaces_in_update_and_close_ends_the_worker():
+    import threading
+
+    class Broken:
+        class_names = {3: "car"}
+
+        def detect(self, frame_bgr):
+            raise RuntimeError("no model")
+
+    mot = MultiObjectTracker(Broken(), detect_mode="async", detect_latency_frames=1,
+                             box_tracker_factory=StubBoxTracker)  # fmt: skip
+    mot.update(BLANK, 0, 0.0)
+    with pytest.raises(RuntimeError, match="no model"):
+        mot.update(BLANK, 1, 0.1)
+    mot.close()
+    mot.close()
+    assert not any(t.name.startswith("frontal3d-detector") and t.is_alive() for t in threading.enumerate())
+
+
+def test_async_option_errors():
+    with pytest.raises(InputDataError, match="detect_mode: expected 'sync' or 'async'"):
+        MultiObjectTracker(detect_mode="thread")  # type: ignore[arg-type]
+    with pytest.raises(InputDataError, match="only for detect_mode='async'"):
+        MultiObjectTracker(detect_latency_frames=2)
+    with pytest.raises(InputDataError, match=r"in 1\.\.detect_every \(5\), got 6"):
+        MultiObjectTracker(detect_mode="async", detect_latency_frames=6)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_async_ended_ids_never_come_back_and_every_id_ends(seed):
+    rng = np.random.default_rng(100 + seed)
+    objs = [(float(rng.uniform(0, 260)), float(rng.uniform(20, 150)),
+             tuple(int(c) for c in rng.integers(0, 256, 3))) for _ in range(4)]  # fmt: skip
+    n, tail = 120, 25 + 5 * 2 + 12
+    visible = {k: [o for o in objs if k < n and rng.random() < 0.7] for k in range(n + tail)}
+    boxes = {k: [(x, y, x + 40, y + 30) for x, y, _ in v] for k, v in visible.items()}
+    det = FeedDetector(lambda k: dets(*boxes[k]))
+    StubBoxTracker.fail_next = []
+    mot = MultiObjectTracker(det, max_misses=2, reid_max_age=int(rng.integers(0, 25)), detect_mode="async",
+                             detect_latency_frames=int(rng.integers(1, 6)),
+                             box_tracker_factory=StubBoxTracker)  # fmt: skip
+    ended: dict[int, int] = {}
+    seen: set[int] = set()
+    with mot:
+        for k in range(n + tail):
+            img = _indexed(_coloured([(b, o[2]) for b, o in zip(boxes[k], visible[k], strict=True)]), k)
+            StubBoxTracker.fail_next = [bool(f) for f in rng.random(8) < 0.05]
+            s = mot.update(img, k, 0.1 * k)
+            ids = set(s.track_id.tolist())
+            assert not ids & set(ended), f"frame {k}: ended ids {ids & set(ended)} came back"
+            for t in s.ended_track_ids.tolist():
+                assert t not in ended
+                ended[t] = k
+            seen |= ids
+    assert mot.n_tracks == 0 and seen <= set(ended)

@@ -7,6 +7,7 @@ projected box, for unoccluded, untruncated objects taller than 20 px, on tracker
 
 from __future__ import annotations
 
+import threading
 from collections import defaultdict
 from dataclasses import dataclass
 
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 
 from frontal3d.perception.detections import Detections
-from frontal3d.perception.scoring import IdSummary, match_tracks, summarize_ids
+from frontal3d.perception.scoring import IdSummary, match_detections, match_tracks, summarize_ids
 from frontal3d.perception.tracking import MultiObjectTracker
 
 pytestmark = [pytest.mark.data, pytest.mark.slow]
@@ -23,16 +24,20 @@ VAN = 0  # KITTI track id of the van visible in all 154 frames (13-43 m)
 
 
 class CachedDetector:
-    """Runs the wrapped detector once per frame index, so two trackers see the same detections."""
+    """Runs the wrapped detector once per frame (found by its pixels: the asynchronous tracker
+    calls it from its worker on a copy), so every tracker sees the same detections."""
 
-    def __init__(self, inner):
+    def __init__(self, inner, frames):
         self.inner, self.class_names, self.cache = inner, inner.class_names, {}
-        self.frame = -1
+        self.index = {hash(f.tobytes()): k for k, f in enumerate(frames)}
+        self.lock = threading.Lock()
 
     def detect(self, frame_bgr) -> Detections:
-        if self.frame not in self.cache:
-            self.cache[self.frame] = self.inner.detect(frame_bgr)
-        return self.cache[self.frame]
+        k = self.index[hash(frame_bgr.tobytes())]
+        with self.lock:
+            if k not in self.cache:
+                self.cache[k] = self.inner.detect(frame_bgr)
+            return self.cache[k]
 
 
 @dataclass
@@ -42,21 +47,26 @@ class Run:
     merged_tracks: int
     err_tracker_px: np.ndarray
     err_detector_px: np.ndarray
+    recall: float  # confirmed track boxes of every frame against eligible labels (IoU >= 0.5)
+    precision: float
 
 
-def _run(flow, detector, kitti_dir, frames) -> Run:
+def _run(flow, detector, kitti_dir, frames, **kw) -> Run:
     from kitti_helpers import frame_truth, open_sequence
 
     seq, _, _ = open_sequence(kitti_dir)
-    mot = MultiObjectTracker(detector, detect_every=5, flow=flow)
+    mot = MultiObjectTracker(detector, detect_every=5, flow=flow, **kw)
     per_gt: dict[int, list[int]] = defaultdict(list)
     per_track: dict[int, set[int]] = defaultdict(set)
     err: dict[str, list[float]] = {"tracker": [], "detector": []}
+    tp = fp = fn = 0
     for k, img in enumerate(frames):
-        detector.frame = k
         st = mot.update(img, k, float(seq.timestamps_s[k]))
         st = st.select(st.confirmed)
         g = frame_truth(kitti_dir, k)
+        m = match_detections(st.box_xyxy, np.ones(len(st)), g.boxes_xyxy, g.eligible,
+                             dontcare_xyxy=g.dontcare_xyxy)  # fmt: skip
+        tp, fp, fn = tp + m.tp, fp + m.fp, fn + m.fn
         for gi, ti in enumerate(match_tracks(st.box_xyxy, g.boxes_xyxy, iou_threshold=0.5)):
             per_gt[int(g.track_id[gi])].append(int(st.track_id[ti]) if ti >= 0 else -1)
             if ti < 0:
@@ -72,12 +82,14 @@ def _run(flow, detector, kitti_dir, frames) -> Run:
         merged_tracks=sum(len(v) > 1 for v in per_track.values()),
         err_tracker_px=np.array(err["tracker"]),
         err_detector_px=np.array(err["detector"]),
+        recall=tp / max(tp + fn, 1),
+        precision=tp / max(tp + fp, 1),
     )
 
 
 @pytest.fixture(scope="module")
-def cached_detector(ssd_detector):
-    return CachedDetector(ssd_detector)
+def cached_detector(ssd_detector, kitti_frames):
+    return CachedDetector(ssd_detector, kitti_frames)
 
 
 @pytest.fixture(scope="module")
@@ -91,6 +103,7 @@ def _report(name: str, r: Run) -> None:
         f"\n{name}: van switches={r.van.id_switches} main id={r.van.main_id} covers "
         f"{r.van.main_id_fraction:.3f} of {r.van.n_frames} frames (matched {r.van.n_matched}); "
         f"all objects: switches={r.total_switches}, tracks on >1 object={r.merged_tracks}; "
+        f"recall={r.recall:.3f} precision={r.precision:.3f}; "
         f"contact error tracker frames n={t.size} median={np.median(t):.2f} "
         f"p90={np.percentile(t, 90):.2f} px; "
         f"detector frames n={d.size} median={np.median(d):.2f} p90={np.percentile(d, 90):.2f} px"
@@ -131,3 +144,24 @@ def test_klt_fallback_on_kitti(kitti_dir, kitti_frames, cached_detector, medianf
     assert t.size >= 65
     assert np.median(t) <= 3.7
     assert np.percentile(t, 90) <= 8.4
+
+
+@pytest.mark.parametrize("latency", [1, 5])
+def test_async_detection_on_kitti(kitti_dir, kitti_frames, cached_detector, medianflow_run, latency):
+    """The detector in its own thread, its detections applied ``latency`` frames late (fixed, so the
+    result does not depend on the machine; offline runs have 5: the tracker waits for the detector
+    at its next frame). Measured, sync / latency 1 / latency 5: recall 0.799 / 0.813 / 0.694,
+    precision 0.712 / 0.699 / 0.544; switches over all objects 1 / 1 / 2, van main-id fraction
+    0.701 / 0.682 / 0.5. Latency costs what a later start, a later end and 5 more frames of flow
+    between detections cost."""
+    r = _run("medianflow", cached_detector, kitti_dir, kitti_frames, detect_mode="async",
+             detect_latency_frames=latency)  # fmt: skip
+    _report(f"async, latency {latency}", r)
+    s = medianflow_run
+    _report("sync", s)
+    if latency == 1:
+        assert r.recall >= s.recall - 0.03 and r.precision >= s.precision - 0.04
+        assert r.total_switches <= 2 and r.van.main_id_fraction >= 0.62
+    else:
+        assert r.recall >= 0.66 and r.precision >= 0.50
+        assert r.total_switches <= 4 and r.van.main_id_fraction >= 0.40

@@ -427,6 +427,49 @@ def test_tracker_ended_tracks_leave_the_bank():
     assert s.max_live_tracks == 2 and len(b) == 1 and b.ids.tolist() == [0]
 
 
+def _marked_frames(n: int) -> list[Frame]:
+    rng = np.random.default_rng(9)
+    tex = rng.integers(0, 256, (30, 40, 3), dtype=np.uint8)
+    out = []
+    for k in range(n):
+        img = np.full((188, 620, 3), 70, np.uint8)
+        x = 100 + 3 * k
+        img[120:150, x : x + 40] = tex
+        img[0, 0, 0] = k
+        out.append(Frame(k, k * DT, img))
+    return out
+
+
+class MarkDetector:
+    class_names = {3: "car"}
+
+    def detect(self, frame_bgr):
+        from frontal3d.perception.detections import Detections
+
+        x = 100 + 3 * int(frame_bgr[0, 0, 0])
+        return Detections([[x, 120, x + 40, 150]], [0.9], [3], self.class_names)
+
+
+def test_detection_ahead_gives_the_batches_of_the_synchronous_front_end():
+    from frontal3d.perception.tracking import MultiObjectTracker
+
+    frames = _marked_frames(17)
+    runs = []
+    for ahead in (False, True):
+        tracker = MultiObjectTracker(MarkDetector(), detect_every=4, flow="klt")
+        runs.append(list(perception_observations(frames, tracker, detect_ahead=ahead)))
+    assert sum(len(b) for b in runs[0]) > 10
+    for a, b in zip(*runs, strict=True):
+        assert a.track_ids.tolist() == b.track_ids.tolist() and a.sources == b.sources
+        np.testing.assert_array_equal(a.contact_uv_px, b.contact_uv_px)
+    used = MultiObjectTracker(MarkDetector(), detect_every=4, flow="klt")
+    used.update(frames[0].image_bgr, 0, 0.0)
+    with pytest.raises(InputDataError, match="detect_ahead: frame 1 is a detector frame ahead"):
+        list(perception_observations(frames[1:], used, detect_ahead=True))
+    with pytest.raises(InputDataError, match="no detector"):
+        list(perception_observations(frames, MultiObjectTracker(flow="klt"), detect_ahead=True))
+
+
 def test_kitti_oracle_source_runs_through_the_framework(kitti_dir, tmp_path):
     from frontal3d.egomotion import from_kitti_sequence
     from frontal3d.io.kitti import KittiSequence

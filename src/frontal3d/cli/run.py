@@ -17,7 +17,7 @@ __all__ = ["register", "run"]
 
 
 def _summary_table(
-    summary: object, paths: object, *, ego_source: str, filter_name: str, vertical: str
+    summary: object, paths: object, *, ego_source: str, filter_name: str, vertical: str, detector: str
 ) -> Table:
     s = summary
     t = Table(title="frontal3d run", show_header=False, title_justify="left")
@@ -32,6 +32,8 @@ def _summary_table(
     us = s.estimator_us_per_object_step  # type: ignore[attr-defined]
     t.add_row("estimator / object-step", "-" if not math.isfinite(us) else f"{us:.0f} µs")
     t.add_row("wall time", f"{s.wall_s:.2f} s (+ {s.close_s:.2f} s writing)")  # type: ignore[attr-defined]
+    lat = getattr(summary, "detection_latency_frames", None)
+    t.add_row("detector", detector + ("" if lat is None else f" ({lat:g} frames late, median)"))
     t.add_row("filter", filter_name)
     t.add_row("contact row", vertical)
     t.add_row("ego-motion", ego_source)
@@ -67,6 +69,21 @@ def run(
         str, typer.Option("--filter", help=f"Estimator: {', '.join(FILTERS)}.")
     ] = "switched_sdre",
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    detect_mode: Annotated[
+        str,
+        typer.Option("--detect-mode", help="ahead: the detector in its own thread on the frames ahead, "
+                     "applied on their own frame (the sync results, faster); async: in its own thread, "
+                     "applied a few frames late (as a live camera needs; less accurate); sync: in the "
+                     "perception thread."),
+    ] = "ahead",
+    sync_detect: Annotated[
+        bool, typer.Option("--sync-detect", help="Same as --detect-mode sync.")
+    ] = False,
+    detect_latency: Annotated[
+        int | None,
+        typer.Option("--detect-latency", min=1, help="--detect-mode async: apply each call's detections "
+                     "exactly N frames after its frame (1..--detect-every; reproducible runs)."),
+    ] = None,
     camera_height: Annotated[
         float | None,
         typer.Option("--camera-height", help="Camera height above the road, m (default 1.65 or the JSON's)."),
@@ -102,10 +119,18 @@ def run(
         raise InputDataError(f"--filter: expected one of {', '.join(FILTERS)}, got {filter_name!r}")
     if camera_height is not None and not (math.isfinite(camera_height) and camera_height > 0):
         raise InputDataError(f"--camera-height: expected a positive height in m, got {camera_height}")
+    if detect_mode not in ("ahead", "async", "sync"):
+        raise InputDataError(f"--detect-mode: expected ahead, async or sync, got {detect_mode!r}")
+    if sync_detect and detect_mode not in ("ahead", "sync"):
+        raise InputDataError(f"--sync-detect contradicts --detect-mode {detect_mode}")
+    mode = "sync" if sync_detect else detect_mode
+    if detect_latency is not None and mode != "async":
+        raise InputDataError(f"--detect-latency is for --detect-mode async, not {mode}")
     if vertical not in ("ground_plane", "fitted"):
         raise InputDataError(f"--vertical: expected ground_plane or fitted, got {vertical!r}")
     src = open_source(source, calib=calib, fps=fps, camera=camera)
     model = src.vertical_model(vertical, camera_height_m=camera_height)  # type: ignore[arg-type]
+    detector_text = f"every {detect_every} frames, {mode}"
     vertical_text = describe_vertical(model) + (f" ({calib.name})" if calib is not None else "")
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
     if note:
@@ -127,17 +152,18 @@ def run(
             summary, paths = run_source(
                 src, ego=ego_motion, out_dir=out, config=config, detect_every=detect_every,
                 camera_height_m=camera_height, vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
-                video=video, plots=plots, progress=progress,
+                video=video, plots=plots, progress=progress, detect_mode=mode,
+                detect_latency_frames=detect_latency,
             )  # fmt: skip
         except PipelineError as exc:
             bar.stop()
             table = _summary_table(exc.summary, None, ego_source=ego_motion.source, filter_name=filter_name,
-                                   vertical=vertical_text)  # fmt: skip
+                                   vertical=vertical_text, detector=detector_text)  # fmt: skip
             err.print(table)
             raise
     console = Console()
     console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name,
-                                 vertical=vertical_text))  # fmt: skip
+                                 vertical=vertical_text, detector=detector_text))  # fmt: skip
     if summary is not None and summary.status == "interrupted":
         err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
         # not typer.Exit / KeyboardInterrupt: with standalone_mode=False typer returns their exit

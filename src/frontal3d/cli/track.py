@@ -18,6 +18,7 @@ __all__ = ["register", "track"]
 
 _DETECTORS = ("ssd", "onnx", "darknet", "ultralytics")
 _FLOWS = ("auto", "medianflow", "klt")
+_DETECT_MODES = ("ahead", "async", "sync")
 
 
 def track(
@@ -41,6 +42,12 @@ def track(
         float | None, typer.Option("--fps", help="Frame rate of an image folder without timestamps.")
     ] = None,
     flow: Annotated[str, typer.Option("--flow", help=f"Box tracker: {', '.join(_FLOWS)}.")] = "auto",
+    detect_mode: Annotated[
+        str,
+        typer.Option("--detect-mode", help="ahead (detector thread on the frames ahead; the sync "
+                     "results), async (detector thread, applied late) or sync."),
+    ] = "ahead",
+    sync_detect: Annotated[bool, typer.Option("--sync-detect", help="Same as --detect-mode sync.")] = False,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the annotated MP4.")] = True,
 ) -> None:
     """Detect and track vehicles; write tracks_2d.csv and an annotated tracks_2d.mp4."""
@@ -51,6 +58,12 @@ def track(
         raise InputDataError(f"--detector: expected one of {', '.join(_DETECTORS)}, got {detector!r}")
     if flow not in _FLOWS:
         raise InputDataError(f"--flow: expected one of {', '.join(_FLOWS)}, got {flow!r}")
+    if detect_mode not in _DETECT_MODES:
+        raise InputDataError(
+            f"--detect-mode: expected one of {', '.join(_DETECT_MODES)}, got {detect_mode!r}"
+        )
+    if sync_detect and detect_mode not in ("ahead", "sync"):
+        raise InputDataError(f"--sync-detect contradicts --detect-mode {detect_mode}")
     det = make_detector(detector, weights=weights, config=config, score_threshold=score_threshold)  # type: ignore[arg-type]
     console = Console()
     columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
@@ -63,6 +76,7 @@ def track(
         result = run_tracking(
             source, out, detector=det, detect_every=detect_every, max_frames=max_frames, fps=fps,
             flow=flow, write_video=video, progress=progress,  # type: ignore[arg-type]
+            detect_mode="sync" if sync_detect else detect_mode,  # type: ignore[arg-type]
         )  # fmt: skip
     console.print(
         f"{result.n_frames} frames ({result.n_skipped} skipped), {result.n_tracks} tracks, "

@@ -130,9 +130,10 @@ class ReidMemory:
         -------
         dict of int to int
             ``{detection_index: revived_track_id}``; the revived ids are removed from memory.
+            Tracks last seen more than ``max_age_frames`` before ``frame_index`` are not revived
+            (nor removed: :meth:`forget_older_than` does that and says which).
         """
-        self.forget_older_than(frame_index)
-        ids = list(self._entries)
+        ids = [k for k, e in self._entries.items() if frame_index - e.frame_index <= self.max_age_frames]
         if not ids or len(boxes_xyxy) == 0:
             return {}
         cost = np.full((len(boxes_xyxy), len(ids)), np.inf)

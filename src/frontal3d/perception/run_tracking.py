@@ -17,6 +17,7 @@ from frontal3d.errors import InputDataError
 from frontal3d.io.annotate import AnnotatedVideoWriter
 from frontal3d.io.video import Frame, FrameSource, open_frames
 from frontal3d.perception.detectors.base import Detector
+from frontal3d.perception.lookahead import detections_ahead
 from frontal3d.perception.tracking import MultiObjectTracker, TrackStates
 
 __all__ = ["CSV_COLUMNS", "TrackingRunResult", "run_tracking", "track_frames", "track_rows"]
@@ -62,10 +63,27 @@ class TrackingRunResult:
         return self.n_frames / self.elapsed_s if self.elapsed_s > 0 else float("nan")
 
 
-def track_frames(frames: Iterable[Frame], tracker: MultiObjectTracker) -> Iterator[tuple[Frame, TrackStates]]:
-    """Run ``tracker`` over ``frames``, yielding each frame with its track states."""
-    for fr in frames:
-        yield fr, tracker.update(fr.image_bgr, fr.index, fr.t_s)
+def track_frames(
+    frames: Iterable[Frame], tracker: MultiObjectTracker, *, detect_ahead: bool = False
+) -> Iterator[tuple[Frame, TrackStates]]:
+    """Run ``tracker`` over ``frames``, yielding each frame with its track states.
+
+    With ``detect_ahead`` the tracker's detector runs in a worker thread on the detector frames
+    ahead (:func:`~frontal3d.perception.lookahead.detections_ahead`) and the tracker gets each
+    frame's detections with it: the same states, the detector overlapping the tracking.
+    """
+    if not detect_ahead:
+        for fr in frames:
+            yield fr, tracker.update(fr.image_bgr, fr.index, fr.t_s)
+        return
+    if tracker.detector is None:
+        raise InputDataError("detect_ahead: the tracker has no detector to run ahead")
+    feed = detections_ahead(frames, tracker.detector, detect_every=tracker.detect_every)
+    try:
+        for fr, dets in feed:
+            yield fr, tracker.update(fr.image_bgr, fr.index, fr.t_s, detections=dets)
+    finally:
+        feed.close()
 
 
 def track_rows(states: TrackStates, *, confirmed_only: bool = True) -> list[list[object]]:
@@ -94,6 +112,7 @@ def run_tracking(
     max_frames: int | None = None,
     fps: float | None = None,
     flow: Literal["auto", "medianflow", "klt"] = "auto",
+    detect_mode: Literal["ahead", "async", "sync"] = "ahead",
     write_video: bool = True,
     progress: Callable[[int, int | None], None] | None = None,
 ) -> TrackingRunResult:
@@ -119,6 +138,11 @@ def run_tracking(
         Frame rate of an image folder without timestamps.
     flow : {"auto", "medianflow", "klt"}, default "auto"
         Box tracker between detector frames.
+    detect_mode : {"ahead", "async", "sync"}, default "ahead"
+        Where the detector runs: in a worker thread on the frames ahead, its detections applied on
+        their own frame (the results of ``"sync"``); in a worker thread, applied a few frames late
+        (:class:`~frontal3d.perception.tracking.MultiObjectTracker` ``detect_mode="async"``); or in
+        the tracking loop.
     write_video : bool, default True
         Write the annotated MP4.
     progress : callable, optional
@@ -137,7 +161,10 @@ def run_tracking(
         from frontal3d.perception.detectors.ssd_mobilenet import SsdMobilenetDetector
 
         detector = SsdMobilenetDetector()
-    tracker = MultiObjectTracker(detector, detect_every=detect_every, flow=flow)
+    if detect_mode not in ("ahead", "async", "sync"):
+        raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
+    tracker = MultiObjectTracker(detector, detect_every=detect_every, flow=flow,
+                                 detect_mode="async" if detect_mode == "async" else "sync")  # fmt: skip
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     csv_path, video_path = out / "tracks_2d.csv", out / "tracks_2d.mp4"
@@ -152,7 +179,7 @@ def run_tracking(
         with csv_path.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(CSV_COLUMNS)
-            for fr, states in track_frames(frames, tracker):
+            for fr, states in track_frames(frames, tracker, detect_ahead=detect_mode == "ahead"):
                 rows = track_rows(states)
                 w.writerows(rows)
                 fh.flush()
@@ -166,6 +193,7 @@ def run_tracking(
                 if max_frames is not None and n_frames >= max_frames:
                     break
     finally:
+        tracker.close()
         if writer is not None:
             writer.close()
     if n_frames == 0:

@@ -32,6 +32,7 @@ Track ids are consecutive integers from 0, owned by the tracker instance.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Literal
@@ -46,7 +47,7 @@ from frontal3d.perception.detections import Detections
 from frontal3d.perception.detectors.base import Detector, check_frame
 from frontal3d.perception.reid import ReidMemory, appearance_hsv
 
-__all__ = ["MultiObjectTracker", "TrackState", "TrackStates"]
+__all__ = ["MultiObjectTracker", "TrackState", "TrackStates", "transfer_box"]
 
 Source = Literal["detector", "tracker"]
 
@@ -188,6 +189,45 @@ class _Track:
     appearance: NDArray[np.float32] | None = None
     last_seen_frame: int = 0
     last_detection_xyxy: NDArray[np.float64] | None = None
+    # asynchronous mode: box and lost flag at each frame whose detections are in flight
+    history: dict[int, tuple[NDArray[np.float64], bool]] = field(default_factory=dict)
+
+
+@dataclass
+class _Pending:
+    """A detector call in flight: its frame and the frames tracked since (asynchronous mode)."""
+
+    frame_index: int
+    future: Future[Detections]
+    frames: list[NDArray[np.uint8]]  # frames[0] is the detector's frame, then one per later update
+
+
+def transfer_box(
+    det_xyxy: NDArray[np.float64], track_then_xyxy: NDArray[np.float64], track_now_xyxy: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Carry a box from an earlier frame to now by a track's motion between the two frames.
+
+    The track's box went from ``track_then_xyxy`` to ``track_now_xyxy`` (a shift of its centre and
+    a scale of its width and height); ``det_xyxy``, seen in the earlier frame, is moved alike: its
+    offset from the track's centre and its size are scaled, and it follows the centre.
+
+    Parameters
+    ----------
+    det_xyxy, track_then_xyxy, track_now_xyxy : numpy.ndarray, shape (4,)
+        Boxes, px.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,)
+        ``det_xyxy`` in the current frame, px.
+    """
+    d, a, b = (np.asarray(x, dtype=np.float64) for x in (det_xyxy, track_then_xyxy, track_now_xyxy))
+    wh_a = np.maximum(a[2:] - a[:2], 1e-9)
+    scale = (b[2:] - b[:2]) / wh_a
+    c_a, c_b, c_d = 0.5 * (a[:2] + a[2:]), 0.5 * (b[:2] + b[2:]), 0.5 * (d[:2] + d[2:])
+    c = c_b + scale * (c_d - c_a)
+    half = 0.5 * (d[2:] - d[:2]) * scale
+    return np.concatenate([c - half, c + half])
 
 
 class MultiObjectTracker:
@@ -222,6 +262,23 @@ class MultiObjectTracker:
         0000 (small, low-contrast crops) true and false candidates that pass the size and place
         gates lie at 0.28-0.56; 0.45 keeps the van's id through its occlusion (0.35 does not) and
         merges no two labelled objects.
+    detect_mode : {"sync", "async"}, default "sync"
+        ``"sync"``: the internal detector runs inside :meth:`update` on its frame. ``"async"``: it
+        runs in a worker thread (``cv2.dnn`` releases the GIL) on a copy of frame ``k`` while the
+        following frames are tracked; its detections are applied a few frames later (see
+        :meth:`update`). Detections passed to :meth:`update` are always applied at once.
+    detect_latency_frames : int, optional
+        ``"async"`` only. ``None``: apply the detections of frame ``k`` at the first update after
+        they are ready, and at the latest at frame ``k + detect_every`` (waiting for them there,
+        so the detector still sees every ``detect_every``-th frame). An integer ``L`` in
+        ``1..detect_every``: apply them exactly at frame ``k + L`` (waiting if needed) -- the same
+        results on every run, whatever the machine's speed.
+
+    Notes
+    -----
+    In ``"async"`` mode the detector owns one worker thread; :meth:`close` (or ``with``) ends it.
+    The tracker keeps copies of the frames since the frame in flight (at most
+    ``detect_every + 1``).
     """
 
     def __init__(
@@ -238,6 +295,8 @@ class MultiObjectTracker:
         box_tracker_factory: Callable[[], BoxTracker] | None = None,
         reid_max_age: int = 30,
         reid_max_appearance_distance: float = 0.45,
+        detect_mode: Literal["sync", "async"] = "sync",
+        detect_latency_frames: int | None = None,
     ) -> None:
         for name, value in (("detect_every", detect_every), ("confirm_hits", confirm_hits),
                             ("max_misses", max_misses)):  # fmt: skip
@@ -247,6 +306,17 @@ class MultiObjectTracker:
             raise InputDataError(
                 f"min_visible_fraction: expected a value in (0, 1], got {min_visible_fraction!r}"
             )
+        if detect_mode not in ("sync", "async"):
+            raise InputDataError(f"detect_mode: expected 'sync' or 'async', got {detect_mode!r}")
+        if detect_latency_frames is not None:
+            if detect_mode != "async":
+                raise InputDataError("detect_latency_frames: only for detect_mode='async'")
+            if int(detect_latency_frames) != detect_latency_frames or not (
+                    1 <= detect_latency_frames <= detect_every):  # fmt: skip
+                raise InputDataError(
+                    f"detect_latency_frames: expected an integer in 1..detect_every ({detect_every}), "
+                    f"got {detect_latency_frames!r}"
+                )
         self.detector = detector
         self.detect_every = int(detect_every)
         self.iou_gate = float(iou_gate)
@@ -254,6 +324,11 @@ class MultiObjectTracker:
         self.max_misses = int(max_misses)
         self.border_margin_px = float(border_margin_px)
         self.min_visible_fraction = float(min_visible_fraction)
+        self.detect_mode = detect_mode
+        self.detect_latency_frames = None if detect_latency_frames is None else int(detect_latency_frames)
+        #: Frames between each asynchronous detector frame and the frame its detections were applied
+        #: to (one entry per applied call; empty in "sync" mode).
+        self.detection_latencies_frames: list[int] = []
         if box_tracker_factory is None:
             make_box_tracker(flow)  # fail now on a bad option or a missing cv2.legacy
 
@@ -267,6 +342,8 @@ class MultiObjectTracker:
         self._since_detection: int | None = None
         self._class_names: dict[int, str] = dict(getattr(detector, "class_names", {}) or {})
         self._last_frame_index: int | None = None
+        self._pending: list[_Pending] = []  # detector calls in flight, oldest first
+        self._executor: ThreadPoolExecutor | None = None
         if int(reid_max_age) != reid_max_age or reid_max_age < 0:
             raise InputDataError(f"reid_max_age: expected an integer >= 0, got {reid_max_age!r}")
         self._reid = (
@@ -281,10 +358,25 @@ class MultiObjectTracker:
         return len(self._tracks)
 
     def is_detector_frame(self) -> bool:
-        """Whether the next :meth:`update` without ``detections`` runs the detector."""
+        """Whether the next :meth:`update` without ``detections`` runs (or, async, starts) the detector."""
         if self.detector is None:
             return False
         return self._since_detection is None or self._since_detection >= self.detect_every - 1
+
+    def close(self) -> None:
+        """Drop a detection in flight and end the detector's worker thread (async mode); idempotent."""
+        self._pending = []
+        for tr in self._tracks:
+            tr.history.clear()
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+    def __enter__(self) -> MultiObjectTracker:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def update(
         self,
@@ -295,6 +387,19 @@ class MultiObjectTracker:
         detections: Detections | None = None,
     ) -> TrackStates:
         """Advance all tracks to a new frame.
+
+        Every track's box tracker moves it into the frame; then detections, if any, are associated
+        (IoU) with the tracks and correct them, and unclaimed ones start tracks.
+
+        In ``"async"`` mode the detector's frame ``k`` is copied to the worker thread and this
+        update returns the boxes tracked so far. When its detections arrive (an update ``j > k``,
+        see ``detect_latency_frames``) they are associated with the track boxes *as they were at
+        frame k* (each track keeps its box at the frames in flight); every matched detection, and
+        every unclaimed one (a new track), is carried from ``k`` to ``j`` by a fresh box tracker
+        over the frames in between, which then tracks it on (if the flow fails on it, a matched
+        track's box is the detection moved by the track's own motion, :func:`transfer_box`).
+        Misses, confirmation and re-identification count as if the detections had come at frame
+        ``k``. Tracks born after frame ``k`` (from detections passed in) take no part.
 
         Parameters
         ----------
@@ -312,32 +417,94 @@ class MultiObjectTracker:
         -------
         TrackStates
             The tentative and confirmed tracks with a known box in this frame (``confirmed``
-            tells them apart); lost tracks are not included.
+            tells them apart); lost tracks are not included. ``source`` is ``"detector"`` for the
+            tracks a detection corrected in this update (in async mode: a detection of an earlier
+            frame, carried forward).
         """
         img = check_frame(frame_bgr)
         if self._last_frame_index is not None and frame_index <= self._last_frame_index:
             raise InputDataError(
                 f"frame_index: expected more than the previous {self._last_frame_index}, got {frame_index}"
             )
-        self._last_frame_index = int(frame_index)
+        if detections is not None and not isinstance(detections, Detections):
+            raise InputDataError(f"detections: expected a Detections value, got {type(detections).__name__}")
+        self._last_frame_index = j = int(frame_index)
         h, w = img.shape[:2]
-        if self._reid is not None:  # ids the memory forgets now can no longer come back
-            self._ended += self._reid.forget_older_than(int(frame_index))
         self._predict(img, w, h)
-        if detections is None and self.detector is not None and self.is_detector_frame():
-            detections = self.detector.detect(img)
-        if detections is not None:
-            if not isinstance(detections, Detections):
-                raise InputDataError(
-                    f"detections: expected a Detections value, got {type(detections).__name__}"
-                )
+        if self._pending:
+            frame = img.copy()  # the caller may reuse its buffer
+            for p in self._pending:
+                p.frames.append(frame)
+        run_detector = detections is None and self.is_detector_frame()
+        if detections is not None or (run_detector and self.detect_mode == "sync"):
+            if detections is None:
+                detections = self._detector().detect(img)
             self._class_names.update(detections.class_names)
-            self._correct(img, detections, int(frame_index))
+            self._apply(detections, [img], j, w, h, now_of=None)
+            self._since_detection = 0
+            return self._states(j, float(t_s), w, h)
+        if run_detector:  # submitted first: the worker goes on with it while this thread applies
+            self._submit(img, j)
             self._since_detection = 0
         elif self._since_detection is not None:
             self._since_detection += 1
-        return self._states(int(frame_index), float(t_s), w, h)
+        self._apply_pending(j, w, h)
+        return self._states(j, float(t_s), w, h)
 
+    # -- asynchronous detection -------------------------------------------------------------------
+    def _detector(self) -> Detector:
+        if self.detector is None:  # is_detector_frame() is False without one
+            raise InputDataError("internal: no detector")
+        return self.detector
+
+    def _submit(self, img: NDArray[np.uint8], frame_index: int) -> None:
+        if self._executor is None:
+            self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="frontal3d-detector")
+        frame = img.copy()  # the caller may reuse its buffer; the worker reads this one
+        for tr in self._tracks:
+            tr.history[frame_index] = (tr.box_xyxy.copy(), tr.lost)
+        future = self._executor.submit(self._detector().detect, frame)
+        self._pending.append(_Pending(frame_index, future, [frame]))
+
+    def _apply_pending(self, frame_index: int, w: int, h: int) -> None:
+        """Apply the detector calls in flight that are due at this frame (oldest first)."""
+        while self._pending and self._pending[0].frame_index < frame_index:
+            p = self._pending[0]
+            age = frame_index - p.frame_index
+            if self.detect_latency_frames is not None:
+                due = age >= self.detect_latency_frames
+            else:  # as soon as ready, at the latest when the next call is submitted
+                due = p.future.done() or len(self._pending) > 1 or age >= self.detect_every
+            if not due:
+                return
+            dets = p.future.result()  # waits when due but not ready; re-raises a detector error
+            self._pending.pop(0)
+            if not isinstance(dets, Detections):
+                raise InputDataError(f"detector: expected a Detections value, got {type(dets).__name__}")
+            self._class_names.update(dets.class_names)
+            self.detection_latencies_frames.append(age)
+            k = p.frame_index
+            self._apply(dets, p.frames, k, w, h, now_of=lambda tr, k=k: k in tr.history)
+            for tr in self._tracks:
+                tr.history.pop(k, None)
+                if any(q.frame_index == frame_index for q in self._pending):
+                    # a call submitted at this very frame: its boxes are the corrected ones
+                    tr.history[frame_index] = (tr.box_xyxy.copy(), tr.lost)
+
+    def _carry(
+        self, box_xyxy: NDArray[np.float64], frames: list[NDArray[np.uint8]]
+    ) -> tuple[BoxTracker, NDArray[np.float64]] | None:
+        """A fresh box tracker started on ``frames[0]`` and run to ``frames[-1]``; None if it fails."""
+        bt = self._new_box_tracker()
+        bt.init(frames[0], box_xyxy)
+        box = np.asarray(box_xyxy, dtype=np.float64).copy()
+        for f in frames[1:]:
+            ok, box = bt.update(f)
+            if not ok:
+                return None
+        return bt, box
+
+    # -- the steps of an update ------------------------------------------------------------------
     def _visible_fraction(self, box: NDArray[np.float64], w: int, h: int) -> float:
         area = (box[2] - box[0]) * (box[3] - box[1])
         cw = min(box[2], w) - max(box[0], 0.0)
@@ -369,61 +536,105 @@ class MultiObjectTracker:
         else:
             self._ended.append(tr.track_id)
 
-    def _correct(self, img: NDArray[np.uint8], dets: Detections, frame_index: int) -> None:
-        boxes = np.array([t.box_xyxy for t in self._tracks]).reshape(-1, 4)
-        a = associate_iou(boxes, dets.boxes_xyxy, iou_gate=self.iou_gate)
+    def _apply(
+        self,
+        dets: Detections,
+        frames: list[NDArray[np.uint8]],
+        frame_index: int,
+        w: int,
+        h: int,
+        *,
+        now_of: Callable[[_Track], bool] | None,
+    ) -> None:
+        """Associate the detections of frame ``frame_index`` (``frames[0]``) and correct the tracks.
+
+        ``frames[-1]`` is the current frame. With one frame (``now_of`` None) the detections are of
+        the current frame and every track takes part; otherwise only the tracks ``now_of`` accepts
+        (those alive at the detector's frame, whose ``history`` holds their box there).
+        """
+        img_k, img_now = frames[0], frames[-1]
+        late = len(frames) > 1
+        cand = [t for t in self._tracks if now_of is None or now_of(t)]
+        then = [t.history[frame_index][0] if late else t.box_xyxy for t in cand]
+        was_lost = [t.history[frame_index][1] if late else t.lost for t in cand]
+        a = associate_iou(np.array(then).reshape(-1, 4), dets.boxes_xyxy, iou_gate=self.iou_gate)
         young: list[_Track] = []  # tentative tracks hit in this frame, and births: may be re-identified
         for ti, di in a.matches:
-            tr = self._tracks[ti]
+            tr = cand[ti]
             if not tr.confirmed:
                 young.append(tr)
-            tr.box_xyxy = dets.boxes_xyxy[di].copy()
+            det = dets.boxes_xyxy[di].copy()
             tr.class_id, tr.score = int(dets.class_ids[di]), float(dets.scores[di])
             tr.hits += 1
             tr.misses = 0
-            tr.lost = False
-            tr.source = "detector"
             tr.confirmed = tr.confirmed or tr.hits >= self.confirm_hits
-            tr.box_tracker.init(img, tr.box_xyxy)
             tr.last_seen_frame = frame_index
-            tr.last_detection_xyxy = tr.box_xyxy.copy()
+            tr.last_detection_xyxy = det.copy()
             if self._reid is not None:
-                new = appearance_hsv(img, tr.box_xyxy)
+                new = appearance_hsv(img_k, det)
                 tr.appearance = new if tr.appearance is None else 0.5 * (tr.appearance + new)
+            if not late:
+                tr.box_xyxy, tr.lost, tr.source = det, False, "detector"
+                tr.box_tracker.init(img_now, det)
+                continue
+            # the detection carried from its frame to now by a fresh box tracker (on KITTI 0000 at
+            # 5 frames of latency: recall 0.69-0.75 against 0.62-0.64 moving it by the track's
+            # own motion, which drifted); that, when the flow fails on the detection box
+            carried = self._carry(det, frames)
+            if carried is not None:
+                tr.box_tracker, box = carried
+            elif not tr.lost and not was_lost[ti]:
+                box = np.clip(transfer_box(det, then[ti], tr.box_xyxy), 0.0, [w, h, w, h])
+                if box[2] - box[0] < 1.0 or box[3] - box[1] < 1.0:
+                    tr.lost = True
+                    continue
+                tr.box_tracker.init(img_now, box)
+            else:
+                tr.lost = True  # detected, but not trackable to now; the next detection decides
+                continue
+            tr.box_xyxy, tr.lost, tr.source = box, False, "detector"
         ended = set()
         for ti in a.unmatched_tracks:
-            tr = self._tracks[ti]
+            tr = cand[ti]
             tr.misses += 1
-            if not tr.confirmed or tr.lost or tr.misses >= self.max_misses:
-                ended.add(int(ti))
+            if not tr.confirmed or was_lost[ti] or tr.misses >= self.max_misses:
+                ended.add(id(tr))
                 self._end(tr)
-        self._tracks = [t for i, t in enumerate(self._tracks) if i not in ended]
+        self._tracks = [t for t in self._tracks if id(t) not in ended]
         births: list[_Track] = []
         for di in a.unmatched_detections:
-            box = dets.boxes_xyxy[di].copy()
-            if box[2] - box[0] < 1.0 or box[3] - box[1] < 1.0:
+            det = dets.boxes_xyxy[di].copy()
+            if det[2] - det[0] < 1.0 or det[3] - det[1] < 1.0:
                 continue  # a degenerate detection cannot seed a box tracker
-            bt = self._new_box_tracker()
-            bt.init(img, box)
+            if late:
+                carried = self._carry(det, frames)
+                if carried is None:
+                    continue
+                bt, box = carried
+            else:
+                bt, box = self._new_box_tracker(), det.copy()
+                bt.init(img_now, box)
             births.append(
                 _Track(
                     track_id=-1, box_xyxy=box, class_id=int(dets.class_ids[di]), score=float(dets.scores[di]),
                     box_tracker=bt, confirmed=self.confirm_hits <= 1, last_seen_frame=frame_index,
-                    last_detection_xyxy=box.copy(),
-                    appearance=appearance_hsv(img, box) if self._reid is not None else None,
+                    last_detection_xyxy=det.copy(),
+                    appearance=appearance_hsv(img_k, det) if self._reid is not None else None,
                 )  # fmt: skip
             )
         young += births
         if self._reid is not None and young and len(self._reid):
-            looks = [appearance_hsv(img, t.box_xyxy) if t.appearance is None else t.appearance for t in young]
-            boxes_young = np.array([t.box_xyxy for t in young]).reshape(-1, 4)
+            looks = [appearance_hsv(img_k, t.last_detection_xyxy) if t.appearance is None else t.appearance
+                     for t in young]  # fmt: skip
+            boxes_young = np.array([t.last_detection_xyxy for t in young]).reshape(-1, 4)
             revived = self._reid.match(boxes_young, looks, frame_index)
-            for k, old_id in revived.items():
-                if young[k].track_id >= 0:
-                    self._ended.append(young[k].track_id)  # its provisional id is dropped for good
-                young[k].track_id = old_id  # a tentative id is provisional: the object is back
-                young[k].confirmed = True
-                young[k].hits = max(young[k].hits, self.confirm_hits)
+            for yi, old_id in revived.items():
+                tr = young[yi]
+                if tr.track_id >= 0:
+                    self._ended.append(tr.track_id)  # its provisional id is dropped for good
+                tr.track_id = old_id  # a tentative id is provisional: the object is back
+                tr.confirmed = True
+                tr.hits = max(tr.hits, self.confirm_hits)
         for tr in births:
             if tr.track_id < 0:
                 tr.track_id = self._next_id
@@ -431,6 +642,8 @@ class MultiObjectTracker:
         self._tracks += births
 
     def _states(self, frame_index: int, t_s: float, w: int, h: int) -> TrackStates:
+        if self._reid is not None:  # ids the memory forgets now can no longer come back
+            self._ended += self._reid.forget_older_than(frame_index)
         shown = [t for t in self._tracks if not t.lost]
         ended, self._ended = self._ended, []
         raw = np.array([t.box_xyxy for t in shown], dtype=np.float64).reshape(-1, 4)

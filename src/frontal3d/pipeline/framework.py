@@ -41,7 +41,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any, Literal, Protocol
@@ -387,6 +387,9 @@ class RunSummary:
         The producer thread had ended when :func:`run_pipeline` returned.
     error : str or None
         The producer's error, if any (then :class:`PipelineError` is raised with this summary).
+    detection_latency_frames : float or None
+        Median frames between a detector frame and the frame its detections were applied to
+        (asynchronous detection, :func:`run_source`); None otherwise.
     """
 
     status: Status
@@ -404,6 +407,7 @@ class RunSummary:
     max_live_tracks: int
     thread_joined: bool
     error: str | None = None
+    detection_latency_frames: float | None = None
 
     @property
     def estimator_us_per_object_step(self) -> float:
@@ -773,6 +777,7 @@ def perception_observations(
     keep_images: bool = False,
     include_tentative: bool = False,
     bottom_margin_px: float = 2.0,
+    detect_ahead: bool = False,
 ) -> Iterator[ObservationBatch]:
     """The perception front end: frames -> 2-D tracks -> observation batches.
 
@@ -790,6 +795,12 @@ def perception_observations(
     bottom_margin_px : float, default 2, keyword-only
         A box whose bottom is this close to the image's lower border has no visible ground contact;
         it is left out of that frame (the estimator predicts it open loop).
+    detect_ahead : bool, default False, keyword-only
+        Run the tracker's detector in a worker thread on the detector frames ahead of the
+        tracking (:func:`frontal3d.perception.lookahead.detections_ahead`) and hand each frame's
+        detections to the tracker with it: the same tracks as the tracker running its detector
+        itself, with the detector overlapping decoding and Median-flow. Needs a tracker with a
+        detector and no update yet.
 
     Yields
     ------
@@ -799,26 +810,46 @@ def perception_observations(
         (:attr:`~frontal3d.perception.tracking.TrackStates.ended_track_ids`: an id reported ended
         never comes back; a track that may still be re-identified is not ended yet).
     """
-    for frame in frames:
-        st = tracker.update(frame.image_bgr, frame.index, frame.t_s)
-        h_img = frame.image_bgr.shape[0]
-        keep = st.box_xyxy[:, 3] < h_img - bottom_margin_px
-        if not include_tentative:
-            keep = keep & st.confirmed
-        boxes = st.box_xyxy[keep]
-        names = st.class_names
-        yield ObservationBatch(
-            frame_index=frame.index,
-            t_s=frame.t_s,
-            track_ids=st.track_id[keep],
-            class_names=tuple(names.get(int(c), "vehicle") for c in st.class_id[keep]),
-            contact_uv_px=st.contact_uv_px[keep],
-            box_height_px=boxes[:, 3] - boxes[:, 1],
-            box_xyxy=boxes,
-            ended_track_ids=st.ended_track_ids,
-            image_bgr=frame.image_bgr if keep_images else None,
-            sources=tuple(str(s) for s in st.source[keep]),
-        )
+    feed: Iterator[tuple[Frame, Any]]
+    if detect_ahead:
+        from frontal3d.perception.lookahead import detections_ahead
+
+        if tracker.detector is None:
+            raise InputDataError("detect_ahead: the tracker has no detector to run ahead")
+        feed = detections_ahead(frames, tracker.detector, detect_every=tracker.detect_every)
+    else:
+        feed = ((f, None) for f in frames)  # a generator, to be closed alike
+    try:
+        for frame, dets in feed:
+            if detect_ahead and (dets is not None) != tracker.is_detector_frame():
+                raise InputDataError(
+                    f"detect_ahead: frame {frame.index} is {'' if dets is not None else 'not '}a detector "
+                    "frame ahead but the tracker's schedule says otherwise (a tracker updated before?)"
+                )
+            if detect_ahead:
+                st = tracker.update(frame.image_bgr, frame.index, frame.t_s, detections=dets)
+            else:
+                st = tracker.update(frame.image_bgr, frame.index, frame.t_s)
+            h_img = frame.image_bgr.shape[0]
+            keep = st.box_xyxy[:, 3] < h_img - bottom_margin_px
+            if not include_tentative:
+                keep = keep & st.confirmed
+            boxes = st.box_xyxy[keep]
+            names = st.class_names
+            yield ObservationBatch(
+                frame_index=frame.index,
+                t_s=frame.t_s,
+                track_ids=st.track_id[keep],
+                class_names=tuple(names.get(int(c), "vehicle") for c in st.class_id[keep]),
+                contact_uv_px=st.contact_uv_px[keep],
+                box_height_px=boxes[:, 3] - boxes[:, 1],
+                box_xyxy=boxes,
+                ended_track_ids=st.ended_track_ids,
+                image_bgr=frame.image_bgr if keep_images else None,
+                sources=tuple(str(s) for s in st.source[keep]),
+            )
+    finally:
+        feed.close()  # a detector thread ahead ends with it
 
 
 def kitti_oracle_observations(
@@ -1198,6 +1229,8 @@ def run_source(
     out_dir: str | Path,
     config: EstimatorConfig | None = None,
     detect_every: int = 5,
+    detect_mode: Literal["sync", "ahead", "async"] = "ahead",
+    detect_latency_frames: int | None = None,
     camera_height_m: float | None = None,
     vertical: Literal["ground_plane", "fitted"] = "ground_plane",
     max_frames: int | None = None,
@@ -1224,6 +1257,16 @@ def run_source(
         Estimator (default switched SDRE).
     detect_every : int, default 5, keyword-only
         The detector runs every ``detect_every`` frames; Median-flow in between.
+    detect_mode : {"ahead", "async", "sync"}, default "ahead", keyword-only
+        ``"ahead"``: the detector runs in its own thread on the detector frames ahead of the
+        tracking and its detections are applied on their own frame (:func:`perception_observations`
+        ``detect_ahead``): the results of ``"sync"``, faster. ``"async"``: it runs in its own
+        thread and its detections are applied a few frames later
+        (:class:`~frontal3d.perception.tracking.MultiObjectTracker` ``detect_mode="async"``; what a
+        live camera would need; less accurate). ``"sync"``: inside the producer, on its frame.
+    detect_latency_frames : int, optional, keyword-only
+        ``"async"`` only: apply each call's detections exactly this many frames after its frame
+        (reproducible); default as soon as they are ready.
     camera_height_m : float, optional, keyword-only
         Default: the camera file's, else 1.65 m.
     vertical : {"ground_plane", "fitted"}, default "ground_plane", keyword-only
@@ -1259,15 +1302,33 @@ def run_source(
 
         detector = SsdMobilenetDetector()
     bank = make_bank(source.intrinsics, dt_s=source.dt_s, config=config, vertical=model)
-    tracker = MultiObjectTracker(detector, detect_every=detect_every)
+    if detect_mode not in ("sync", "ahead", "async"):
+        raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
+    tracker = MultiObjectTracker(detector, detect_every=detect_every,
+                                 detect_mode="async" if detect_mode == "async" else "sync",
+                                 detect_latency_frames=detect_latency_frames)  # fmt: skip
     sinks, paths = make_output_sinks(out_dir, video_fps=1.0 / source.dt_s if video else None,
                                      parquet=parquet, plots=plots)  # fmt: skip
     try:
-        obs = perception_observations(source.frames(max_frames=max_frames), tracker, keep_images=video)
+        obs = perception_observations(source.frames(max_frames=max_frames), tracker, keep_images=video,
+                                      detect_ahead=detect_mode == "ahead")  # fmt: skip
     except BaseException:
         for s in sinks:
             s.close()
+        tracker.close()
         raise
-    summary = run_pipeline(obs, bank=bank, ego=ego, sinks=sinks, queue_size=queue_size,
-                           stop_event=stop_event, progress=progress, handle_sigint=handle_sigint)  # fmt: skip
-    return summary, paths
+    try:
+        summary = run_pipeline(obs, bank=bank, ego=ego, sinks=sinks, queue_size=queue_size,
+                               stop_event=stop_event, progress=progress,
+                               handle_sigint=handle_sigint)  # fmt: skip
+    except PipelineError as exc:
+        exc.summary = _with_latency(exc.summary, tracker)
+        raise
+    finally:
+        tracker.close()
+    return _with_latency(summary, tracker), paths
+
+
+def _with_latency(summary: RunSummary, tracker: MultiObjectTracker) -> RunSummary:
+    lat = tracker.detection_latencies_frames
+    return replace(summary, detection_latency_frames=float(np.median(lat)) if lat else None)
