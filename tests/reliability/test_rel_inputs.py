@@ -217,10 +217,12 @@ def test_camera_file_wrong_shape_non_positive_focal_length_or_zero_height(tmp_pa
         make_bank(cam.intrinsics(621, 187), dt_s=0.1, camera_height_m=cam.camera_height_m or 1.65)
 
 
-@pytest.mark.parametrize(("key", "values"), [("P3", "7.2e2 0 6.1e2 0 0 7.2e2 1.7e2 0 0 0 1"),
-                                             ("P3", "0 0 6.1e2 0 0 7.2e2 1.7e2 0 0 0 1 0"),
-                                             ("P2", "7.2e2 0 6.1e2 0 0 -7.2e2 1.7e2 0 0 0 1 0"),
-                                             ("R0_rect", "1 0 0 0 1 0 0 0")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("key", "values"),
+    [("P3", "7.2e2 0 6.1e2 0 0 7.2e2 1.7e2 0 0 0 1"), ("P3", "0 0 6.1e2 0 0 7.2e2 1.7e2 0 0 0 1 0"),
+     ("P2", "7.2e2 0 6.1e2 0 0 -7.2e2 1.7e2 0 0 0 1 0"), ("R0_rect", "1 0 0 0 1 0 0 0")],
+    ids=["P3_11_values", "P3_fx_zero", "P2_fy_negative", "R0_rect_8_values"],
+)  # fmt: skip
 def test_kitti_calibration_wrong_shape_or_non_positive_focal_length(tmp_path, key, values):
     root = kitti_sequence(tmp_path / "seq", 2)
     calib = root / "calib" / "0000.txt"
