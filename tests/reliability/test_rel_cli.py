@@ -111,17 +111,12 @@ def test_cli_debug_shows_the_traceback(cli_results):
     assert "Traceback (most recent call last)" in r.stderr and "InputDataError: source not found" in r.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="cli/__init__.py (owned elsewhere): typer 0.29 raises its vendored "
-                   "typer._click exceptions, not click.ClickException, so a usage error is reported as "
-                   "'internal error ... please report it' with exit 1 instead of click's usage message")
 def test_cli_usage_error_is_a_usage_message_not_an_internal_error(cli_results):
     r = cli_results["usage_unknown_option"]
     assert r.returncode == 2 and "No such option: --bogus" in r.stderr
     assert "internal error" not in r.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="cli/__init__.py (owned elsewhere): the error goes through a rich "
-                   "Console, which wraps it at 80 columns when stderr is not a terminal (a pipe, a CI log)")
 def test_cli_error_stays_one_line_when_stderr_is_not_a_terminal(cli_results):
     r = cli_results["narrow_run_missing_source"]
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr

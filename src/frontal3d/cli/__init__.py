@@ -49,9 +49,24 @@ for _name in _COMMAND_MODULES:
     _mod.register(app)
 
 
+def _click_exceptions() -> tuple[type, ...]:
+    """ClickException classes: click's own and the copy typer >= 0.29 vendors."""
+    import click
+
+    classes: list[type] = [click.ClickException]
+    try:
+        from typer._click.exceptions import ClickException as VendoredClickException
+    except ImportError:  # older typer uses click itself
+        pass
+    else:
+        classes.append(VendoredClickException)
+    return tuple(classes)
+
+
 def main() -> None:
     """Console entry point: run the app, turning library errors into one clear line."""
-    err = Console(stderr=True)
+    # soft_wrap: an error stays one line in a pipe or CI log (rich wraps at 80 columns there).
+    err = Console(stderr=True, soft_wrap=True)
     try:
         rc = app(standalone_mode=False)
         if isinstance(rc, int) and rc:
@@ -70,9 +85,7 @@ def main() -> None:
         err.print("[yellow]aborted[/]")
         sys.exit(1)
     except Exception as exc:  # click usage errors and the like
-        import click
-
-        if isinstance(exc, click.ClickException):
+        if isinstance(exc, _click_exceptions()):
             exc.show()
             sys.exit(exc.exit_code)
         if _state["debug"]:
