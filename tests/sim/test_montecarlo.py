@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import importlib.util
+import json
+import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+import frontal3d.sim as sim
 from frontal3d.errors import DependencyError, InputDataError
 from frontal3d.sim.montecarlo import plan_chunks, run_chunk, run_montecarlo
 
@@ -121,3 +124,25 @@ def test_ray_backend_without_ray_says_how_to_install(small, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     with pytest.raises(DependencyError, match=r"frontal3d\[ray\]"):
         run_montecarlo(small, runs=2, backend="ray", show_progress=False)
+
+
+def test_a_worker_imports_no_heavy_dependency():
+    # what a spawned worker imports to run a chunk: SciPy, pandas or OpenCV would cost every
+    # worker ~0.8 s and ~100 MB at start-up (the drive and renderer exports are lazy)
+    code = (
+        "import json, sys, frontal3d.sim.montecarlo\n"
+        "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} - set(sys.stdlib_module_names))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    third_party = set(json.loads(out.stdout))
+    assert not third_party & {"scipy", "pandas", "cv2", "matplotlib", "torch"}, sorted(third_party)
+
+
+def test_the_lazy_exports_resolve():
+    from frontal3d.sim.drive import default_scenario
+    from frontal3d.sim.render import SceneRenderer
+
+    assert sim.default_scenario is default_scenario and sim.SceneRenderer is SceneRenderer
+    assert set(sim.__all__) <= set(dir(sim)) | {"default_scenario", "simulate_drive", "SceneRenderer"}
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        sim.nope  # noqa: B018

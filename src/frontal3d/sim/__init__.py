@@ -6,15 +6,33 @@ or Ray; :mod:`frontal3d.sim.reports` writes ``summary.json``, plots and ``claims
 
 The synthetic drive of the demo: :func:`default_scenario` and :func:`simulate_drive` (exact truth),
 :class:`SceneRenderer` (OpenCV frames); :func:`frontal3d.sim.demo.run_demo` runs it through the
-framework (not imported here, to keep Monte Carlo workers light).
+framework (not imported here, and the drive and renderer only on first use, to keep Monte Carlo
+workers light).
 """
 
-from frontal3d.sim.drive import default_scenario, simulate_drive
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from frontal3d.sim.montecarlo import MonteCarloResult, run_montecarlo
-from frontal3d.sim.render import SceneRenderer
 from frontal3d.sim.scenario import Scenario, Study, load_study
 from frontal3d.sim.study import FILTER_NAMES, BatchResult, RunningStats, run_scenario, simulate_batch
 from frontal3d.sim.summary import summarize, validate_summary
+
+if TYPE_CHECKING:
+    from frontal3d.sim.drive import default_scenario, simulate_drive
+    from frontal3d.sim.render import SceneRenderer
+
+#: Exports loaded on first use: the drive and the renderer pull in ego-motion (SciPy, pandas) and
+#: OpenCV, ~0.7 s and ~100 MB that every Monte Carlo worker would otherwise pay at start-up.
+_LAZY = {"default_scenario": "drive", "simulate_drive": "drive", "SceneRenderer": "render"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(f"frontal3d.sim.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "FILTER_NAMES",
