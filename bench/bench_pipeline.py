@@ -2,7 +2,7 @@
 
 A program, not a test (STYLE.md §14)::
 
-    python bench/bench_pipeline.py [--repeats 5] [--quick] [--kitti DIR]
+    python bench/bench_pipeline.py [--repeats 5] [--quick] [--kitti DIR] [--threads 2]
 
 1. **Estimator inside the framework.** A seeded synthetic observation source (cars at random
    positions on a flat road, exact pinhole contact points and box heights, no image) with 1, 10 and
@@ -12,11 +12,13 @@ A program, not a test (STYLE.md §14)::
    rate. The baseline, measured in the same run through the same framework, is the paper's layout
    (Remark 17): one estimator per object, stepped one after the other (a bank per track).
 2. **End to end on KITTI.** ``run`` on the KITTI sequence (SSD-MobileNet-v2 detector every 5
-   frames, Median-flow in between, switched SDRE, all outputs: CSV, Parquet, annotated MP4, plots):
-   frames per second of the pipeline (first frame in to last frame estimated; excludes loading the
-   model and the final Parquet/plot writing, reported separately), plus the perception front end
-   alone, the run without video and plots, and one detector call, to show where the time goes.
-   Target: >= 30 FPS.
+   frames, Median-flow in between, switched SDRE, all outputs: CSV, Parquet, annotated MP4, plots)
+   with the detector in each place -- ``sync`` (inside the perception thread, the baseline),
+   ``ahead`` (its own thread on the frames ahead; the default) and ``async`` (its own thread,
+   applied late): frames per second of the pipeline (first frame in to last frame estimated;
+   excludes loading the model and the final Parquet/plot writing, reported separately), plus the
+   perception front end alone, the ``ahead`` run without video and plots, and one detector call, to
+   show where the time goes. The modes are interleaved in every repeat. Target: >= 30 FPS.
 
 Prints one JSON line (medians, min, max and IQR over the repeats) and a one-line summary.
 """
@@ -123,7 +125,11 @@ def bench_estimator(repeats: int, n_frames: int) -> dict[str, dict]:
     return out
 
 
+MODES = ("sync", "ahead", "async")
+
+
 def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
+    """``run`` on KITTI with the detector in each place (``run_source(detect_mode=...)``)."""
     from frontal3d.egomotion import from_kitti_sequence
     from frontal3d.perception.detectors.ssd_mobilenet import SsdMobilenetDetector
     from frontal3d.perception.tracking import MultiObjectTracker
@@ -141,31 +147,44 @@ def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
         t = time.perf_counter()
         det.detect(src.kitti.image(k))
         det_s.append(time.perf_counter() - t)
-    fps, close_s, rows, frames, us = [], [], [], [], []
-    front_fps, fps_no_video = [], []
+    fps: dict[str, list[float]] = {m: [] for m in MODES}
+    front_fps: dict[str, list[float]] = {m: [] for m in MODES}
+    latency: list[float] = []
+    close_s, rows, frames, us, fps_no_video = [], {m: [] for m in MODES}, [], [], []
     for _ in range(repeats):
-        with tempfile.TemporaryDirectory() as d:
-            summary, _ = run_source(src, ego=ego, out_dir=d, detect_every=5, max_frames=max_frames,
-                                    detector=det, handle_sigint=False)  # fmt: skip
+        for mode in MODES:  # interleaved: the modes share the machine's load
+            with tempfile.TemporaryDirectory() as d:
+                summary, _ = run_source(src, ego=ego, out_dir=d, detect_every=5, max_frames=max_frames,
+                                        detector=det, handle_sigint=False, detect_mode=mode)  # fmt: skip
+            fps[mode].append(summary.fps)
+            rows[mode].append(summary.n_rows)
+            if mode == "async" and summary.detection_latency_frames is not None:
+                latency.append(summary.detection_latency_frames)
+            if mode == "ahead":
+                close_s.append(summary.close_s)
+                frames.append(summary.n_frames)
+                us.append(summary.estimator_us_per_object_step)
+            tracker = MultiObjectTracker(det, detect_every=5,
+                                         detect_mode="async" if mode == "async" else "sync")  # fmt: skip
+            t = time.perf_counter()
+            n = sum(1 for _ in perception_observations(src.frames(max_frames=max_frames), tracker,
+                                                       detect_ahead=mode == "ahead"))  # fmt: skip
+            front_fps[mode].append(n / (time.perf_counter() - t))
+            tracker.close()
         with tempfile.TemporaryDirectory() as d:
             nv, _ = run_source(src, ego=ego, out_dir=d, detect_every=5, max_frames=max_frames,
                                detector=det, handle_sigint=False, video=False, plots=False)  # fmt: skip
         fps_no_video.append(nv.fps)
-        fps.append(summary.fps)
-        close_s.append(summary.close_s)
-        rows.append(summary.n_rows)
-        frames.append(summary.n_frames)
-        us.append(summary.estimator_us_per_object_step)
-        tracker = MultiObjectTracker(det, detect_every=5)
-        t = time.perf_counter()
-        n = sum(1 for _ in perception_observations(src.frames(max_frames=max_frames), tracker))
-        front_fps.append(n / (time.perf_counter() - t))
     return {
-        "frames": frames[0], "rows": rows[0], "detect_every": 5, "fps": stats(fps),
-        "fps_csv_parquet_only": stats(fps_no_video),
+        "frames": frames[0], "detect_every": 5, "modes": list(MODES),
+        "fps": {m: stats(v) for m, v in fps.items()},
+        "perception_only_fps": {m: stats(v) for m, v in front_fps.items()},
+        "rows": {m: stats(v) for m, v in rows.items()},
+        "async_latency_frames": stats(latency) if latency else None,
+        "fps_ahead_csv_parquet_only": stats(fps_no_video),
         "close_s": stats(close_s), "estimator_us_per_object_step": stats(us),
-        "perception_only_fps": stats(front_fps), "detector_call_s": stats(det_s), "model_load_s": load_s,
-        "meets_target": bool(np.median(fps) >= TARGET_FPS),
+        "detector_call_s": stats(det_s), "model_load_s": load_s,
+        "meets_target": {m: bool(np.median(v) >= TARGET_FPS) for m, v in fps.items()},
     }  # fmt: skip
 
 
@@ -176,7 +195,12 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="2 repeats, 60 frames, 60 KITTI frames")
     ap.add_argument("--kitti", type=Path, default=DEFAULT_KITTI)
     ap.add_argument("--only", choices=("all", "estimator", "kitti"), default="all")
+    ap.add_argument("--threads", type=int, default=2, help="cv2.setNumThreads")
     args = ap.parse_args()
+    import cv2
+
+    cv2.setNumThreads(args.threads)
+    load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     repeats = 2 if args.quick else args.repeats
     frames = 60 if args.quick else args.frames
     est = bench_estimator(repeats, frames) if args.only != "kitti" else {}
@@ -186,7 +210,8 @@ def main() -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     doc = {
         "bench": "pipeline", "python": sys.version.split()[0], "machine": platform.machine(),
-        "cpus": os.cpu_count(), "load_avg_1min": load, "repeats": repeats, "target_fps": TARGET_FPS,
+        "cpus": os.cpu_count(), "load_avg_1min_at_start": load_start, "load_avg_1min": load,
+        "opencv_threads": args.threads, "repeats": repeats, "target_fps": TARGET_FPS,
         "estimator_in_framework": est, "kitti_run": kitti,
     }  # fmt: skip
     print(json.dumps(doc))
@@ -197,13 +222,13 @@ def main() -> int:
         parts.append(f"{key} tracks {b:.0f} µs/object-step (per-object {p:.0f}, x{row['speedup']:.1f})")
     line = "estimator in framework: " + ("; ".join(parts) or "skipped")
     if kitti is not None:
-        f = kitti["fps"]["median"]
-        line += (f" | KITTI run ({kitti['frames']} frames, detect every 5): {f:.1f} FPS "
-                 f"({'meets' if kitti['meets_target'] else 'MISSES'} the {TARGET_FPS:.0f} FPS target; "
-                 f"without video {kitti['fps_csv_parquet_only']['median']:.1f} FPS, "
-                 f"perception alone {kitti['perception_only_fps']['median']:.1f} FPS, detector "
+        f, p = kitti["fps"], kitti["perception_only_fps"]
+        line += (f" | KITTI run ({kitti['frames']} frames, detect every 5), FPS (perception alone): "
+                 + ", ".join(f"{m} {f[m]['median']:.1f} ({p[m]['median']:.1f})"
+                             f"{'' if kitti['meets_target'][m] else ' MISSES 30'}" for m in MODES)
+                 + f"; ahead without video {kitti['fps_ahead_csv_parquet_only']['median']:.1f}; detector "
                  f"{1e3 * kitti['detector_call_s']['median']:.0f} ms/call; "
-                 f"load {load:.1f} on {os.cpu_count()} cpus)")  # fmt: skip
+                 f"load {load_start:.1f} -> {load:.1f} on {os.cpu_count()} cpus")  # fmt: skip
     else:
         line += " | KITTI run " + ("not measured (--only estimator)" if args.only == "estimator"
                                    else f"skipped: no data at {args.kitti}")  # fmt: skip

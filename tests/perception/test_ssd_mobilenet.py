@@ -64,6 +64,23 @@ def test_tile_windows_cover_the_roi_with_overlap():
         tile_windows(10, 10, roi_xyxy=(0, 0, 1, 1), n_tiles=0)
 
 
+def test_set_opencv_threads():
+    import os
+
+    import cv2
+
+    from frontal3d.perception.detectors.base import set_opencv_threads
+
+    before = cv2.getNumThreads()
+    try:
+        assert set_opencv_threads(1) == 1 == cv2.getNumThreads()
+        assert set_opencv_threads() == (os.cpu_count() or 1)
+        with pytest.raises(InputDataError, match="n_threads: expected an integer >= 1, got 0"):
+            set_opencv_threads(0)
+    finally:
+        cv2.setNumThreads(before)
+
+
 def test_merge_tile_seams_drops_contained_piece_and_joins_halves():
     wins = np.array([[0, 0, 345, 187], [276, 0, 621, 187]], float)
     boxes = [

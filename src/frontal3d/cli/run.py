@@ -98,6 +98,10 @@ def run(
         int | None, typer.Option("--camera", min=0, max=3, help="KITTI camera (default 3).")
     ] = None,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write annotated.mp4.")] = True,
+    threads: Annotated[
+        int | None,
+        typer.Option("--threads", min=1, help="OpenCV threads (the detector's inference); default all CPUs."),
+    ] = None,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write per-track plots.")] = True,
 ) -> None:
     """Estimate the longitudinal and lateral distance of the vehicles ahead.
@@ -128,6 +132,9 @@ def run(
         raise InputDataError(f"--detect-latency is for --detect-mode async, not {mode}")
     if vertical not in ("ground_plane", "fitted"):
         raise InputDataError(f"--vertical: expected ground_plane or fitted, got {vertical!r}")
+    from frontal3d.perception.detectors.base import set_opencv_threads
+
+    set_opencv_threads(threads)
     src = open_source(source, calib=calib, fps=fps, camera=camera)
     model = src.vertical_model(vertical, camera_height_m=camera_height)  # type: ignore[arg-type]
     detector_text = f"every {detect_every} frames, {mode}"

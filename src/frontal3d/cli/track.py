@@ -49,6 +49,10 @@ def track(
     ] = "ahead",
     sync_detect: Annotated[bool, typer.Option("--sync-detect", help="Same as --detect-mode sync.")] = False,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the annotated MP4.")] = True,
+    threads: Annotated[
+        int | None,
+        typer.Option("--threads", min=1, help="OpenCV threads (the detector's inference); default all CPUs."),
+    ] = None,
 ) -> None:
     """Detect and track vehicles; write tracks_2d.csv and an annotated tracks_2d.mp4."""
     from frontal3d.perception.detectors import make_detector
@@ -64,6 +68,9 @@ def track(
         )
     if sync_detect and detect_mode not in ("ahead", "sync"):
         raise InputDataError(f"--sync-detect contradicts --detect-mode {detect_mode}")
+    from frontal3d.perception.detectors.base import set_opencv_threads
+
+    set_opencv_threads(threads)
     det = make_detector(detector, weights=weights, config=config, score_threshold=score_threshold)  # type: ignore[arg-type]
     console = Console()
     columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())

@@ -26,6 +26,13 @@ cannot come back: tracks leaving the image, tentative tracks that missed a detec
 without re-identification (``reid_max_age=0``) and the provisional id of a tentative track that
 re-identification gave an older id.
 
+Where the detector runs (``detect_mode``): inside :meth:`MultiObjectTracker.update` on its own
+frame (``"sync"``), or in a worker thread whose detections are applied a few frames later
+(``"async"``, see :meth:`MultiObjectTracker.update`; on KITTI 0000, 5 frames late, recall falls
+from 0.80 to 0.67 and precision from 0.71 to 0.54). For recorded video,
+:func:`frontal3d.perception.lookahead.detections_ahead` runs the detector ahead instead and hands
+its detections in with their frame: the ``"sync"`` results, with the detector off the thread.
+
 Track ids are consecutive integers from 0, owned by the tracker instance.
 """
 
@@ -439,6 +446,10 @@ class MultiObjectTracker:
         if detections is not None or (run_detector and self.detect_mode == "sync"):
             if detections is None:
                 detections = self._detector().detect(img)
+                if not isinstance(detections, Detections):
+                    raise InputDataError(
+                        f"detector: expected a Detections value, got {type(detections).__name__}"
+                    )
             self._class_names.update(detections.class_names)
             self._apply(detections, [img], j, w, h, now_of=None)
             self._since_detection = 0

@@ -26,6 +26,7 @@ __all__ = [
     "check_frame",
     "class_ids_for",
     "letterbox",
+    "set_opencv_threads",
     "tile_windows",
 ]
 
@@ -216,3 +217,31 @@ def tile_windows(
         out[i] = (a, y1, b, y2)
     out[-1, 2] = x2
     return out
+
+
+def set_opencv_threads(n_threads: int | None = None) -> int:
+    """Set OpenCV's thread pool (``cv2.setNumThreads``; process-wide) and return its size.
+
+    ``cv2.dnn`` parallelises one inference over the pool; the rest of a run (Median-flow, decoding,
+    the estimator, the video encoder) runs on the threads of its own stages. With the detector
+    in its own thread the inference should still use every core, as the cores are idle for most
+    of a detector call otherwise: on the 2 cores of the development machine 2 threads run one
+    2-tile SSD call in 90-100 ms against 170 ms on 1 thread.
+
+    Parameters
+    ----------
+    n_threads : int, optional
+        Threads, >= 1 (default ``os.cpu_count()``).
+
+    Returns
+    -------
+    int
+        ``cv2.getNumThreads()`` afterwards.
+    """
+    import os
+
+    n = (os.cpu_count() or 1) if n_threads is None else n_threads
+    if int(n) != n or n < 1:
+        raise InputDataError(f"n_threads: expected an integer >= 1, got {n_threads!r}")
+    cv2.setNumThreads(int(n))
+    return int(cv2.getNumThreads())
