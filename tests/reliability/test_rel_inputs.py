@@ -179,16 +179,12 @@ def test_ego_motion_starting_after_the_first_frame_fails_the_run_with_the_times(
 FRAMEWORK = "pipeline/framework.py (resolve_ego) is owned by another engineer: "
 
 
-@pytest.mark.xfail(strict=True, reason=FRAMEWORK + "a twist CSV that ends before the last frame is held "
-                   "silently (a pose file of the same length gets a warning)")  # fmt: skip
 def test_twist_csv_ending_before_the_video_warns(tmp_path):
     src = _image_source(tmp_path, 10)
     ego, note = resolve_ego(src, twist_csv=_csv(tmp_path, _rows(4)))
     assert note is not None and "held" in note
 
 
-@pytest.mark.xfail(strict=True, reason=FRAMEWORK + "a twist CSV that starts after the first frame is "
-                   "accepted; the run then fails at its first frame instead of before it starts")  # fmt: skip
 def test_twist_csv_starting_after_the_video_is_refused_before_the_run(tmp_path):
     src = _image_source(tmp_path, 10)
     late = [r for k, r in enumerate(_rows(10)) if k >= 3]

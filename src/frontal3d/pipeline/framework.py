@@ -1203,7 +1203,20 @@ def resolve_ego(
     if no_ego:
         return none_egomotion([t0]), f"--no-ego: {relative}"
     if twist_csv is not None:
-        return read_twist_csv(twist_csv), None
+        ego = read_twist_csv(twist_csv)
+        if not source.n_frames:
+            return ego, None
+        t_first, t_last = float(source.t_s[0]), float(source.t_s[-1])
+        tol = 1e-6
+        if float(ego.t_s[0]) > t_first + tol:
+            raise InputDataError(
+                f"{twist_csv}: ego-motion starts at {float(ego.t_s[0]):.3f} s, after the first frame at "
+                f"{t_first:.3f} s; it must start at or before the first frame"
+            )
+        if float(ego.t_s[-1]) < t_last - tol:
+            return ego, (f"{twist_csv}: ego-motion ends at {float(ego.t_s[-1]):.3f} s, before the last "
+                         f"frame at {t_last:.3f} s; the last twist is held after it")  # fmt: skip
+        return ego, None
     if kitti_poses is not None:
         T = read_pose_file(kitti_poses)
         n = min(T.shape[0], source.n_frames)
