@@ -589,8 +589,9 @@ class MultiObjectTracker:
                 tr.box_tracker.init(img_now, det)
                 continue
             # the detection carried from its frame to now by a fresh box tracker (on KITTI 0000 at
-            # 5 frames of latency: recall 0.69-0.75 against 0.62-0.64 moving it by the track's
-            # own motion, which drifted); that, when the flow fails on the detection box
+            # 5 frames of latency, three detector phases: recall 0.69 / 0.75 / 0.68 and precision
+            # 0.54 / 0.55 / 0.57, against 0.62 / 0.64 / 0.68 and 0.46 / 0.50 / 0.52 moving it by the
+            # track's own motion, which drifted); that, when the flow fails on the detection box
             carried = self._carry(det, frames)
             if carried is not None:
                 tr.box_tracker, box = carried
