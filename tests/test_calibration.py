@@ -294,6 +294,7 @@ BIG = "1" + "0" * 400
         ('{"K": [[1, 2], [3]]}', "K: expected a 3x3 matrix"),
         ('{"K": [[{"a": 1}, 0, 0], [0, 1, 0], [0, 0, 1]]}', r"K\[0\]\[0\]: expected a number"),
         ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "width_px": 10.5}', "width_px: expected a positive integer"),
+        ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "height_px": 1e12}', "height_px: expected a positive integer"),
         ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "camera_height_m": 0}', "camera_height_m: expected a posi"),
         ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "fps": -5}', "fps: expected a positive frame rate"),
         ('{"fx": 1, "fy": 1, "cx": 1, "cy": 1, "pitch_rad": 0.6}', r"pitch_rad: expected \|pitch\| < 0"),
@@ -325,6 +326,20 @@ def test_camera_file_missing_and_calibration_edge_values(tmp_path):
     p.write_text(json.dumps(calibration_to_dict(_cal())).replace("1.65", "1" * 5000))
     with pytest.raises(CalibrationError, match="not valid JSON"):
         load_calibration(p)
+
+
+@pytest.mark.parametrize("path", [("format",), ("version",), ("camera_height_m",), ("source",),
+                                  ("intrinsics",), ("intrinsics", "width_px"), ("depth_range_m",),
+                                  ("ground_plane", "pitch_rad")])  # fmt: skip
+def test_integers_too_long_to_print_are_calibration_errors(path):
+    """Python refuses to print integers of more than 4300 digits; the messages must not try."""
+    doc = calibration_to_dict(_cal())
+    node = doc
+    for k in path[:-1]:
+        node = node[k]
+    node[path[-1]] = 10**5000 if path[-1] != "depth_range_m" else [1, 10**5000]
+    with pytest.raises(CalibrationError, match=r"integer of (about \d+|thousands of) digits|at most"):
+        calibration_from_dict(doc)
 
 
 def test_calibration_value_checks():

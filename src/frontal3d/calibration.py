@@ -84,6 +84,8 @@ CALIBRATION_FORMAT = "frontal3d-calibration"
 CALIBRATION_VERSION = 1
 #: Largest |pitch| the ground-plane fit searches (rad), the range GroundPlane accepts.
 _MAX_PITCH_RAD = 0.5
+#: Largest image side a calibration may state (px).
+_MAX_IMAGE_PX = 100_000
 VerticalKind = Literal["fitted", "ground_plane"]
 
 
@@ -514,6 +516,16 @@ def calibration_to_dict(cal: Calibration, *, report: Mapping[str, Any] | None = 
     return out
 
 
+def _show(val: object, limit: int = 80) -> str:
+    """``repr(val)`` cut to ``limit`` characters, also for integers too long to print."""
+    try:
+        text = repr(val)
+    except ValueError:  # an integer beyond Python's int-to-str digit limit (4300)
+        inside = "" if isinstance(val, int) else f"a {type(val).__name__} holding "
+        text = f"{inside}an integer of thousands of digits"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _get(d: Mapping[str, Any], key: str, where: str) -> Any:
     if key not in d:
         raise CalibrationError(f"{where}: missing key {key!r}; found {sorted(d)}")
@@ -523,7 +535,7 @@ def _get(d: Mapping[str, Any], key: str, where: str) -> Any:
 def _number(d: Mapping[str, Any], key: str, where: str) -> float:
     val = _get(d, key, where)
     if isinstance(val, bool) or not isinstance(val, int | float):
-        raise CalibrationError(f"{where}.{key}: expected a number, got {val!r:.80}")
+        raise CalibrationError(f"{where}.{key}: expected a number, got {_show(val)}")
     return _finite(val, f"{where}.{key}")
 
 
@@ -531,8 +543,9 @@ def _finite(val: int | float, where: str) -> float:
     try:
         out = float(val)
     except OverflowError as exc:  # an integer beyond the float range
+        digits = int(abs(int(val)).bit_length() * math.log10(2)) + 1
         raise CalibrationError(
-            f"{where}: expected a finite number, got an integer of {len(str(abs(int(val))))} digits"
+            f"{where}: expected a finite number, got an integer of about {digits} digits"
         ) from exc
     if not math.isfinite(out):
         raise CalibrationError(f"{where}: expected a finite number, got {val!r}")
@@ -542,7 +555,7 @@ def _finite(val: int | float, where: str) -> float:
 def _integer(d: Mapping[str, Any], key: str, where: str) -> int:
     val = _get(d, key, where)
     if isinstance(val, bool) or not isinstance(val, int):
-        raise CalibrationError(f"{where}.{key}: expected an integer, got {val!r}")
+        raise CalibrationError(f"{where}.{key}: expected an integer, got {_show(val)}")
     return int(val)
 
 
@@ -552,7 +565,7 @@ def _object(d: Mapping[str, Any], key: str, where: str, *, nullable: bool = Fals
         return None
     if not isinstance(val, dict):
         raise CalibrationError(
-            f"{where}.{key}: expected an object{' or null' if nullable else ''}, got {val!r:.80}"
+            f"{where}.{key}: expected an object{' or null' if nullable else ''}, got {_show(val)}"
         )
     return val
 
@@ -577,10 +590,10 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
         raise CalibrationError(f"{where}: expected a JSON object, got {type(doc).__name__}")
     fmt = _get(doc, "format", where)
     if fmt != CALIBRATION_FORMAT:
-        raise CalibrationError(f"{where}.format: expected {CALIBRATION_FORMAT!r}, got {fmt!r}")
+        raise CalibrationError(f"{where}.format: expected {CALIBRATION_FORMAT!r}, got {_show(fmt)}")
     version = _integer(doc, "version", where)
     if version != CALIBRATION_VERSION:
-        raise CalibrationError(f"{where}.version: expected {CALIBRATION_VERSION}, got {version}")
+        raise CalibrationError(f"{where}.version: expected {CALIBRATION_VERSION}, got {_show(version)}")
     wi = f"{where}.intrinsics"
     intr_d = _object(doc, "intrinsics", where)
     fx, fy = _number(intr_d, "fx_px", wi), _number(intr_d, "fy_px", wi)
@@ -588,8 +601,11 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
         if val <= 0:
             raise CalibrationError(f"{wi}.{name}: expected a positive focal length in px, got {val!r}")
     w, h = _integer(intr_d, "width_px", wi), _integer(intr_d, "height_px", wi)
-    if w <= 0 or h <= 0:
-        raise CalibrationError(f"{wi}: expected a positive image size, got {w}x{h} px")
+    if not (0 < w <= _MAX_IMAGE_PX and 0 < h <= _MAX_IMAGE_PX):
+        raise CalibrationError(
+            f"{wi}: expected a positive image size of at most {_MAX_IMAGE_PX} px a side, got "
+            f"{_show(w, 30)}x{_show(h, 30)} px"
+        )
     intr = CameraIntrinsics(fx=fx, fy=fy, cx=_number(intr_d, "cx_px", wi),
                             cy=_number(intr_d, "cy_px", wi), width_px=w, height_px=h)
     height = _number(doc, "camera_height_m", where)
@@ -615,12 +631,12 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
     if rng is not None:
         if not (isinstance(rng, list) and len(rng) == 2 and all(
                 isinstance(r, int | float) and not isinstance(r, bool) for r in rng)):
-            raise CalibrationError(f"{where}.depth_range_m: expected null or [lo, hi] in m, got {rng!r:.80}")
+            raise CalibrationError(f"{where}.depth_range_m: expected null or [lo, hi] in m, got {_show(rng)}")
         lo, hi = (_finite(r, f"{where}.depth_range_m[{i}]") for i, r in enumerate(rng))
         depth_range = (lo, hi)
     source = doc.get("source", "")
     if not isinstance(source, str):
-        raise CalibrationError(f"{where}.source: expected a string, got {source!r:.80}")
+        raise CalibrationError(f"{where}.source: expected a string, got {_show(source)}")
     try:
         cal = Calibration(intrinsics=intr, camera_height_m=height, pitch_rad=pitch,
                           double_exponential=de, depth_range_m=depth_range, source=source)
@@ -787,7 +803,7 @@ class CameraFile:
 def _plain_number(raw: Mapping[str, Any], key: str, where: str) -> float:
     val = raw[key]
     if isinstance(val, bool) or not isinstance(val, int | float):
-        raise CalibrationError(f"{where}: {key}: expected a number, got {val!r:.80}")
+        raise CalibrationError(f"{where}: {key}: expected a number, got {_show(val)}")
     return _finite(val, f"{where}: {key}")
 
 
@@ -799,7 +815,7 @@ def _intrinsics_file(p: Path, raw: dict[str, Any]) -> CameraFile:
         rows = K if isinstance(K, list) and len(K) == 3 and all(isinstance(r, list) and len(r) == 3
                                                                for r in K) else None  # fmt: skip
         if rows is None:
-            raise CalibrationError(f"{where}: K: expected a 3x3 matrix (list of 3 rows of 3), got {K!r:.80}")
+            raise CalibrationError(f"{where}: K: expected a 3x3 matrix (list of 3 rows of 3), got {_show(K)}")
         cells = {f"K[{i}][{j}]": rows[i][j] for i in range(3) for j in range(3)}
         num = {k: _plain_number(cells, k, where) for k in cells}
         vals = {"fx": num["K[0][0]"], "fy": num["K[1][1]"], "cx": num["K[0][2]"], "cy": num["K[1][2]"]}
@@ -819,8 +835,10 @@ def _intrinsics_file(p: Path, raw: dict[str, Any]) -> CameraFile:
     size: dict[str, int] = {}
     for k in ("width_px", "height_px"):
         if k in opt:
-            if opt[k] != int(opt[k]) or opt[k] < 1:
-                raise CalibrationError(f"{where}: {k}: expected a positive integer, got {raw[k]!r}")
+            if opt[k] != int(opt[k]) or not 1 <= opt[k] <= _MAX_IMAGE_PX:
+                raise CalibrationError(
+                    f"{where}: {k}: expected a positive integer of at most {_MAX_IMAGE_PX} px, got {raw[k]!r}"
+                )
             size[k] = int(opt[k])
     for k, unit in (("camera_height_m", "height in m"), ("fps", "frame rate")):
         if k in opt and opt[k] <= 0:
