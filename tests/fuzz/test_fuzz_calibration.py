@@ -3,11 +3,9 @@ camera file of ``frontal3d run --calib``, both formats) and its view
 ``pipeline.framework.read_calib_json``; ``calibration_from_dict`` on documents.
 
 Both files are owned elsewhere. The bugs this fuzzing found in files (huge and 5000-digit integers,
-deep nesting, a non-numeric ``K``) were fixed there in 7352982; the tests at the end pin them. One
-is open: ``calibration_from_dict`` on a document holding an integer of more than 4300 digits (only
-possible through the dict API: ``json.loads`` refuses such a file) raises ValueError while it
-formats its message; the ``xfail(strict=True)`` test pins it, and the fuzz test accepts exactly
-that failure on exactly those documents (:class:`fuzzlib.KnownBug`).
+deep nesting, a non-numeric ``K``) were fixed there in 7352982; the tests at the end pin them. The last
+one, ``calibration_from_dict`` on a document holding an integer of more than 4300 digits (only
+possible through the dict API), was fixed in db12d8d; its test now passes plainly.
 """
 
 from __future__ import annotations
@@ -16,7 +14,7 @@ import json
 import math
 
 import pytest
-from fuzzlib import FUZZ, GIANT, KnownBug, any_input, has_huge_int, json_values, mutated_doc, outcome, write
+from fuzzlib import FUZZ, any_input, json_values, mutated_doc, outcome, write
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -65,15 +63,10 @@ def test_load_calibration_any_input(tmp_path, data):
         _check_calibration(cal)
 
 
-GIANT_INT_BUG = KnownBug("test_calibration_from_dict_integer_of_5000_digits_is_a_calibration_error",
-                         (ValueError,), lambda doc: has_huge_int(doc, beyond=GIANT))  # fmt: skip
-
-
 @FUZZ
 @given(doc=mutated_doc(CAL_DOC, giant=True) | json_values(giant=True))
 def test_calibration_from_dict_any_document(doc):
-    cal = outcome("calibration.calibration_from_dict", calibration_from_dict, doc, where="fuzz",
-                  known=(GIANT_INT_BUG,), about=doc)  # fmt: skip
+    cal = outcome("calibration.calibration_from_dict", calibration_from_dict, doc, where="fuzz", about=doc)
     if cal is not None:
         _check_calibration(cal)
 
@@ -157,10 +150,6 @@ def test_camera_json_deeply_nested_json_is_a_calibration_error(tmp_path):
         read_calib_json(p)
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="calibration.py is owned by another engineer: calibration_from_dict formats "
-                   "an integer of > 4300 digits into its message (repr, or len(str(...)) in _finite), "
-                   "which raises ValueError; reachable through the dict API only")  # fmt: skip
 @pytest.mark.parametrize("key", ["format", "version", "camera_height_m", "source"])
 def test_calibration_from_dict_integer_of_5000_digits_is_a_calibration_error(key):
     doc = json.loads(CAL_TEXT)
