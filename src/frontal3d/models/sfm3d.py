@@ -70,7 +70,8 @@ def _batch(x: NDArray, u: NDArray) -> tuple[int, ...]:
     times per step; the usual cases (equal batches, or one a trailing part of the other) are
     decided here directly.
     """
-    a, b = np.shape(x)[:-1], np.shape(u)[:-1]
+    a = (x.shape if isinstance(x, np.ndarray) else np.shape(x))[:-1]
+    b = (u.shape if isinstance(u, np.ndarray) else np.shape(u))[:-1]
     if len(a) < len(b):
         a, b = b, a
     if a[len(a) - len(b):] == b:
