@@ -37,6 +37,7 @@ def _gt() -> pd.DataFrame:
         "box2d_x2_px": [140.0, 360.0, 30.0], "box2d_y2_px": [110.0, 120.0, 150.0],
         "z_near_m": [20.0, 12.0, 8.0], "x_near_m": [-3.0, 2.0, -4.0],
         "z_center_m": [22.0, 14.0, 10.0], "x_center_m": [-3.2, 2.3, -4.1],
+        "z_low_m": [19.8, 11.5, 7.9], "x_low_m": [-2.2, 1.2, -3.5],
     })  # fmt: skip
 
 
@@ -71,10 +72,11 @@ def test_detector_matching_ignores_unscored_labels_and_counts_false_positives():
         match_to_truth(obs, gt, boxes="lidar")  # type: ignore[arg-type]
 
 
-def test_score_against_both_references():
+def test_score_against_every_reference():
     matches = pd.DataFrame({"frame": [0, 1], "track_id": [1, 1], "gt_track_id": [1, 1],
                             "z_near_m": [20.0, 10.0], "x_near_m": [1.0, 1.0],
-                            "z_center_m": [22.0, 12.0], "x_center_m": [1.5, 1.5]})
+                            "z_center_m": [22.0, 12.0], "x_center_m": [1.5, 1.5],
+                            "z_low_m": [19.0, 9.0], "x_low_m": [0.5, 0.5]})
     est = pd.DataFrame({"frame": [0, 1, 2], "track_id": [1, 1, 1], "z_long_m": [21.0, 10.5, 9.0],
                         "x_lat_m": [1.2, 0.9, 1.0]})
     j, m = score(est, matches)
@@ -82,6 +84,8 @@ def test_score_against_both_references():
     assert m["near"].overall.long_abs_rel == pytest.approx(0.05)
     assert m["near"].overall.lat_mae_m == pytest.approx(0.15)
     assert m["center"].overall.long_mae_m == pytest.approx(1.25)
+    assert m["low"].overall.long_mae_m == pytest.approx(1.75)
+    assert m["low"].overall.lat_mae_m == pytest.approx(0.55)
     assert m["near"].bin(10, 20).n == 1 and m["near"].bin(20, 30).n == 1
 
 
@@ -98,7 +102,7 @@ def _check_schema(doc: dict, filters: tuple[str, ...]) -> None:
     assert isinstance(doc["sequence"], str) and doc["boxes"] in ("oracle", "detector")
     assert "Car" in doc["selection"] and "occluded <= 1" in doc["selection"]
     assert set(doc["results"]) == set(filters)
-    for res in (doc["results"], doc["results_center"]):
+    for res in (doc["results"], doc["results_center"], doc["results_low_corner"]):
         for f in filters:
             bins = res[f]["bins"]
             assert [b["range_m"] for b in bins] == [list(map(float, r)) for r in RANGE_BINS_M]
@@ -152,8 +156,8 @@ def test_oracle_metrics_do_not_regress(oracle_run):
                 _within(b, g["bins"][key], f"{f} {key} m")
             else:
                 assert b["n"] == 0, key
-        gc = GOLDEN["results_center"][f]
-        assert doc["results_center"][f]["overall"]["long_abs_rel"] <= gc["long_abs_rel"] + 0.003
+        for ref in ("results_center", "results_low_corner"):
+            assert doc[ref][f]["overall"]["long_abs_rel"] <= GOLDEN[ref][f]["long_abs_rel"] + 0.003, ref
         for cue, ga in GOLDEN["ablation"][f].items():
             m = doc["ablation"][f][cue]["overall"]
             assert m["long_abs_rel"] <= ga["long_abs_rel"] + 0.005, (f, cue)

@@ -101,6 +101,8 @@ def evaluate(
                                     f"({r.n_reinit} re-initialisations)"))
     console.print(metrics_table([(f, ev.main(f).center) for f in ev.filters], by="label",
                                 title="overall vs box centre"))
+    console.print(metrics_table([(f, ev.main(f).low) for f in ev.filters], by="label",
+                                title="overall vs lowest footprint corner (what the box bottom shows)"))
     if len(ev.ablation_cues()) > 1:
         for f in ev.filters:
             console.print(metrics_table([(c, ev.runs[(f, c)].near) for c in ev.ablation_cues()],

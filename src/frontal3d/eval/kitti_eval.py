@@ -302,12 +302,12 @@ def match_to_truth(obs: pd.DataFrame, gt: pd.DataFrame, *, boxes: BoxSource) -> 
     Returns
     -------
     (pandas.DataFrame, dict)
-        Rows ``frame, track_id, gt_track_id, z_near_m, x_near_m, z_center_m, x_center_m`` for
-        the observations matched to a scored label, and counts ``{"n_observations",
+        Rows ``frame, track_id, gt_track_id, z_near_m, x_near_m, z_center_m, x_center_m, z_low_m,
+        x_low_m`` for the observations matched to a scored label, and counts ``{"n_observations",
         "n_matched_scored", "n_matched_unscored", "n_unmatched", "n_scored_labels",
         "n_scored_labels_missed"}``.
     """
-    truth_cols = ["z_near_m", "x_near_m", "z_center_m", "x_center_m"]
+    truth_cols = ["z_near_m", "x_near_m", "z_center_m", "x_center_m", "z_low_m", "x_low_m"]
     sm = scored_mask(gt)
     g_scored = gt[sm]
     if boxes == "oracle":
@@ -356,14 +356,15 @@ def score(est: pd.DataFrame, matches: pd.DataFrame) -> tuple[pd.DataFrame, dict[
     -------
     (pandas.DataFrame, dict)
         The joined table (estimate and truth columns, ``z_true_m``/``x_true_m`` = near edge) and
-        ``{"near": BinnedMetrics, "center": BinnedMetrics}``.
+        ``{"near": BinnedMetrics, "center": BinnedMetrics, "low": BinnedMetrics}`` (near-edge
+        midpoint, box centre, lowest footprint corner).
     """
     j = est.merge(matches, on=["frame", "track_id"], how="inner")
     j = j[np.isfinite(j["z_long_m"]) & np.isfinite(j["x_lat_m"])].reset_index(drop=True)
     j["z_true_m"], j["x_true_m"] = j["z_near_m"], j["x_near_m"]
     out = {
         ref: binned_metrics(j["z_long_m"], j[f"z_{ref}_m"], j["x_lat_m"], j[f"x_{ref}_m"])
-        for ref in ("near", "center")
+        for ref in ("near", "center", "low")
     }
     return j, out
 
@@ -379,8 +380,9 @@ class RunResult:
         Filter name and cue-set name (:func:`cue_set_name`).
     scored : pandas.DataFrame
         Estimates joined with their truth (see :func:`score`).
-    near, center : BinnedMetrics
-        Scored against the near-edge midpoint and against the box centre.
+    near, center, low : BinnedMetrics
+        Scored against the near-edge midpoint, the box centre and the lowest footprint corner (the
+        one the box's bottom row shows, :func:`frontal3d.models.cuboid.lowest_corner`).
     n_estimates : int
         Estimates the bank produced (scored or not).
     n_reinit : int
@@ -392,6 +394,7 @@ class RunResult:
     scored: pd.DataFrame
     near: BinnedMetrics
     center: BinnedMetrics
+    low: BinnedMetrics
     n_estimates: int
     n_reinit: int
 
@@ -450,6 +453,7 @@ class KittiEvaluation:
             "matching": self.matching,
             "results": {f: self.main(f).near.to_dict() for f in self.filters},
             "results_center": {f: self.main(f).center.to_dict() for f in self.filters},
+            "results_low_corner": {f: self.main(f).low.to_dict() for f in self.filters},
             "counts": {f: {"n_estimates": self.main(f).n_estimates, "n_scored": len(self.main(f).scored),
                            "n_reinit": self.main(f).n_reinit} for f in self.filters},
         }
@@ -555,7 +559,8 @@ def evaluate_kitti(
                                           max_coast_frames=max_coast)
             joined, m = score(est, matches)
             joined["t_s"] = t[joined["frame"].to_numpy(np.int64)] - t[0]
-            runs[(filt, cname)] = RunResult(filt, cname, joined, m["near"], m["center"], len(est), n_reinit)
+            runs[(filt, cname)] = RunResult(filt, cname, joined, m["near"], m["center"], m["low"], len(est),
+                                          n_reinit)
     truth = gt[scored_mask(gt)][["frame", "track_id", "type", "z_near_m", "x_near_m", "z_center_m",
                                  "x_center_m"]].copy()
     truth["t_s"] = t[truth["frame"].to_numpy(np.int64)] - t[0]

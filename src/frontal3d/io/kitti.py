@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.models.cuboid import box_corners, lowest_corner, near_edge_midpoint
 from frontal3d.validation import as_array, read_text
 
 __all__ = [
@@ -845,39 +846,6 @@ _BOX_EDGES = np.array(
 )
 
 
-def box_corners(
-    hwl_m: ArrayLike, xyz_m: ArrayLike, rotation_y: ArrayLike
-) -> NDArray[np.float64]:
-    """The 8 corners of KITTI 3-D boxes (KITTI devkit convention).
-
-    Parameters
-    ----------
-    hwl_m : array_like, shape (..., 3)
-        Height, width, length (m).
-    xyz_m : array_like, shape (..., 3)
-        Bottom centre of the box (m), in any camera frame of KITTI's orientation.
-    rotation_y : array_like, shape (...)
-        Yaw about the camera's y (down) axis (rad); 0 means the length runs along +x.
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., 8, 3)
-        Corners 0-3 on the ground (footprint, in order around it), 4-7 the same ones on top
-        (``y - h``); corner ``k + 4`` is above corner ``k``.
-    """
-    hwl = as_array(hwl_m, name="hwl_m", shape=("...", 3))
-    xyz = as_array(xyz_m, name="xyz_m", shape=("...", 3))
-    ry = as_array(rotation_y, name="rotation_y")
-    h, w, l = hwl[..., 0, None], hwl[..., 1, None], hwl[..., 2, None]
-    xc = np.array([0.5, 0.5, -0.5, -0.5, 0.5, 0.5, -0.5, -0.5]) * l
-    yc = np.array([0.0, 0.0, 0.0, 0.0, -1.0, -1.0, -1.0, -1.0]) * h
-    zc = np.array([0.5, -0.5, -0.5, 0.5, 0.5, -0.5, -0.5, 0.5]) * w
-    c, s = np.cos(ry)[..., None], np.sin(ry)[..., None]
-    X = c * xc + s * zc
-    Z = -s * xc + c * zc
-    return np.stack([X, np.broadcast_to(yc, X.shape), Z], axis=-1) + xyz[..., None, :]
-
-
 def _clip_xyxy(
     xyxy: NDArray, width: int, height: int
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -916,6 +884,8 @@ def ground_truth(
         - ``x_center_m, y_center_m, z_center_m``: bottom centre of the 3-D box in camera ``c``.
         - ``x_near_m, y_near_m, z_near_m``: midpoint of the footprint edge nearest the camera
           (the edge whose midpoint is closest to the camera centre), camera ``c``.
+        - ``x_low_m, z_low_m``: the footprint corner of smallest depth, which the bottom row of the
+          box shows (:func:`frontal3d.models.cuboid.lowest_corner`), camera ``c``.
         - :data:`BOX2D_XYXY_COLUMNS`: the hand-drawn label box (image_02), moved to camera ``c``
           by the stereo disparity at full resolution (``v`` unchanged), then scaled and clipped to
           the image. Each side ``x1``, ``x2`` moves by as much as the same side of the projected
@@ -953,10 +923,8 @@ def ground_truth(
     center = xyz0 + t_c
     corners = box_corners(hwl, center, ry)  # (N, 8, 3) camera c
 
-    foot = corners[:, :4]
-    mids = 0.5 * (foot + np.roll(foot, -1, axis=1))  # edges 0-1, 1-2, 2-3, 3-0
-    dist = np.hypot(mids[..., 0], mids[..., 2])
-    near = mids[np.arange(len(lab)), np.argmin(dist, axis=1)] if len(lab) else np.zeros((0, 3))
+    near = near_edge_midpoint(corners[:, :4]) if len(lab) else np.zeros((0, 3))
+    low = lowest_corner(corners[:, :4]) if len(lab) else np.zeros((0, 3))
 
     # 3-D box projection, cut at the near plane.
     a = corners[:, _BOX_EDGES[:, 0]]
@@ -1037,6 +1005,8 @@ def ground_truth(
             "x_near_m": near[:, 0],
             "y_near_m": near[:, 1],
             "z_near_m": near[:, 2],
+            "x_low_m": low[:, 0],
+            "z_low_m": low[:, 2],
         }
     )
     for i, col in enumerate(BOX2D_XYXY_COLUMNS):

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import EgoMotion
 from frontal3d.errors import InputDataError
+from frontal3d.models.cuboid import near_edge_midpoint
 
 __all__ = [
     "NEAR_PLANE_M",
@@ -708,10 +709,7 @@ def simulate_drive(scenario: DriveScenario, *, n_frames: int | None = None) -> D
         centre[:, j] = np.einsum("nij,nj->ni", R_c_w, pos - host["cam_pos"])
         loc = box_corners_local(veh.length_m, veh.width_m, veh.height_m)
         corners[:, j] = centre[:, j, None, :] + np.einsum("nij,kj->nki", R_cv[:, j], loc)
-    foot = corners[:, :, :4]
-    mids = 0.5 * (foot + np.roll(foot, -1, axis=2))
-    dist = np.hypot(mids[..., 0], mids[..., 2])
-    near = np.take_along_axis(mids, np.argmin(dist, axis=2)[..., None, None], axis=2)[:, :, 0]
+    near = near_edge_midpoint(corners[:, :, :4])
     box, in_front = _project_boxes(scenario.camera.intrinsics, corners)
     return Drive(
         scenario=scenario, t_s=t, host_s_m=host["s"], host_d_m=host["d"], T_world_cam=T, ego=ego,
