@@ -1,0 +1,75 @@
+"""Per-frame box inversions: exact on synthetic cuboids, and the KITTI figures the docs quote."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from frontal3d.camera import CameraIntrinsics
+from frontal3d.eval.ceiling import HYPOTHESES, box_inversions, main, summarise
+from frontal3d.models.cuboid import box_corners, near_edge_midpoint, project_box_xyxy
+
+INTR = CameraIntrinsics(fx=720.0, fy=720.0, cx=620.0, cy=180.0, width_px=1240, height_px=375)
+
+
+def _synthetic(n: int = 30) -> pd.DataFrame:
+    rng = np.random.default_rng(5)
+    rows = []
+    for i in range(n):
+        hwl = rng.uniform([1.4, 1.6, 3.6], [2.2, 2.0, 5.2])
+        xyz = np.array([rng.uniform(-6, 6), 1.6, rng.uniform(8, 45)])
+        ry = rng.uniform(-np.pi, np.pi)
+        c = box_corners(hwl, xyz, ry)
+        x1, y1, x2, y2 = project_box_xyxy(c, INTR.fx, INTR.fy, INTR.cx, INTR.cy)
+        near = near_edge_midpoint(c[:4])
+        rows.append({"frame": i, "track_id": i, "type": "Car", "height_m": hwl[0], "width_m": hwl[1],
+                     "length_m": hwl[2], "rotation_y": ry, "y_center_m": 1.6, "x_near_m": near[0],
+                     "z_near_m": near[2], "box2d_x1_px": x1, "box2d_y1_px": y1, "box2d_x2_px": x2,
+                     "box2d_y2_px": y2})
+    return pd.DataFrame(rows)
+
+
+def test_true_cuboid_inversion_is_exact_on_projected_cuboids():
+    inv = box_inversions(_synthetic(), INTR)
+    t = inv[inv["hypothesis"] == "cuboid_true"]
+    assert np.isfinite(t["z_from_height_m"]).all()
+    assert np.allclose(t["z_from_height_m"], t["z_near_m"], rtol=1e-5)
+    assert np.allclose(t["x_from_height_m"], t["x_near_m"], atol=1e-4)
+    assert np.allclose(t["x_given_depth_m"], t["x_near_m"], atol=1e-4)
+    s = summarise(inv)
+    assert set(s["hypothesis"]) == set(HYPOTHESES)
+    over = s[s["range_m"] == "overall"].set_index("hypothesis")
+    assert over.loc["cuboid_true", "long_abs_rel"] < 1e-5
+    # Random yaws: the flat model's columns are far off.
+    assert over.loc["flat", "lat_mae_given_depth_m"] > 0.1
+
+
+def test_kitti_box_inversions(kitti_dir):
+    """The figures of docs/evaluation.md §5 (floors and ceilings measured on KITTI 0000)."""
+    from frontal3d.eval.kitti_eval import scored_mask
+    from frontal3d.io.kitti import KittiSequence, ground_truth
+
+    seq = KittiSequence.open(kitti_dir, camera=3)
+    gt = ground_truth(seq)
+    s = summarise(box_inversions(gt[scored_mask(gt)], seq.intrinsics))
+    over = s[s["range_m"] == "overall"].set_index("hypothesis")
+    assert (over["n"] == 262).all() and (over["n_failed"] == 0).all()
+    # The label box is the projected cuboid: with the true yaw and size it gives the near edge.
+    assert over.loc["cuboid_true", "long_abs_rel"] < 0.012
+    assert over.loc["cuboid_true", "lat_mae_m"] < 0.05
+    # The bottom-centre column cannot give the lateral offset to 0.3 m even with the true depth;
+    # with the true yaw (and only prior sizes) it can.
+    assert over.loc["flat", "lat_mae_given_depth_m"] == pytest.approx(0.506, abs=0.01)
+    assert over.loc["cuboid_prior_true_yaw", "lat_mae_given_depth_m"] < 0.06
+    assert over.loc["cuboid_prior_true_yaw", "lat_mae_m"] < 0.25
+    # With class-prior sizes, the box height alone gives depth to about 4 % per frame, whatever the yaw.
+    for hyp in ("flat", "cuboid_prior_aligned", "cuboid_prior_true_yaw"):
+        assert 0.03 < over.loc[hyp, "long_abs_rel"] < 0.05, hyp
+
+
+def test_main_usage_and_errors(tmp_path, capsys):
+    assert main([]) == 2
+    assert main(["--help"]) == 0
+    assert main([str(tmp_path / "missing")]) == 2
+    assert "error:" in capsys.readouterr().out
