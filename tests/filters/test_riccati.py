@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from frontal3d.filters.riccati import SINGULAR_RTOL, FilterStep, riccati_predictor_update, symmetrize
+from frontal3d.filters.riccati import (
+    SINGULAR_RTOL,
+    FilterStep,
+    mv,
+    riccati_predictor_update,
+    riccati_update_filtered,
+    symmetrize,
+)
 
 
 @pytest.fixture
@@ -186,3 +193,39 @@ def test_prediction_batch_larger_than_the_covariance_batch(rng):
                                              for k, v in args.items()})
         np.testing.assert_allclose(res.x[i], single.x, rtol=1e-15, atol=1e-17)
         np.testing.assert_allclose(res.P[i], single.P, rtol=1e-15, atol=1e-17)
+
+
+@pytest.mark.parametrize("p", [1, 2, 3])
+@pytest.mark.parametrize("batch", [(), (4,), (2, 3)])
+def test_filtered_estimate_is_the_kalman_measurement_update(rng, batch, p):
+    args = problem(rng, batch, p=p)
+    step, x_f, P_f = riccati_update_filtered(**args)
+    ref = riccati_predictor_update(**args)
+    np.testing.assert_array_equal(step.x, ref.x)
+    np.testing.assert_array_equal(step.P, ref.P)
+    for idx in np.ndindex(*batch):
+        a = {k: v[idx] for k, v in args.items()}
+        P, C = a["P"], a["C"]
+        K = P @ C.T @ np.linalg.inv(C @ P @ C.T + a["R"])
+        np.testing.assert_allclose(x_f[idx], a["x"] + K @ a["innovation"], rtol=1e-11, atol=1e-12)
+        np.testing.assert_allclose(P_f[idx], P - K @ C @ P, rtol=1e-11, atol=1e-12)
+        # Predictor = time update of the filtered estimate (with x_pred = A x + B u).
+        np.testing.assert_allclose(step.x[idx], a["x_pred"] + a["A"] @ (x_f[idx] - a["x"]), atol=1e-11)
+        np.testing.assert_allclose(step.P[idx], a["A"] @ P_f[idx] @ a["A"].T + a["Q"], atol=1e-11)
+
+
+def test_filtered_estimate_of_a_failed_step_is_the_input(rng):
+    args = problem(rng, (3,), p=2)
+    args["R"] = args["R"].copy()
+    args["R"][1] = 0.0
+    args["C"] = args["C"].copy()
+    args["C"][1] = 0.0  # S = 0 for element 1
+    step, x_f, P_f = riccati_update_filtered(**args)
+    assert step.ok.tolist() == [True, False, True]
+    np.testing.assert_array_equal(x_f[1], args["x"][1])
+    np.testing.assert_array_equal(P_f[1], args["P"][1])
+
+
+def test_mv_is_the_batched_matrix_vector_product(rng):
+    M, v = rng.normal(size=(2, 3, 4, 5)), rng.normal(size=(2, 3, 5))
+    np.testing.assert_allclose(mv(M, v), np.stack([[M[i, j] @ v[i, j] for j in range(3)] for i in range(2)]))

@@ -18,7 +18,7 @@ from frontal3d.filters.riccati import FilterStep, riccati_predictor_update
 from frontal3d.filters.sdre import SDREFilter
 from frontal3d.models.protocol import SDCModel
 
-__all__ = ["ekf_step", "ExtendedKalmanFilter"]
+__all__ = ["ekf_step", "ekf_terms", "ExtendedKalmanFilter"]
 
 
 def ekf_step(
@@ -55,11 +55,18 @@ def ekf_step(
         ``x̂(k+1 | k)``, ``P(k+1)`` and the per-element ``ok`` mask (see
         :func:`~frontal3d.filters.riccati.riccati_predictor_update`).
     """
-    F = model.step_jacobian(x, u)
-    H = model.measure_jacobian(x, u)
-    x_pred = model.step(x, u)
-    innovation = y - model.measure(x, u)
-    return riccati_predictor_update(x, P, x_pred, innovation, F, H, Q, R)
+    return riccati_predictor_update(x, P, *ekf_terms(model, x, y, u), Q, R)
+
+
+def ekf_terms(
+    model: SDCModel, x: NDArray, y: NDArray, u: NDArray
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """``(x_pred, innovation, F, H)`` of an EKF step, in the order the Riccati update takes them.
+
+    ``x_pred = model.step(x, u)``, ``innovation = y − model.measure(x, u)``, and the Jacobians
+    ``F = model.step_jacobian(x, u)``, ``H = model.measure_jacobian(x, u)``.
+    """
+    return model.step(x, u), y - model.measure(x, u), model.step_jacobian(x, u), model.measure_jacobian(x, u)
 
 
 class ExtendedKalmanFilter(SDREFilter):

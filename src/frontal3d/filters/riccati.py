@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FilterStep", "riccati_predictor_update", "symmetrize"]
+__all__ = ["FilterStep", "riccati_predictor_update", "riccati_update_filtered", "symmetrize", "mv"]
 
 #: Innovation covariances whose smallest eigenvalue is below (about) this fraction of the largest
 #: are treated as singular (about 1e4 times machine epsilon). For ``p = 2`` the test is
@@ -57,6 +57,14 @@ def _collapse(M: NDArray) -> NDArray:
     return M
 
 
+def mv(M: NDArray, v: NDArray) -> NDArray:
+    """Batched matrix-vector product ``M v``: ``(..., a, b) x (..., b) -> (..., a)``.
+
+    einsum: faster than stacked matmul for the tiny matrices of the models here.
+    """
+    return np.einsum("...ij,...j->...i", M, v)
+
+
 def _transpose(M: NDArray) -> NDArray:
     """``Mᵀ`` over the last two axes, C-contiguous (stacked matmul is ~3x slower on a view)."""
     return np.ascontiguousarray(np.swapaxes(M, -1, -2))
@@ -81,6 +89,66 @@ def _solve_general(
     S_safe = np.where(ok[..., None, None], S, eye)
     G = np.linalg.solve(S_safe, np.swapaxes(K, -1, -2))  # (..., p, n); L = Gᵀ
     return ok, (innovation[..., None, :] @ G)[..., 0, :], K @ G
+
+
+def _s_inverse_terms(S: NDArray, M: NDArray, v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """``ok``, ``M S⁻¹ v`` and ``M S⁻¹ Mᵀ`` for ``M`` of shape ``(..., n, p)``, never forming ``S⁻¹``."""
+    p = S.shape[-1]
+    if p == 1:
+        s = S[..., 0, 0]
+        ok = s > 0.0
+        m0 = M[..., 0]
+        return ok, m0 * (v[..., 0] / s)[..., None], m0[..., :, None] * (m0 / s[..., None])[..., None, :]
+    if p == 2:
+        a, d = S[..., 0, 0], S[..., 1, 1]
+        b = 0.5 * (S[..., 0, 1] + S[..., 1, 0])
+        det = a * d - b * b
+        tr = a + d
+        ok = (det > SINGULAR_RTOL * (tr * tr)) & (a > 0.0) & (d > 0.0)
+        # S G = Mᵀ by Cramer's rule, adj(S) = [[d, -b], [-b, a]]: rows g0, g1 of G
+        m0, m1 = M[..., 0], M[..., 1]
+        r = (1.0 / det)[..., None]
+        g0 = (d[..., None] * m0 - b[..., None] * m1) * r
+        g1 = (a[..., None] * m1 - b[..., None] * m0) * r
+        gain = g0 * v[..., 0, None] + g1 * v[..., 1, None]
+        return ok, gain, m0[..., :, None] * g0[..., None, :] + m1[..., :, None] * g1[..., None, :]
+    return _solve_general(0.5 * (S + np.swapaxes(S, -1, -2)), M, v)
+
+
+def _riccati(
+    x: NDArray, P: NDArray, x_pred: NDArray, innovation: NDArray, A: NDArray, C: NDArray, Q: NDArray,
+    R: NDArray, filtered: bool,
+) -> tuple[FilterStep, NDArray | None, NDArray | None]:
+    C = _collapse(C)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        PCT = P @ _transpose(C)  # (..., n, p)
+        S = C @ PCT + R  # (..., p, p), symmetrised in the solve
+        K = A @ PCT  # A P Cᵀ, (..., n, p)
+        APAT = (A @ P) @ _transpose(A)
+        ok, gain, KG = _s_inverse_terms(S, K, innovation)
+        x_new = x_pred + gain
+        P_new = symmetrize(APAT + Q - KG)
+        if filtered:
+            _, fgain, PG = _s_inverse_terms(S, PCT, innovation)
+            x_f = x + fgain
+            P_f = symmetrize(P - PG)
+    if not ok.shape == x_new.shape[:-1] == P_new.shape[:-2]:  # e.g. one P, a batch of predictions
+        batch = np.broadcast_shapes(ok.shape, x_new.shape[:-1], P_new.shape[:-2])
+        ok = np.broadcast_to(ok, batch).copy()
+        x_new = np.broadcast_to(x_new, batch + x_new.shape[-1:]).copy()
+        P_new = np.broadcast_to(P_new, batch + P_new.shape[-2:]).copy()
+    if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()):
+        ok = ok & np.isfinite(x_new).all(axis=-1) & np.isfinite(P_new).all(axis=(-2, -1))
+    if not ok.all():
+        x_new = np.where(ok[..., None], x_new, np.broadcast_to(x, x_new.shape))
+        P_new = np.where(ok[..., None, None], P_new, np.broadcast_to(P, P_new.shape))
+    if not filtered:
+        return FilterStep(x_new, P_new, ok), None, None
+    x_f = np.broadcast_to(x_f, x_new.shape)
+    P_f = np.broadcast_to(P_f, P_new.shape)
+    x_f = np.where(ok[..., None], x_f, np.broadcast_to(x, x_new.shape))
+    P_f = np.where(ok[..., None, None], P_f, np.broadcast_to(P, P_new.shape))
+    return FilterStep(x_new, P_new, ok), x_f, P_f
 
 
 def riccati_predictor_update(
@@ -130,45 +198,30 @@ def riccati_predictor_update(
         for ``p <= 2``), never an inverse. Non-finite inputs raise no ``RuntimeWarning``: they
         are reported through ``ok``.
     """
-    C = _collapse(C)
-    p = C.shape[-2]
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        PCT = P @ _transpose(C)  # (..., n, p)
-        S = C @ PCT + R  # (..., p, p), symmetrised below
-        K = A @ PCT  # A P Cᵀ, (..., n, p)
-        APAT = (A @ P) @ _transpose(A)
-        if p == 1:
-            s = S[..., 0, 0]
-            ok = s > 0.0
-            w = innovation[..., 0] / s  # S⁻¹ v
-            k0 = K[..., 0]
-            gain = k0 * w[..., None]
-            KG = k0[..., :, None] * (k0 / s[..., None])[..., None, :]
-        elif p == 2:
-            a, d = S[..., 0, 0], S[..., 1, 1]
-            b = 0.5 * (S[..., 0, 1] + S[..., 1, 0])
-            det = a * d - b * b
-            tr = a + d
-            ok = (det > SINGULAR_RTOL * (tr * tr)) & (a > 0.0) & (d > 0.0)
-            # S G = Kᵀ by Cramer's rule, adj(S) = [[d, -b], [-b, a]]: rows g0, g1 of G (L = Gᵀ)
-            k0, k1 = K[..., 0], K[..., 1]
-            r = (1.0 / det)[..., None]
-            g0 = (d[..., None] * k0 - b[..., None] * k1) * r
-            g1 = (a[..., None] * k1 - b[..., None] * k0) * r
-            gain = g0 * innovation[..., 0, None] + g1 * innovation[..., 1, None]
-            KG = k0[..., :, None] * g0[..., None, :] + k1[..., :, None] * g1[..., None, :]
-        else:
-            ok, gain, KG = _solve_general(0.5 * (S + np.swapaxes(S, -1, -2)), K, innovation)
-        x_new = x_pred + gain
-        P_new = symmetrize(APAT + Q - KG)
-    if not ok.shape == x_new.shape[:-1] == P_new.shape[:-2]:  # e.g. one P, a batch of predictions
-        batch = np.broadcast_shapes(ok.shape, x_new.shape[:-1], P_new.shape[:-2])
-        ok = np.broadcast_to(ok, batch).copy()
-        x_new = np.broadcast_to(x_new, batch + x_new.shape[-1:]).copy()
-        P_new = np.broadcast_to(P_new, batch + P_new.shape[-2:]).copy()
-    if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()):
-        ok = ok & np.isfinite(x_new).all(axis=-1) & np.isfinite(P_new).all(axis=(-2, -1))
-    if not ok.all():
-        x_new = np.where(ok[..., None], x_new, np.broadcast_to(x, x_new.shape))
-        P_new = np.where(ok[..., None, None], P_new, np.broadcast_to(P, P_new.shape))
-    return FilterStep(x_new, P_new, ok)
+    return _riccati(x, P, x_pred, innovation, A, C, Q, R, False)[0]
+
+
+def riccati_update_filtered(
+    x: NDArray,
+    P: NDArray,
+    x_pred: NDArray,
+    innovation: NDArray,
+    A: NDArray,
+    C: NDArray,
+    Q: NDArray,
+    R: NDArray,
+) -> tuple[FilterStep, NDArray, NDArray]:
+    """:func:`riccati_predictor_update` plus the filtered estimate of the same step.
+
+    With ``S`` and the innovation ``v`` of the step, ``x(k|k) = x + P Cᵀ S⁻¹ v`` and
+    ``P(k|k) = P − P Cᵀ S⁻¹ C P``, from the same solve of ``S`` (closed form for ``p <= 2``).
+
+    Returns
+    -------
+    (FilterStep, numpy.ndarray (..., n), numpy.ndarray (..., n, n))
+        The predictor step and ``x(k|k)``, ``P(k|k)``; where ``ok`` is False the latter are ``x``
+        and ``P`` unchanged.
+    """
+    step, x_f, P_f = _riccati(x, P, x_pred, innovation, A, C, Q, R, True)
+    assert x_f is not None and P_f is not None
+    return step, x_f, P_f

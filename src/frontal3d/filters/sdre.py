@@ -14,7 +14,7 @@ from frontal3d.filters.riccati import FilterStep, riccati_predictor_update
 from frontal3d.models.protocol import SDCModel
 from frontal3d.validation import as_array
 
-__all__ = ["sdre_step", "SDREFilter"]
+__all__ = ["sdre_step", "sdre_terms", "SDREFilter"]
 
 
 def sdre_step(
@@ -57,11 +57,18 @@ def sdre_step(
         ``x̂(k+1 | k)``, ``P(k+1)`` and the per-element ``ok`` mask (see
         :func:`~frontal3d.filters.riccati.riccati_predictor_update`).
     """
-    A = model.A(x, u)
-    C = model.C(x, u)
-    x_pred = model.step(x, u)  # == A x + B u (the model contract)
-    innovation = y - model.measure(x, u)  # == y - C x - D u
-    return riccati_predictor_update(x, P, x_pred, innovation, A, C, Q, R)
+    return riccati_predictor_update(x, P, *sdre_terms(model, x, y, u), Q, R)
+
+
+def sdre_terms(
+    model: SDCModel, x: NDArray, y: NDArray, u: NDArray
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """``(x_pred, innovation, A, C)`` of an SDRE step, in the order the Riccati update takes them.
+
+    ``x_pred = model.step(x, u)`` (``== A x + B u``), ``innovation = y − model.measure(x, u)``
+    (``== y − C x − D u``), ``A = model.A(x, u)``, ``C = model.C(x, u)``.
+    """
+    return model.step(x, u), y - model.measure(x, u), model.A(x, u), model.C(x, u)
 
 
 class SDREFilter:

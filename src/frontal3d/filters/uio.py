@@ -84,6 +84,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import DesignError, NumericalError
+from frontal3d.filters.riccati import mv
 from frontal3d.models.protocol import SDCModel
 from frontal3d.validation import as_array
 
@@ -175,11 +176,6 @@ class UIOStep(NamedTuple):
     z: NDArray
     x_hat: NDArray
     ok: NDArray
-
-
-def _mv(M: NDArray, v: NDArray) -> NDArray:
-    """Batched matrix-vector product (einsum: faster than stacked matmul for tiny matrices)."""
-    return np.einsum("...ij,...j->...i", M, v)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -360,7 +356,7 @@ def uio_update(design: UIODesign, z: ArrayLike, y: ArrayLike, f: ArrayLike) -> U
     f = as_array(f, name="f", shape=("...", n), finite=False)
     with np.errstate(invalid="ignore", over="ignore"):
         x_hat = z - y @ design.E.T
-        z_new = _mv(design.N, z) + _mv(design.L, y) + f @ design.M.T
+        z_new = mv(design.N, z) + mv(design.L, y) + f @ design.M.T
     return _finish(z, z_new, x_hat)
 
 

@@ -27,9 +27,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
-from frontal3d.filters.ekf import ekf_step
-from frontal3d.filters.riccati import FilterStep, symmetrize
-from frontal3d.filters.sdre import sdre_step
+from frontal3d.filters.ekf import ekf_terms
+from frontal3d.filters.riccati import FilterStep, mv, riccati_update_filtered, symmetrize
+from frontal3d.filters.sdre import sdre_terms
 from frontal3d.filters.switched import reset_due
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.models.planar import PlanarCarModel
@@ -128,10 +128,6 @@ class TrackEstimates:
     std_x_m: NDArray
     reinit: NDArray
     height_m: NDArray
-
-
-def _mv(M: NDArray, v: NDArray) -> NDArray:
-    return (M @ v[..., None])[..., 0]
 
 
 def _positive_definite(P: NDArray) -> NDArray[np.bool_]:
@@ -411,21 +407,9 @@ class TrackEstimatorBank:
     ) -> tuple[NDArray, NDArray, FilterStep]:
         m, c = self.model, self.config
         uu = np.broadcast_to(u, x.shape[:-1] + (m.n_u,))
-        if c.filter == "ekf":
-            C = m.measure_jacobian(x, uu)
-            innov = y - m.measure(x, uu)
-            res = ekf_step(m, x, P, y, uu, self.Q, self.R)
-        else:
-            C = m.C(x, uu)
-            innov = y - _mv(C, x) - _mv(m.D(x, uu), uu)
-            res = sdre_step(m, x, P, y, uu, self.Q, self.R)
-        # Filtered estimate x(k|k) for the report.
-        PCT = P @ np.swapaxes(C, -1, -2)
-        S = symmetrize(C @ PCT + self.R)
-        S = np.where(res.ok[:, None, None], S, np.eye(S.shape[-1]))
-        G = np.linalg.solve(S, np.swapaxes(PCT, -1, -2))
-        xf = x + _mv(np.swapaxes(G, -1, -2), innov)
-        Pf = symmetrize(P - PCT @ G)
+        terms = ekf_terms(m, x, y, uu) if c.filter == "ekf" else sdre_terms(m, x, y, uu)
+        # One solve of S gives the predictor step and the filtered x(k|k) reported to the user.
+        res, xf, Pf = riccati_update_filtered(x, P, *terms, self.Q, self.R)
         if c.filter == "switched_sdre":
             due = reset_due(k + 1, period=c.switch_period_frames)
             rows = np.flatnonzero(due)
@@ -443,7 +427,7 @@ class TrackEstimatorBank:
             xn = m.step(x, uu)
         else:
             F = m.A(x, uu)
-            xn = _mv(F, x) + _mv(m.B(x, uu), uu)
+            xn = mv(F, x) + mv(m.B(x, uu), uu)
         Pn = symmetrize(F @ P @ np.swapaxes(F, -1, -2) + self.Q)
         return xn, Pn, np.isfinite(xn).all(axis=-1)
 
