@@ -141,6 +141,11 @@ def test_oracle_metrics_json_is_valid(oracle_run):
     assert set(doc["ablation"]["ekf"]) == set(CUE_SETS)
     assert doc["ego_motion"].startswith("poses:")
     assert (out / "estimates.csv").is_file()
+    md = (out / "metrics.md").read_text()
+    for f in FILTERS:  # the Markdown tables carry the same numbers as metrics.json
+        o = doc["results"][f]["overall"]
+        assert f"| {f} | " in md and f"{100 * o['long_abs_rel']:.1f} / {o['lat_mae_m']:.2f} |" in md
+    assert md.count("\n| ") == 2 * (1 + len(FILTERS)) + 1 + len(FILTERS) * len(CUE_SETS)
     est = pd.read_csv(out / "estimates.csv")
     assert set(est["filter"]) == set(FILTERS) and len(est) == 262 * len(FILTERS) * len(CUE_SETS)
 

@@ -54,6 +54,7 @@ __all__ = [
     "MAX_COAST_S",
     "CUE_SETS",
     "OBSERVATION_COLUMNS",
+    "markdown_tables",
     "BoxSource",
     "scored_mask",
     "oracle_observations",
@@ -574,10 +575,47 @@ def evaluate_kitti(
 
 
 # ====================================================================== outputs
+def _cell(m: Any) -> str:
+    if m.n == 0:
+        return "–"
+    return f"{100 * m.long_abs_rel:.1f} / {m.lat_mae_m:.2f}"
+
+
+def markdown_tables(ev: KittiEvaluation) -> str:
+    """The results as Markdown: per filter and range bin, depth abs-rel % / lateral MAE m.
+
+    Two tables: against the near-edge midpoint (the reference of the targets) and against the
+    lowest footprint corner; then the cue ablation when it was run. Empty bins are left out.
+    """
+    first = ev.main(ev.filters[0]).near
+    keep = [i for i, (_, m) in enumerate(first.bins) if m.n > 0]
+    heads = [f"{lo:g}-{hi:g} m (n {first.bins[i][1].n})" for i, ((lo, hi), _) in enumerate(first.bins)
+             if i in keep]
+    lines = [f"<!-- written by frontal3d evaluate: {ev.sequence}, camera {ev.camera}, {ev.boxes} boxes, "
+             f"cues {ev.cues} -->", ""]
+
+    def table(title: str, rows: list[tuple[str, BinnedMetrics]]) -> None:
+        lines.extend([f"**{title}** — longitudinal abs-rel (%) / lateral MAE (m)", "",
+                      "| | " + " | ".join(heads) + " | overall |",
+                      "|---|" + "---|" * (len(heads) + 1)])
+        for name, bm in rows:
+            cells = [_cell(bm.bins[i][1]) for i in keep] + [_cell(bm.overall)]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append("")
+
+    table("vs near-edge midpoint", [(f, ev.main(f).near) for f in ev.filters])
+    table("vs lowest footprint corner (what the box bottom shows)", [(f, ev.main(f).low) for f in ev.filters])
+    if len(ev.ablation_cues()) > 1:
+        table("cue ablation, vs near-edge midpoint",
+              [(f"{f}, {c}", ev.runs[(f, c)].near) for f in ev.filters for c in ev.ablation_cues()])
+    return "\n".join(lines)
+
+
 def write_outputs(ev: KittiEvaluation, out_dir: str | Path, *, plots: bool = True) -> dict[str, Path]:
     """Write ``metrics.json``, ``estimates.csv`` and the figures into ``out_dir``.
 
     Files: ``metrics.json``; ``estimates.csv`` (every run's scored estimates with their truth);
+    ``metrics.md`` (:func:`markdown_tables`);
     ``error_vs_range.png``; ``ablation.png`` (with more than one cue set); ``tracks/track_<id>.png``
     (z and x over time of each scored track, every filter, main cue set; for detector boxes the
     id is the label's).
@@ -600,6 +638,9 @@ def write_outputs(ev: KittiEvaluation, out_dir: str | Path, *, plots: bool = Tru
     p = out / "estimates.csv"
     table.to_csv(p, index=False, float_format="%.6g")
     written["estimates"] = p
+    p = out / "metrics.md"
+    p.write_text(markdown_tables(ev))
+    written["markdown"] = p
     if not plots:
         return written
     label = f"{ev.sequence} cam {ev.camera}, {ev.boxes} boxes, cues {ev.cues}"
