@@ -218,7 +218,7 @@ def test_evaluate_with_detector_boxes(kitti_dir, tmp_path):
     doc = json.loads((out / "metrics.json").read_text())
     _check_schema(doc, ("switched_sdre",))
     m = doc["matching"]
-    # measured: 170 of the 262 scored labels matched (IoU >= 0.5), depth abs-rel 13.0 %
-    assert m["n_matched_scored"] >= 150
-    assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.15
-    assert np.isfinite(doc["results"]["switched_sdre"]["overall"]["lat_mae_m"])
+    # measured: 180 of the 262 scored labels matched (IoU >= 0.5), depth abs-rel 13.1 %, lateral 0.65 m
+    assert m["n_matched_scored"] >= 170
+    assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.14
+    assert doc["results"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.70
