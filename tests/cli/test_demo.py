@@ -22,7 +22,7 @@ GOLDEN = json.loads((Path(__file__).parents[1] / "sim" / "golden_demo.json").rea
 #: the ablation block), which the demo's metrics.json has too.
 EVALUATE_KEYS = {"sequence", "camera", "boxes", "cues", "selection", "truth_reference", "ego_motion",
                  "vertical_model", "dt_s", "estimator_config", "matching", "results", "results_center",
-                 "counts"}  # fmt: skip
+                 "results_low_corner", "counts"}  # fmt: skip
 
 
 @pytest.fixture

@@ -61,7 +61,7 @@ SELECTION = (
     f"not clipped by the image border, 0 < z_near_m < {MAX_DEPTH_M:g}"
 )
 BOX_COLUMNS = ("box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px")
-_TRUTH_COLS = ("z_near_m", "x_near_m", "z_center_m", "x_center_m")
+_TRUTH_COLS = ("z_near_m", "x_near_m", "z_center_m", "x_center_m", "z_low_m", "x_low_m")
 
 
 def scored_truth_mask(truth: pd.DataFrame) -> np.ndarray:
@@ -89,7 +89,8 @@ def match_estimates(tracks: pd.DataFrame, truth: pd.DataFrame) -> tuple[pd.DataF
     Returns
     -------
     (pandas.DataFrame, dict)
-        Rows ``frame, track_id, gt_track_id, z_near_m, x_near_m, z_center_m, x_center_m`` for the
+        Rows ``frame, track_id, gt_track_id`` and the truth columns (near-edge midpoint, footprint
+        centre, lowest corner: ``z_near_m, x_near_m, z_center_m, x_center_m, z_low_m, x_low_m``) for the
         tracks matched to a scored vehicle, and counts ``n_observations, n_matched_scored,
         n_matched_unscored, n_unmatched, n_scored_labels, n_scored_labels_missed``.
     """
@@ -132,17 +133,18 @@ class FilterScore:
     scored : pandas.DataFrame
         Estimates with ``gt_track_id`` and the truth columns; ``z_true_m``/``x_true_m`` are the
         near-edge midpoint.
-    near, center : BinnedMetrics
-        Against the near-edge midpoint and against the footprint centre.
+    near, center, low : BinnedMetrics
+        Against the near-edge midpoint, the footprint centre and the lowest footprint corner.
     n_estimates, n_reinit : int
     """
 
     def __init__(self, filter_name: str, scored: pd.DataFrame, near: BinnedMetrics, center: BinnedMetrics,
-                 n_estimates: int, n_reinit: int) -> None:
+                 low: BinnedMetrics, n_estimates: int, n_reinit: int) -> None:
         self.filter = filter_name
         self.scored = scored
         self.near = near
         self.center = center
+        self.low = low
         self.n_estimates = int(n_estimates)
         self.n_reinit = int(n_reinit)
 
@@ -177,7 +179,8 @@ def score_filter(filter_name: str, estimates: pd.DataFrame, matches: pd.DataFram
     j["z_true_m"], j["x_true_m"] = j["z_near_m"], j["x_near_m"]
     near = binned_metrics(j["z_long_m"], j["z_near_m"], j["x_lat_m"], j["x_near_m"])
     center = binned_metrics(j["z_long_m"], j["z_center_m"], j["x_lat_m"], j["x_center_m"])
-    return FilterScore(filter_name, j, near, center, len(estimates), n_reinit)
+    low = binned_metrics(j["z_long_m"], j["z_low_m"], j["x_lat_m"], j["x_low_m"])
+    return FilterScore(filter_name, j, near, center, low, len(estimates), n_reinit)
 
 
 def demo_metrics_doc(
@@ -221,6 +224,7 @@ def demo_metrics_doc(
         "matching": dict(matching),
         "results": {f: s.near.to_dict() for f, s in scores.items()},
         "results_center": {f: s.center.to_dict() for f, s in scores.items()},
+        "results_low_corner": {f: s.low.to_dict() for f, s in scores.items()},
         "counts": {f: {"n_estimates": s.n_estimates, "n_scored": len(s.scored), "n_reinit": s.n_reinit}
                    for f, s in scores.items()},
         "demo": {**dict(demo), "per_vehicle": per_vehicle},

@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import EgoMotion
 from frontal3d.errors import InputDataError
-from frontal3d.models.cuboid import near_edge_midpoint
+from frontal3d.models.cuboid import lowest_corner, near_edge_midpoint
 
 __all__ = [
     "NEAR_PLANE_M",
@@ -590,7 +590,8 @@ class Drive:
         """One row per frame and vehicle with any part in the image.
 
         Columns ``frame, t_s, track_id, type, length_m, width_m, height_m, x_near_m, y_near_m,
-        z_near_m, x_center_m, y_center_m, z_center_m, near_u_px, near_v_px``, the projected box
+        z_near_m, x_center_m, y_center_m, z_center_m, x_low_m, z_low_m`` (the footprint corner of
+        smallest depth, which the box's bottom row shows), ``near_u_px, near_v_px``, the projected box
         ``box_x1_px, box_y1_px, box_x2_px, box_y2_px`` clipped to the image and ``box_clipped``
         (it touched the border or reached behind the near plane).
         """
@@ -600,6 +601,7 @@ class Drive:
         fr, vi = np.nonzero(vis)
         near = self.near_cam_m[fr, vi]
         cen = self.center_cam_m[fr, vi]
+        low = lowest_corner(self.corners_cam_m[fr, vi, :4])
         with np.errstate(invalid="ignore", divide="ignore"):
             uv = self.intrinsics.project(np.where(near[:, 2:3] > 0, near, 1.0), behind="nan")
         uv[near[:, 2] <= 0] = np.nan
@@ -612,7 +614,7 @@ class Drive:
             "height_m": [specs[i].height_m for i in vi],
             "x_near_m": near[:, 0], "y_near_m": near[:, 1], "z_near_m": near[:, 2],
             "x_center_m": cen[:, 0], "y_center_m": cen[:, 1], "z_center_m": cen[:, 2],
-            "near_u_px": uv[:, 0], "near_v_px": uv[:, 1],
+            "x_low_m": low[:, 0], "z_low_m": low[:, 2], "near_u_px": uv[:, 0], "near_v_px": uv[:, 1],
             "box_x1_px": b[:, 0], "box_y1_px": b[:, 1], "box_x2_px": b[:, 2], "box_y2_px": b[:, 3],
             "box_clipped": flag[fr, vi],
         })  # fmt: skip
