@@ -73,3 +73,74 @@ def test_main_usage_and_errors(tmp_path, capsys):
     assert main(["--help"]) == 0
     assert main([str(tmp_path / "missing")]) == 2
     assert "error:" in capsys.readouterr().out
+
+
+def _drive_past(n: int = 25) -> np.ndarray:
+    """Camera poses (camera -> world) of a car driving 8 m/s along z and turning slowly."""
+    T = np.tile(np.eye(4), (n, 1, 1))
+    for k in range(n):
+        yaw = 0.01 * k
+        c, s = np.cos(yaw), np.sin(yaw)
+        T[k, :3, :3] = [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+        T[k, :3, 3] = [0.3 * np.sin(0.2 * k), 0.0, 0.8 * k]
+    return T
+
+
+def _boxes_of(cub_hwl, xyz, ry, T):
+    from frontal3d.eval.ceiling import _to_cameras
+
+    c = box_corners(cub_hwl, xyz, ry)
+    return project_box_xyxy(_to_cameras(c, T), INTR.fx, INTR.fy, INTR.cx, INTR.cy)
+
+
+def test_static_cuboid_fit_recovers_a_parked_car():
+    from frontal3d.eval.ceiling import fit_static_cuboid
+
+    T = _drive_past()
+    hwl, xyz, ry = (1.45, 1.8, 4.6), (3.5, 1.65, 45.0), -np.pi / 2 + 0.5  # 29° off the road
+    boxes = _boxes_of(hwl, xyz, ry, T)
+    assert np.isfinite(boxes).all()
+    fit = fit_static_cuboid(boxes, T, INTR, (1.52, 1.75, 4.3))
+    assert fit.rms_px < 0.2 and fit.n_frames == len(T)
+    # A MAP fit: the size prior (10 %) pulls the 4.6 m length towards 4.3 m, and the yaw with it.
+    assert abs((fit.yaw_rad - ry + np.pi / 2) % np.pi - np.pi / 2) < np.radians(4)  # yaw, modulo 180°
+    assert fit.x_m == pytest.approx(3.5, abs=0.15) and fit.z_m == pytest.approx(45.0, rel=0.02)
+    assert np.allclose(fit.hwl_m, hwl, rtol=0.06)
+    # Noise of 1 px on every edge: still within a few degrees and centimetres of lateral offset.
+    rng = np.random.default_rng(1)
+    noisy = fit_static_cuboid(boxes + rng.normal(0, 1.0, boxes.shape), T, INTR, (1.52, 1.75, 4.3))
+    assert 0.5 < noisy.rms_px < 1.5
+    assert abs((noisy.yaw_rad - ry + np.pi / 2) % np.pi - np.pi / 2) < np.radians(8)
+    assert noisy.x_m == pytest.approx(3.5, abs=0.3)
+
+
+def test_static_cuboid_fit_flags_a_moving_car():
+    from frontal3d.eval.ceiling import fit_static_cuboid
+
+    T = _drive_past()
+    # Drives away at 5 m/s, drifting sideways.
+    boxes = np.stack([_boxes_of((1.5, 1.8, 4.5), (0.5 + 0.05 * k, 1.65, 20.0 + 0.5 * k), -np.pi / 2,
+                                T[k:k + 1])[0] for k in range(len(T))])
+    fit = fit_static_cuboid(boxes, T, INTR, (1.52, 1.75, 4.3))
+    assert fit.rms_px > 3.0
+
+
+def test_multiview_on_kitti_parked_cars(kitti_dir):
+    """docs/evaluation.md §5: the whole-track static fit of KITTI 0000's parked cars."""
+    from frontal3d.egomotion import read_pose_file
+    from frontal3d.eval.ceiling import STATIC_MAX_RMS_PX, _multiview_summary, multiview_inversions
+    from frontal3d.eval.kitti_eval import scored_mask
+    from frontal3d.io.kitti import KittiSequence, ground_truth
+
+    seq = KittiSequence.open(kitti_dir, camera=3)
+    gt = ground_truth(seq)
+    cam = np.eye(4)
+    cam[:3, 3] = -seq.calib.translation_m(3)
+    mv = multiview_inversions(gt[scored_mask(gt)], seq.intrinsics, read_pose_file(seq.pose_path) @ cam)
+    rms = mv.groupby("track_id")["rms_px"].last()
+    assert rms[0] > 20 and (rms.drop(0) < STATIC_MAX_RMS_PX).all()  # the van moves, the others are parked
+    s = _multiview_summary(mv, STATIC_MAX_RMS_PX).set_index("range_m")
+    # measured: lateral 0.08 / 0.13 / 0.19 / 0.22 m, depth 3.9 / 3.5 / 4.4 / 4.1 % (139 rows)
+    assert s.loc["overall", "n"] == 139
+    assert (s.loc[["0-10", "10-20", "20-30"], "lat_mae_m"] < 0.25).all()
+    assert s.loc["overall", "lat_mae_m"] < 0.18 and s.loc["overall", "long_abs_rel"] < 0.045
