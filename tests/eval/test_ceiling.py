@@ -73,6 +73,8 @@ def test_main_usage_and_errors(tmp_path, capsys):
     assert main(["--help"]) == 0
     assert main([str(tmp_path / "missing")]) == 2
     assert "error:" in capsys.readouterr().out
+    assert main([str(tmp_path), "x"]) == 2 and "CAMERA" in capsys.readouterr().out
+    assert main([str(tmp_path), "--bogus"]) == 2 and "usage" in capsys.readouterr().out
 
 
 def _drive_past(n: int = 25) -> np.ndarray:

@@ -397,6 +397,9 @@ def main(argv: list[str] | None = None) -> int:
         console.print("usage: python -m frontal3d.eval.ceiling SEQDIR [CAMERA (default 3)] "
                       "[--multiview [--causal]]")
         return 0 if "--help" in flags else 2
+    if len(args) > 1 and not args[1].isdigit():
+        console.print(f"[red]error:[/] CAMERA: expected an integer 0..3, got {args[1]!r}", soft_wrap=True)
+        return 2
     try:
         seq = KittiSequence.open(args[0], camera=int(args[1]) if len(args) > 1 else 3)
         gt = ground_truth(seq)
