@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from frontal3d.errors import InputDataError, ShapeError
-from frontal3d.validation import as_array, read_text
+from frontal3d.validation import as_array, read_text, readonly_copy
 
 if TYPE_CHECKING:
     from frontal3d.io.kitti import KittiSequence, TrackingCalib
@@ -71,12 +71,6 @@ def _check_times(t: NDArray, name: str) -> None:
             f"{name}: times must strictly increase; {name}[{k + 1}] = {float(t[k + 1])!r} s is not after "
             f"{name}[{k}] = {float(t[k])!r} s"
         )
-
-
-def _frozen(a: NDArray) -> NDArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 # ====================================================================== value type
@@ -143,9 +137,9 @@ class EgoMotion:
             for arr in (v, w):
                 for j in range(3):
                     arr[bad, j] = np.interp(t[bad], t[good], arr[good, j])
-        object.__setattr__(self, "t_s", _frozen(t))
-        object.__setattr__(self, "v_cam_mps", _frozen(v))
-        object.__setattr__(self, "omega_cam_radps", _frozen(w))
+        object.__setattr__(self, "t_s", readonly_copy(t, np.float64))
+        object.__setattr__(self, "v_cam_mps", readonly_copy(v, np.float64))
+        object.__setattr__(self, "omega_cam_radps", readonly_copy(w, np.float64))
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])

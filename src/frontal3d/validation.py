@@ -1,6 +1,7 @@
 """One shape-validation helper used by every public function of frontal3d, and one text-file reader.
 
-:func:`as_array` checks array arguments; :func:`read_text` reads the text files users hand to the
+:func:`as_array` checks array arguments; :func:`readonly_copy` freezes a private copy for the
+immutable value types; :func:`read_text` reads the text files users hand to the
 parsers, turning undecodable bytes and OS errors into the project's own error.
 """
 
@@ -10,11 +11,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from frontal3d.errors import Frontal3dError, InputDataError, ShapeError
 
-__all__ = ["as_array", "read_text"]
+__all__ = ["as_array", "readonly_copy", "read_text"]
 
 
 def _describe(arr: NDArray) -> str:
@@ -84,6 +85,18 @@ def as_array(
         where = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
         raise ShapeError(f"{name}: expected finite values, got non-finite at {where} ({_describe(arr)})")
     return arr
+
+
+def readonly_copy(a: ArrayLike, dtype: DTypeLike = None, shape: tuple[int, ...] | None = None) -> NDArray:
+    """A private, write-protected copy of ``a`` (optionally cast to ``dtype`` and reshaped).
+
+    For the immutable value types of the package: the caller's array is never frozen or aliased.
+    """
+    out = np.array(a, dtype=dtype, copy=True)
+    if shape is not None:
+        out = out.reshape(shape)
+    out.setflags(write=False)
+    return out
 
 
 def read_text(path: str | Path, *, what: str, error: type[Frontal3dError] = InputDataError) -> str:

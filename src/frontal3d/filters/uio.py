@@ -86,7 +86,7 @@ from numpy.typing import ArrayLike, NDArray
 from frontal3d.errors import DesignError, NumericalError
 from frontal3d.filters.riccati import mv
 from frontal3d.models.protocol import SDCModel
-from frontal3d.validation import as_array
+from frontal3d.validation import as_array, readonly_copy
 
 __all__ = [
     "D_Q1",
@@ -107,19 +107,13 @@ __all__ = [
 ]
 
 
-def _readonly(a: ArrayLike) -> NDArray:
-    arr = np.array(a, dtype=float)
-    arr.setflags(write=False)
-    return arr
-
-
 #: Unknown input along ``e1``: object lateral velocity ``q1`` (enters ``ds1/dt`` as ``q1 s3``).
 #: The direction the simulation study assumes (``q1(t) = 0.1 sin 0.5t``, DESIGN.md §4).
-D_Q1: NDArray = _readonly([[1.0], [0.0], [0.0]])
+D_Q1: NDArray = readonly_copy([[1.0], [0.0], [0.0]], np.float64)
 #: Unknown input along ``e2``: object vertical velocity ``q2`` (enters ``ds2/dt`` as ``q2 s3``).
-D_Q2: NDArray = _readonly([[0.0], [1.0], [0.0]])
+D_Q2: NDArray = readonly_copy([[0.0], [1.0], [0.0]], np.float64)
 #: Both ``q1`` and ``q2`` unknown (inverse depth then unobservable, see the module docstring).
-D_Q1Q2: NDArray = _readonly([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
+D_Q1Q2: NDArray = readonly_copy([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]], np.float64)
 
 #: Default continuous-time poles (rad/s): cancelled channel, then the depth block.
 DEFAULT_POLES_CT_RADPS: tuple[float, float, float] = (-20.0, -4.0, -5.0)
@@ -381,7 +375,7 @@ class _Plan(NamedTuple):
     m_diag: NDArray  # (3,) diagonal of M (M is diagonal in every supported case)
 
 
-_C_SFM = _readonly(np.eye(2, 3))
+_C_SFM = readonly_copy(np.eye(2, 3), np.float64)
 
 
 def _make_plan(cancelled: tuple[int, ...]) -> _Plan:
@@ -389,7 +383,8 @@ def _make_plan(cancelled: tuple[int, ...]) -> _Plan:
     for j in cancelled:
         E[j, j] = -1.0
     M = np.eye(3) + E @ _C_SFM
-    return _Plan(cancelled, _readonly(E), _readonly(M), _readonly(np.diagonal(M)))
+    f64 = np.float64
+    return _Plan(cancelled, readonly_copy(E, f64), readonly_copy(M, f64), readonly_copy(np.diagonal(M), f64))
 
 
 #: The three supported directions, built once (read-only).

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import CalibrationError, InputDataError
 from frontal3d.models.cuboid import box_corners, lowest_corner, near_edge_midpoint
-from frontal3d.validation import as_array, read_text
+from frontal3d.validation import as_array, read_text, readonly_copy
 
 __all__ = [
     "LABEL_COLUMNS",
@@ -111,12 +111,6 @@ _CALIB_KEYS = {
 }
 
 
-def _frozen(a: NDArray) -> NDArray:
-    out = np.array(a, dtype=np.float64, copy=True)
-    out.setflags(write=False)
-    return out
-
-
 def _check_camera(camera: int) -> int:
     if isinstance(camera, bool) or not isinstance(camera, int | np.integer) or not 0 <= camera <= 3:
         raise InputDataError(f"camera: expected an integer 0..3, got {camera!r}")
@@ -171,7 +165,7 @@ class TrackingCalib:
         if len(self.P) != 4:
             raise CalibrationError(f"P: expected four (3, 4) matrices P0..P3, got {len(self.P)}")
         Ps = tuple(
-            _frozen(as_array(p, name=f"P{i}", shape=(3, 4))) for i, p in enumerate(self.P)
+            readonly_copy(as_array(p, name=f"P{i}", shape=(3, 4)), np.float64) for i, p in enumerate(self.P)
         )
         for i, p in enumerate(Ps):
             # K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (the tolerance of CameraIntrinsics.from_matrix),
@@ -184,8 +178,8 @@ class TrackingCalib:
                     f"fx, fy > 0, got {np.array2string(p, precision=4)}"
                 )
         object.__setattr__(self, "P", Ps)
-        object.__setattr__(self, "R0_rect", _frozen(as_array(self.R0_rect, name="R0_rect",
-                                                              shape=(3, 3))))
+        R0 = as_array(self.R0_rect, name="R0_rect", shape=(3, 3))
+        object.__setattr__(self, "R0_rect", readonly_copy(R0, np.float64))
         for name in ("Tr_velo_to_cam", "Tr_imu_to_velo"):
             m = as_array(getattr(self, name), name=name, shape=(None, 4))
             if m.shape[0] not in (3, 4):
@@ -193,7 +187,7 @@ class TrackingCalib:
             m4 = _rigid4(m)
             if not np.allclose(m4[3], [0.0, 0.0, 0.0, 1.0]):
                 raise CalibrationError(f"{name}: expected last row [0, 0, 0, 1], got {m4[3]}")
-            object.__setattr__(self, name, _frozen(m4))
+            object.__setattr__(self, name, readonly_copy(m4, np.float64))
         w, h = self.image_size_px
         if int(w) != w or int(h) != h or w <= 0 or h <= 0:
             raise CalibrationError(

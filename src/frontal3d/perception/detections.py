@@ -16,15 +16,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import ShapeError
-from frontal3d.validation import as_array
+from frontal3d.validation import as_array, readonly_copy
 
 __all__ = ["Detections"]
-
-
-def _frozen(arr: NDArray) -> NDArray:
-    out = np.array(arr, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,9 +73,9 @@ class Detections:
         if not np.all(ids_f == np.round(ids_f)):
             bad_i = int(np.flatnonzero(ids_f != np.round(ids_f))[0])
             raise ShapeError(f"class_ids: expected integers, got {ids_f[bad_i]!r} at {bad_i}")
-        object.__setattr__(self, "boxes_xyxy", _frozen(boxes))
-        object.__setattr__(self, "scores", _frozen(scores))
-        object.__setattr__(self, "class_ids", _frozen(ids_f.astype(np.int64)))
+        object.__setattr__(self, "boxes_xyxy", readonly_copy(boxes))
+        object.__setattr__(self, "scores", readonly_copy(scores))
+        object.__setattr__(self, "class_ids", readonly_copy(ids_f.astype(np.int64)))
         object.__setattr__(
             self, "class_names", MappingProxyType({int(k): str(v) for k, v in self.class_names.items()})
         )

@@ -53,6 +53,7 @@ from frontal3d.perception.box_trackers import BoxTracker, make_box_tracker
 from frontal3d.perception.detections import Detections
 from frontal3d.perception.detectors.base import Detector, check_frame
 from frontal3d.perception.reid import ReidMemory, appearance_hsv
+from frontal3d.validation import readonly_copy
 
 __all__ = ["MultiObjectTracker", "TrackState", "TrackStates", "transfer_box"]
 
@@ -94,12 +95,6 @@ class TrackState:
     truncated: bool
     source: Source
     confirmed: bool
-
-
-def _ro(arr: NDArray) -> NDArray:
-    arr = np.array(arr, copy=True)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,12 +140,12 @@ class TrackStates:
     def __post_init__(self) -> None:
         for name in ("track_id", "class_id", "box_xyxy", "contact_uv_px", "score", "truncated",
                      "source", "confirmed"):  # fmt: skip
-            object.__setattr__(self, name, _ro(getattr(self, name)))
+            object.__setattr__(self, name, readonly_copy(getattr(self, name)))
         ended = np.asarray(self.ended_track_ids, dtype=np.int64).reshape(-1)
         both = np.intersect1d(ended, self.track_id)
         if both.size:
             raise InputDataError(f"TrackStates: tracks {both.tolist()} are both output and ended")
-        object.__setattr__(self, "ended_track_ids", _ro(np.unique(ended)))
+        object.__setattr__(self, "ended_track_ids", readonly_copy(np.unique(ended)))
         object.__setattr__(self, "class_names", MappingProxyType(dict(self.class_names)))
 
     def __len__(self) -> int:

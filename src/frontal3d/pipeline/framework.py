@@ -47,7 +47,7 @@ from types import FrameType
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import EgoMotion
@@ -55,6 +55,7 @@ from frontal3d.errors import CalibrationError, Frontal3dError, InputDataError
 from frontal3d.io.video import Frame
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.pipeline.estimation import EstimatorConfig, TrackEstimates, TrackEstimatorBank
+from frontal3d.validation import readonly_copy
 
 if TYPE_CHECKING:
     from frontal3d.calibration import CameraFile
@@ -102,14 +103,6 @@ class PipelineError(Frontal3dError, RuntimeError):
 
 
 # ====================================================================== value types
-def _ro(a: ArrayLike, dtype: Any, shape: tuple[int, ...] | None = None) -> NDArray:
-    out = np.array(a, dtype=dtype, copy=True)
-    if shape is not None:
-        out = out.reshape(shape)
-    out.setflags(write=False)
-    return out
-
-
 @dataclass(frozen=True, eq=False)
 class ObservationBatch:
     """The observations of one frame: a checked struct of arrays over ``N`` tracks.
@@ -162,7 +155,7 @@ class ObservationBatch:
         if ids.size and not np.issubdtype(ids.dtype, np.integer):
             if not np.all(np.isfinite(ids)) or not np.all(ids == np.round(ids)):
                 raise InputDataError(f"track_ids: expected integers, got {ids.tolist()!r:.120}")
-        ids = _ro(ids, np.int64, (-1,))
+        ids = readonly_copy(ids, np.int64, (-1,))
         n = ids.size
         names = tuple(str(c) for c in self.class_names)
         uv = np.asarray(self.contact_uv_px, dtype=np.float64)
@@ -188,7 +181,7 @@ class ObservationBatch:
             )
         if not (isinstance(self.t_s, int | float | np.floating | np.integer) and math.isfinite(self.t_s)):
             raise InputDataError(f"ObservationBatch: t_s must be a finite number of s, got {self.t_s!r}")
-        ended = _ro(self.ended_track_ids, np.int64, (-1,))
+        ended = readonly_copy(self.ended_track_ids, np.int64, (-1,))
         both = np.intersect1d(ended, ids)
         if both.size:
             raise InputDataError(
@@ -199,8 +192,8 @@ class ObservationBatch:
         object.__setattr__(self, "t_s", float(self.t_s))
         object.__setattr__(self, "track_ids", ids)
         object.__setattr__(self, "class_names", names)
-        object.__setattr__(self, "contact_uv_px", _ro(uv, np.float64))
-        object.__setattr__(self, "box_height_px", _ro(h, np.float64))
+        object.__setattr__(self, "contact_uv_px", readonly_copy(uv, np.float64))
+        object.__setattr__(self, "box_height_px", readonly_copy(h, np.float64))
         object.__setattr__(self, "ended_track_ids", ended)
         if self.box_xyxy is not None:
             b = np.asarray(self.box_xyxy, dtype=np.float64)
@@ -211,7 +204,7 @@ class ObservationBatch:
                     f"ObservationBatch (frame {self.frame_index}): box_xyxy of shape {b.shape}, "
                     f"expected ({n}, 4)"
                 )
-            object.__setattr__(self, "box_xyxy", _ro(b, np.float64))
+            object.__setattr__(self, "box_xyxy", readonly_copy(b, np.float64))
         if self.sources is not None:
             src = tuple(str(s) for s in self.sources)
             if len(src) != n:
