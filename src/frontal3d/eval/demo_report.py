@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from frontal3d.errors import InputDataError
-from frontal3d.eval.metrics import BinnedMetrics, binned_metrics
+from frontal3d.eval.metrics import TRUTH_COLUMNS, BinnedMetrics, binned_metrics, score_references
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -61,7 +61,6 @@ SELECTION = (
     f"not clipped by the image border, 0 < z_near_m < {MAX_DEPTH_M:g}"
 )
 BOX_COLUMNS = ("box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px")
-_TRUTH_COLS = ("z_near_m", "x_near_m", "z_center_m", "x_center_m", "z_low_m", "x_low_m")
 
 
 def scored_truth_mask(truth: pd.DataFrame) -> np.ndarray:
@@ -116,8 +115,8 @@ def match_estimates(tracks: pd.DataFrame, truth: pd.DataFrame) -> tuple[pd.DataF
                 n_unscored += 1
                 continue
             rows.append({"frame": int(f), "track_id": int(o["track_id"].iloc[oi]),
-                         "gt_track_id": int(gr["track_id"]), **{c: float(gr[c]) for c in _TRUTH_COLS}})
-    m = pd.DataFrame(rows, columns=["frame", "track_id", "gt_track_id", *_TRUTH_COLS])
+                         "gt_track_id": int(gr["track_id"]), **{c: float(gr[c]) for c in TRUTH_COLUMNS}})
+    m = pd.DataFrame(rows, columns=["frame", "track_id", "gt_track_id", *TRUTH_COLUMNS])
     counts = {"n_observations": len(tracks), "n_matched_scored": len(m), "n_matched_unscored": n_unscored,
               "n_unmatched": n_unmatched, "n_scored_labels": int(sm.sum()),
               "n_scored_labels_missed": int(sm.sum()) - len(m)}  # fmt: skip
@@ -174,13 +173,8 @@ def score_filter(filter_name: str, estimates: pd.DataFrame, matches: pd.DataFram
     -------
     FilterScore
     """
-    j = estimates.merge(matches, on=["frame", "track_id"], how="inner")
-    j = j[np.isfinite(j["z_long_m"]) & np.isfinite(j["x_lat_m"])].reset_index(drop=True)
-    j["z_true_m"], j["x_true_m"] = j["z_near_m"], j["x_near_m"]
-    near = binned_metrics(j["z_long_m"], j["z_near_m"], j["x_lat_m"], j["x_near_m"])
-    center = binned_metrics(j["z_long_m"], j["z_center_m"], j["x_lat_m"], j["x_center_m"])
-    low = binned_metrics(j["z_long_m"], j["z_low_m"], j["x_lat_m"], j["x_low_m"])
-    return FilterScore(filter_name, j, near, center, low, len(estimates), n_reinit)
+    j, m = score_references(estimates, matches)
+    return FilterScore(filter_name, j, m["near"], m["center"], m["low"], len(estimates), n_reinit)
 
 
 def demo_metrics_doc(

@@ -40,7 +40,8 @@ from numpy.typing import NDArray
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError
-from frontal3d.eval.metrics import BinnedMetrics, binned_metrics
+from frontal3d.eval.metrics import TRUTH_COLUMNS, BinnedMetrics
+from frontal3d.eval.metrics import score_references as score
 from frontal3d.io.kitti import KittiSequence, ground_truth
 from frontal3d.models.observation import DoubleExponential, GroundPlane, VerticalModel
 from frontal3d.models.planar import CUES
@@ -308,7 +309,7 @@ def match_to_truth(obs: pd.DataFrame, gt: pd.DataFrame, *, boxes: BoxSource) -> 
         "n_matched_scored", "n_matched_unscored", "n_unmatched", "n_scored_labels",
         "n_scored_labels_missed"}``.
     """
-    truth_cols = ["z_near_m", "x_near_m", "z_center_m", "x_center_m", "z_low_m", "x_low_m"]
+    truth_cols = list(TRUTH_COLUMNS)
     sm = scored_mask(gt)
     g_scored = gt[sm]
     if boxes == "oracle":
@@ -348,26 +349,6 @@ def match_to_truth(obs: pd.DataFrame, gt: pd.DataFrame, *, boxes: BoxSource) -> 
               "n_unmatched": n_unmatched, "n_scored_labels": int(sm.sum()),
               "n_scored_labels_missed": int(sm.sum()) - len(m)}
     return m, counts
-
-
-def score(est: pd.DataFrame, matches: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, BinnedMetrics]]:
-    """Join estimates with their truth and compute the binned metrics.
-
-    Returns
-    -------
-    (pandas.DataFrame, dict)
-        The joined table (estimate and truth columns, ``z_true_m``/``x_true_m`` = near edge) and
-        ``{"near": BinnedMetrics, "center": BinnedMetrics, "low": BinnedMetrics}`` (near-edge
-        midpoint, box centre, lowest footprint corner).
-    """
-    j = est.merge(matches, on=["frame", "track_id"], how="inner")
-    j = j[np.isfinite(j["z_long_m"]) & np.isfinite(j["x_lat_m"])].reset_index(drop=True)
-    j["z_true_m"], j["x_true_m"] = j["z_near_m"], j["x_near_m"]
-    out = {
-        ref: binned_metrics(j["z_long_m"], j[f"z_{ref}_m"], j["x_lat_m"], j[f"x_{ref}_m"])
-        for ref in ("near", "center", "low")
-    }
-    return j, out
 
 
 # ====================================================================== the evaluation

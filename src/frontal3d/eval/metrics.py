@@ -31,6 +31,7 @@ from frontal3d.errors import InputDataError, ShapeError
 from frontal3d.validation import as_array
 
 if TYPE_CHECKING:
+    import pandas as pd
     from rich.table import Table
 
 __all__ = [
@@ -43,6 +44,9 @@ __all__ = [
     "binned_metrics",
     "json_float",
     "metrics_table",
+    "REFERENCES",
+    "TRUTH_COLUMNS",
+    "score_references",
 ]
 
 #: Range bins ``[lo, hi)`` of the true longitudinal distance (m), DESIGN.md §7.
@@ -292,3 +296,39 @@ def metrics_table(
         for label, b in rows:
             add(label, b.overall)
     return table
+
+
+#: Truth references an estimate is scored against: the near-edge midpoint (the targets'), the
+#: footprint centre, the lowest footprint corner (what a box's bottom row shows).
+REFERENCES = ("near", "center", "low")
+#: The truth columns of :data:`REFERENCES`: ``z_near_m, x_near_m, z_center_m, ...`` (m).
+TRUTH_COLUMNS = tuple(f"{axis}_{ref}_m" for ref in REFERENCES for axis in ("z", "x"))
+
+
+def score_references(
+    est: pd.DataFrame, matches: pd.DataFrame
+) -> tuple[pd.DataFrame, dict[str, BinnedMetrics]]:
+    """Join estimates with their matched truth and compute the binned metrics per reference.
+
+    Parameters
+    ----------
+    est : pandas.DataFrame
+        Columns ``frame, track_id, z_long_m, x_lat_m`` (more are kept).
+    matches : pandas.DataFrame
+        Columns ``frame, track_id`` and ``z_<ref>_m, x_<ref>_m`` for each of :data:`REFERENCES`
+        (camera frame, m).
+
+    Returns
+    -------
+    (pandas.DataFrame, dict)
+        The joined table (rows with a finite estimate; ``z_true_m``/``x_true_m`` = near edge) and
+        ``{ref: BinnedMetrics}`` for each of :data:`REFERENCES`.
+    """
+    j = est.merge(matches, on=["frame", "track_id"], how="inner")
+    j = j[np.isfinite(j["z_long_m"]) & np.isfinite(j["x_lat_m"])].reset_index(drop=True)
+    j["z_true_m"], j["x_true_m"] = j["z_near_m"], j["x_near_m"]
+    out = {
+        ref: binned_metrics(j["z_long_m"], j[f"z_{ref}_m"], j["x_lat_m"], j[f"x_{ref}_m"])
+        for ref in REFERENCES
+    }
+    return j, out
