@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from frontal3d.errors import InputDataError
+from frontal3d.eval.matching import match_by_iou
 from frontal3d.eval.metrics import TRUTH_COLUMNS, BinnedMetrics, binned_metrics, score_references
 
 if TYPE_CHECKING:
@@ -93,34 +94,8 @@ def match_estimates(tracks: pd.DataFrame, truth: pd.DataFrame) -> tuple[pd.DataF
         tracks matched to a scored vehicle, and counts ``n_observations, n_matched_scored,
         n_matched_unscored, n_unmatched, n_scored_labels, n_scored_labels_missed``.
     """
-    from frontal3d.perception.association import associate_iou
-
-    sm = scored_truth_mask(truth)
-    t_in = truth[np.isfinite(truth[list(BOX_COLUMNS)].to_numpy(float)).all(axis=1)]
-    scored_keys = set(zip(truth["frame"][sm].astype(int), truth["track_id"][sm].astype(int), strict=True))
-    by_frame = {int(f): g for f, g in t_in.groupby("frame")}
-    rows: list[dict[str, Any]] = []
-    n_unscored = n_unmatched = 0
-    for f, o in tracks.groupby("frame"):
-        g = by_frame.get(int(f))
-        if g is None:
-            n_unmatched += len(o)
-            continue
-        a = associate_iou(o[list(BOX_COLUMNS)].to_numpy(float), g[list(BOX_COLUMNS)].to_numpy(float),
-                          iou_gate=MATCH_IOU)  # fmt: skip
-        n_unmatched += a.unmatched_tracks.size
-        for oi, gi in a.matches:
-            gr = g.iloc[gi]
-            if (int(f), int(gr["track_id"])) not in scored_keys:
-                n_unscored += 1
-                continue
-            rows.append({"frame": int(f), "track_id": int(o["track_id"].iloc[oi]),
-                         "gt_track_id": int(gr["track_id"]), **{c: float(gr[c]) for c in TRUTH_COLUMNS}})
-    m = pd.DataFrame(rows, columns=["frame", "track_id", "gt_track_id", *TRUTH_COLUMNS])
-    counts = {"n_observations": len(tracks), "n_matched_scored": len(m), "n_matched_unscored": n_unscored,
-              "n_unmatched": n_unmatched, "n_scored_labels": int(sm.sum()),
-              "n_scored_labels_missed": int(sm.sum()) - len(m)}  # fmt: skip
-    return m, counts
+    return match_by_iou(tracks, truth, scored_truth_mask(truth), track_box_columns=BOX_COLUMNS,
+                        truth_box_columns=BOX_COLUMNS, truth_columns=TRUTH_COLUMNS, iou_gate=MATCH_IOU)
 
 
 class FilterScore:

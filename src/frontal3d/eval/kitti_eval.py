@@ -40,9 +40,10 @@ from numpy.typing import NDArray
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError
+from frontal3d.eval.matching import match_by_iou
 from frontal3d.eval.metrics import TRUTH_COLUMNS, BinnedMetrics
 from frontal3d.eval.metrics import score_references as score
-from frontal3d.io.kitti import KittiSequence, ground_truth
+from frontal3d.io.kitti import BOX2D_XYXY_COLUMNS, KittiSequence, ground_truth
 from frontal3d.models.observation import DoubleExponential, GroundPlane, VerticalModel
 from frontal3d.models.planar import CUES
 from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig, TrackEstimatorBank
@@ -97,9 +98,9 @@ CUE_SETS: Mapping[str, tuple[str, ...]] = {
 }
 
 #: Columns of an observation table (one row per track and frame).
+_OBS_BOX_COLUMNS = ("box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px")
 OBSERVATION_COLUMNS: tuple[str, ...] = (
-    "frame", "track_id", "class_name", "u_px", "v_px", "h_px",
-    "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "usable",
+    "frame", "track_id", "class_name", "u_px", "v_px", "h_px", *_OBS_BOX_COLUMNS, "usable",
 )  # fmt: skip
 
 
@@ -322,33 +323,8 @@ def match_to_truth(obs: pd.DataFrame, gt: pd.DataFrame, *, boxes: BoxSource) -> 
         return m[["frame", "track_id", "gt_track_id", *truth_cols]], counts
     if boxes != "detector":
         raise InputDataError(f"boxes: expected 'oracle' or 'detector', got {boxes!r}")
-    from frontal3d.perception.association import associate_iou
-
-    rows = []
-    n_unscored = n_unmatched = 0
-    box_o = ["box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px"]
-    box_g = ["box2d_x1_px", "box2d_y1_px", "box2d_x2_px", "box2d_y2_px"]
-    gt_by_frame = {int(f): g for f, g in gt.groupby("frame")}
-    for f, o in obs.groupby("frame"):
-        g = gt_by_frame.get(int(f))
-        if g is None:
-            n_unmatched += len(o)
-            continue
-        a = associate_iou(o[box_o].to_numpy(float), g[box_g].to_numpy(float), iou_gate=MATCH_IOU)
-        n_unmatched += a.unmatched_tracks.size
-        gs = scored_mask(g)
-        for oi, gi in a.matches:
-            if not gs[gi]:
-                n_unscored += 1
-                continue
-            gr = g.iloc[gi]
-            rows.append({"frame": int(f), "track_id": int(o["track_id"].iloc[oi]),
-                         "gt_track_id": int(gr["track_id"]), **{c: float(gr[c]) for c in truth_cols}})
-    m = pd.DataFrame(rows, columns=["frame", "track_id", "gt_track_id", *truth_cols])
-    counts = {"n_observations": len(obs), "n_matched_scored": len(m), "n_matched_unscored": n_unscored,
-              "n_unmatched": n_unmatched, "n_scored_labels": int(sm.sum()),
-              "n_scored_labels_missed": int(sm.sum()) - len(m)}
-    return m, counts
+    return match_by_iou(obs, gt, sm, track_box_columns=_OBS_BOX_COLUMNS,
+                        truth_box_columns=BOX2D_XYXY_COLUMNS, truth_columns=truth_cols, iou_gate=MATCH_IOU)
 
 
 # ====================================================================== the evaluation
