@@ -17,6 +17,7 @@ from frontal3d.egomotion import (
     from_kitti_sequence,
     from_oxts,
     from_poses,
+    kitti_camera_poses,
     none_egomotion,
     read_oxts_dir,
     read_oxts_file,
@@ -359,6 +360,14 @@ def test_orbslam3_poses(seq: KittiSequence, oxts_path: Path) -> None:
     assert ego0.omega_cam_radps[0, 1] == pytest.approx(ox.omega_cam_radps[0, 1], abs=0.005)
 
     ego3 = from_kitti_sequence(seq)
+    # The poses of camera 3: camera 3's centre is 0.47 m right of camera 0's, at every frame.
+    T3 = kitti_camera_poses(seq)
+    assert T3.shape == (154, 4, 4)
+    np.testing.assert_allclose(T3[:, :3, :3], T[:, :3, :3])
+    centre_in_cam0 = np.einsum("nji,nj->ni", T[:, :3, :3], T3[:, :3, 3] - T[:, :3, 3])
+    # (the file's rotations are orthonormal to ~1e-7)
+    np.testing.assert_allclose(centre_in_cam0, np.broadcast_to(-seq.calib.translation_m(3), (154, 3)),
+                               atol=1e-6)
     assert len(ego3) == 153 and ego3.source == "poses:CameraTrajectory.txt"
     np.testing.assert_array_equal(ego3.omega_cam_radps, ego0.omega_cam_radps)
     dv = ego3.v_cam_mps - ego0.v_cam_mps

@@ -35,6 +35,7 @@ __all__ = [
     "from_poses",
     "from_oxts",
     "from_kitti_sequence",
+    "kitti_camera_poses",
     "read_pose_file",
     "read_oxts_file",
     "read_oxts_dir",
@@ -637,6 +638,14 @@ def from_kitti_sequence(
         ``n_frames - 1`` samples at the frame times, in the frame of ``seq.camera`` (moved from
         camera 0 with :meth:`EgoMotion.to_camera`), ``source="poses:<file name>"``.
     """
+    T = _kitti_pose_file(seq)
+    ego = from_poses(
+        T, seq.timestamps_s, method=method, on_bad=on_bad, source=f"poses:{seq.pose_path.name}"
+    )
+    return ego.to_camera(-seq.calib.translation_m(seq.camera))
+
+
+def _kitti_pose_file(seq: KittiSequence) -> NDArray[np.float64]:
     if seq.pose_path is None:
         raise InputDataError(
             f"{seq.root}: no pose file (expected ego_poses_orbslam3/CameraTrajectory.txt)"
@@ -644,10 +653,31 @@ def from_kitti_sequence(
     T = read_pose_file(seq.pose_path)
     if T.shape[0] != seq.n_frames:
         raise InputDataError(f"{seq.pose_path}: {T.shape[0]} poses for {seq.n_frames} frames")
-    ego = from_poses(
-        T, seq.timestamps_s, method=method, on_bad=on_bad, source=f"poses:{seq.pose_path.name}"
-    )
-    return ego.to_camera(-seq.calib.translation_m(seq.camera))
+    return T
+
+
+def kitti_camera_poses(seq: KittiSequence) -> NDArray[np.float64]:
+    """Poses of the sequence's camera (camera -> world, world = camera 0 at frame 0), one per frame.
+
+    Parameters
+    ----------
+    seq : frontal3d.io.kitti.KittiSequence
+        With ``pose_path`` (camera-0 poses, one per frame).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_frames, 4, 4)
+        ``T_world_cam0 @ T_cam0_camc``: camera ``c`` sits at ``-translation_m(c)`` in camera 0.
+
+    Raises
+    ------
+    InputDataError
+        Without a pose file, or when it does not hold one pose per frame.
+    """
+    T = _kitti_pose_file(seq)
+    offset = np.eye(4)
+    offset[:3, 3] = -seq.calib.translation_m(seq.camera)
+    return T @ offset
 
 
 # ====================================================================== CSV

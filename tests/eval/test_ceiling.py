@@ -129,16 +129,14 @@ def test_static_cuboid_fit_flags_a_moving_car():
 
 def test_multiview_on_kitti_parked_cars(kitti_dir):
     """docs/evaluation.md §5: the whole-track static fit of KITTI 0000's parked cars."""
-    from frontal3d.egomotion import read_pose_file
+    from frontal3d.egomotion import kitti_camera_poses
     from frontal3d.eval.ceiling import STATIC_MAX_RMS_PX, _multiview_summary, multiview_inversions
     from frontal3d.eval.kitti_eval import scored_mask
     from frontal3d.io.kitti import KittiSequence, ground_truth
 
     seq = KittiSequence.open(kitti_dir, camera=3)
     gt = ground_truth(seq)
-    cam = np.eye(4)
-    cam[:3, 3] = -seq.calib.translation_m(3)
-    mv = multiview_inversions(gt[scored_mask(gt)], seq.intrinsics, read_pose_file(seq.pose_path) @ cam)
+    mv = multiview_inversions(gt[scored_mask(gt)], seq.intrinsics, kitti_camera_poses(seq))
     rms = mv.groupby("track_id")["rms_px"].last()
     assert rms[0] > 20 and (rms.drop(0) < STATIC_MAX_RMS_PX).all()  # the van moves, the others are parked
     s = _multiview_summary(mv, STATIC_MAX_RMS_PX).set_index("range_m")

@@ -144,7 +144,7 @@ def test_pose_sequence_shorter_than_the_video_holds_the_last_twist_with_a_warnin
 
 
 def test_kitti_pose_file_of_another_length_is_an_input_error(tmp_path):
-    from frontal3d.egomotion import from_kitti_sequence
+    from frontal3d.egomotion import from_kitti_sequence, kitti_camera_poses
     from frontal3d.io.kitti import KittiSequence
 
     root = kitti_sequence(tmp_path / "seq", 6)
@@ -152,6 +152,8 @@ def test_kitti_pose_file_of_another_length_is_an_input_error(tmp_path):
     (root / "ego_poses_orbslam3" / "CameraTrajectory.txt").write_text("\n".join(_pose_lines(4)) + "\n")
     with pytest.raises(InputDataError, match="4 poses for 6 frames"):
         from_kitti_sequence(KittiSequence.open(root))
+    with pytest.raises(InputDataError, match="4 poses for 6 frames"):
+        kitti_camera_poses(KittiSequence.open(root))
 
 
 def test_oxts_with_nan_rows_raise_or_are_interpolated():

@@ -405,13 +405,9 @@ def main(argv: list[str] | None = None) -> int:
         gt = ground_truth(seq)
         T = None
         if "--multiview" in flags:
-            from frontal3d.egomotion import read_pose_file
+            from frontal3d.egomotion import kitti_camera_poses
 
-            if seq.pose_path is None:
-                raise Frontal3dError(f"{seq.root}: --multiview needs ego_poses_orbslam3/CameraTrajectory.txt")
-            cam = np.eye(4)
-            cam[:3, 3] = -seq.calib.translation_m(seq.camera)
-            T = read_pose_file(seq.pose_path) @ cam
+            T = kitti_camera_poses(seq)
     except (Frontal3dError, ValueError) as exc:
         console.print(f"[red]error:[/] {exc}", soft_wrap=True)
         return 2
