@@ -41,6 +41,7 @@ from scipy.optimize import least_squares
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.eval.metrics import RANGE_BINS_M
+from frontal3d.io.kitti import BOX2D_XYXY_COLUMNS
 from frontal3d.models.cuboid import box_corners, near_edge_midpoint, project_box_xyxy
 
 __all__ = [
@@ -59,13 +60,19 @@ DEFAULT_CAMERA_HEIGHT_M = 1.65
 _ALIGNED_YAW = -np.pi / 2  # KITTI rotation_y of a vehicle whose length runs along the optical axis
 
 
-def _box(center_xz: NDArray, ry: float, hwl: NDArray, ground_y: float, intr: CameraIntrinsics) -> NDArray:
+def _box_and_near(
+    center_xz: NDArray, ry: float, hwl: NDArray, ground_y: float, intr: CameraIntrinsics
+) -> tuple[NDArray, NDArray]:
+    """Projected box (x1, y1, x2, y2 px) and near-edge midpoint (m) of a cuboid, from one corner set."""
     c = box_corners(hwl, [center_xz[0], ground_y, center_xz[1]], ry)
-    return project_box_xyxy(c, intr.fx, intr.fy, intr.cx, intr.cy)
+    return project_box_xyxy(c, intr.fx, intr.fy, intr.cx, intr.cy), near_edge_midpoint(c[:4])
 
 
-def _near(center_xz: NDArray, ry: float, hwl: NDArray, ground_y: float) -> NDArray:
-    return near_edge_midpoint(box_corners(hwl, [center_xz[0], ground_y, center_xz[1]], ry)[:4])
+def _range_groups(z_m: NDArray) -> list[tuple[str, NDArray[np.bool_]]]:
+    """``(name, mask)`` of each range bin of :data:`RANGE_BINS_M` and of ``"overall"``."""
+    z = np.asarray(z_m, dtype=float)
+    bins = [(f"{lo:g}-{hi:g}", (z >= lo) & (z < hi)) for lo, hi in RANGE_BINS_M]
+    return [*bins, ("overall", np.ones(z.shape, dtype=bool))]
 
 
 def _invert(
@@ -79,22 +86,21 @@ def _invert(
     bounds = ([-np.inf, 0.5], [np.inf, np.inf])
 
     def r_height(p: NDArray) -> NDArray:
-        b = _box(p, ry, hwl, ground_y, intr)
+        b, _ = _box_and_near(p, ry, hwl, ground_y, intr)
         if not np.all(np.isfinite(b)):
             return np.array([1e6, 1e6])
         return np.array([0.5 * (b[0] + b[2]) - u_obs, (b[3] - b[1]) - h_obs])
 
     def r_depth(p: NDArray) -> NDArray:
-        b = _box(p, ry, hwl, ground_y, intr)
+        b, near = _box_and_near(p, ry, hwl, ground_y, intr)
         if not np.all(np.isfinite(b)):
             return np.array([1e6, 1e6])
-        return np.array([0.5 * (b[0] + b[2]) - u_obs,
-                         (_near(p, ry, hwl, ground_y)[2] - z_true) * intr.fx / z_true])
+        return np.array([0.5 * (b[0] + b[2]) - u_obs, (near[2] - z_true) * intr.fx / z_true])
 
     out = []
     for fun in (r_height, r_depth):
         sol = least_squares(fun, start, bounds=bounds, xtol=1e-10, ftol=1e-10)
-        n = _near(sol.x, ry, hwl, ground_y)
+        _, n = _box_and_near(sol.x, ry, hwl, ground_y, intr)
         out.append(np.array([n[0], n[2]]) if np.all(np.abs(sol.fun) < 0.5) else np.full(2, np.nan))
     return out[0], out[1]
 
@@ -164,9 +170,7 @@ def summarise(inv: pd.DataFrame) -> pd.DataFrame:
     out = []
     for hyp in HYPOTHESES:
         d = inv[inv["hypothesis"] == hyp]
-        z = d["z_near_m"].to_numpy(float)
-        groups = [(f"{lo:g}-{hi:g}", (z >= lo) & (z < hi)) for lo, hi in RANGE_BINS_M]
-        for rng, sel in [*groups, ("overall", np.ones(len(d), dtype=bool))]:
+        for rng, sel in _range_groups(d["z_near_m"]):
             s = d[sel]
             if len(s) == 0:
                 continue
@@ -333,7 +337,7 @@ def multiview_inversions(
             continue
         tr = tr.sort_values("frame")
         fr = tr["frame"].to_numpy(np.int64)
-        boxes = tr[["box2d_x1_px", "box2d_y1_px", "box2d_x2_px", "box2d_y2_px"]].to_numpy(float)
+        boxes = tr[list(BOX2D_XYXY_COLUMNS)].to_numpy(float)
         prior = size_priors_hwl_m[str(tr["type"].iloc[0]).lower()]
         fits: list[StaticCuboid] = []
         if causal:
@@ -358,9 +362,7 @@ def multiview_inversions(
 def _multiview_summary(mv: pd.DataFrame, max_rms_px: float) -> pd.DataFrame:
     keep = mv[mv["rms_px"] < max_rms_px]
     out = []
-    z = keep["z_near_m"].to_numpy(float)
-    groups = [(f"{lo:g}-{hi:g}", (z >= lo) & (z < hi)) for lo, hi in RANGE_BINS_M]
-    for rng, sel in [*groups, ("overall", np.ones(len(keep), dtype=bool))]:
+    for rng, sel in _range_groups(keep["z_near_m"]):
         s = keep[sel]
         if len(s):
             out.append({"range_m": rng, "n": len(s),
