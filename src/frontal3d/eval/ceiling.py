@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from frontal3d.camera import CameraIntrinsics
-from frontal3d.eval.metrics import RANGE_BINS_M
+from frontal3d.eval.metrics import BinnedMetrics, DepthMetrics, binned_metrics
 from frontal3d.io.kitti import BOX2D_XYXY_COLUMNS
 from frontal3d.models.cuboid import box_corners, near_edge_midpoint, project_box_xyxy
 
@@ -68,11 +68,10 @@ def _box_and_near(
     return project_box_xyxy(c, intr.fx, intr.fy, intr.cx, intr.cy), near_edge_midpoint(c[:4])
 
 
-def _range_groups(z_m: NDArray) -> list[tuple[str, NDArray[np.bool_]]]:
-    """``(name, mask)`` of each range bin of :data:`RANGE_BINS_M` and of ``"overall"``."""
-    z = np.asarray(z_m, dtype=float)
-    bins = [(f"{lo:g}-{hi:g}", (z >= lo) & (z < hi)) for lo, hi in RANGE_BINS_M]
-    return [*bins, ("overall", np.ones(z.shape, dtype=bool))]
+def _named_bins(bm: BinnedMetrics) -> list[tuple[str, DepthMetrics]]:
+    """``(name, metrics)`` of the non-empty bins (``"lo-hi"``) and ``"overall"``."""
+    named = [(f"{lo:g}-{hi:g}", m) for (lo, hi), m in bm.bins if m.n > 0]
+    return [*named, ("overall", bm.overall)]
 
 
 def _invert(
@@ -170,17 +169,20 @@ def summarise(inv: pd.DataFrame) -> pd.DataFrame:
     out = []
     for hyp in HYPOTHESES:
         d = inv[inv["hypothesis"] == hyp]
-        for rng, sel in _range_groups(d["z_near_m"]):
-            s = d[sel]
-            if len(s) == 0:
+        ok = (np.isfinite(d["z_from_height_m"]) & np.isfinite(d["x_given_depth_m"])).to_numpy()
+        zt = d["z_near_m"].to_numpy(float)
+        s = d[ok]
+        height = binned_metrics(s["z_from_height_m"], s["z_near_m"], s["x_from_height_m"], s["x_near_m"])
+        given = binned_metrics(s["z_from_height_m"], s["z_near_m"], s["x_given_depth_m"], s["x_near_m"])
+        rows = [((lo, hi), m, g) for ((lo, hi), m), (_, g) in zip(height.bins, given.bins, strict=True)]
+        for (lo, hi), m, g in [*rows, ((-np.inf, np.inf), height.overall, given.overall)]:
+            n_failed = int((~ok & (zt >= lo) & (zt < hi)).sum())
+            if m.n + n_failed == 0:
                 continue
-            ok = np.isfinite(s["z_from_height_m"]) & np.isfinite(s["x_given_depth_m"])
-            s2 = s[ok]
             out.append({
-                "hypothesis": hyp, "range_m": rng, "n": int(len(s)), "n_failed": int((~ok).sum()),
-                "long_abs_rel": float(np.mean(np.abs(s2["z_from_height_m"] / s2["z_near_m"] - 1.0))),
-                "lat_mae_m": float(np.mean(np.abs(s2["x_from_height_m"] - s2["x_near_m"]))),
-                "lat_mae_given_depth_m": float(np.mean(np.abs(s2["x_given_depth_m"] - s2["x_near_m"]))),
+                "hypothesis": hyp, "range_m": "overall" if lo == -np.inf else f"{lo:g}-{hi:g}",
+                "n": m.n + n_failed, "n_failed": n_failed, "long_abs_rel": m.long_abs_rel,
+                "lat_mae_m": m.lat_mae_m, "lat_mae_given_depth_m": g.lat_mae_m,
             })  # fmt: skip
     return pd.DataFrame(out)
 
@@ -361,14 +363,9 @@ def multiview_inversions(
 
 def _multiview_summary(mv: pd.DataFrame, max_rms_px: float) -> pd.DataFrame:
     keep = mv[mv["rms_px"] < max_rms_px]
-    out = []
-    for rng, sel in _range_groups(keep["z_near_m"]):
-        s = keep[sel]
-        if len(s):
-            out.append({"range_m": rng, "n": len(s),
-                        "long_abs_rel": float(np.mean(np.abs(s["z_fit_m"] / s["z_near_m"] - 1.0))),
-                        "lat_mae_m": float(np.mean(np.abs(s["x_fit_m"] - s["x_near_m"])))})
-    return pd.DataFrame(out)
+    bm = binned_metrics(keep["z_fit_m"], keep["z_near_m"], keep["x_fit_m"], keep["x_near_m"])
+    return pd.DataFrame([{"range_m": name, "n": m.n, "long_abs_rel": m.long_abs_rel, "lat_mae_m": m.lat_mae_m}
+                         for name, m in _named_bins(bm)])
 
 
 #: Tracks whose static fit leaves more than this RMS box residual (px) are moving, not parked.
