@@ -16,7 +16,7 @@ from frontal3d.filters.riccati import FilterStep
 from frontal3d.filters.sdre import SDREFilter, sdre_step
 from frontal3d.models.protocol import SDCModel
 
-__all__ = ["reset_due", "switched_sdre_step", "SwitchedSDREFilter"]
+__all__ = ["reset_due", "reset_covariance", "switched_sdre_step", "SwitchedSDREFilter"]
 
 
 def _check_period(period: int | None) -> None:
@@ -93,10 +93,31 @@ def switched_sdre_step(
     """
     res = sdre_step(model, x, P, y, u, Q, R)
     due = np.broadcast_to(reset_due(np.asarray(k) + 1, period=period, schedule=schedule), res.ok.shape)
-    if due.any():
-        P_new = np.where(due[..., None, None], np.broadcast_to(P0, res.P.shape), res.P)
-        res = FilterStep(res.x, P_new, res.ok)
-    return res, due
+    return reset_covariance(res, P0, due), due
+
+
+def reset_covariance(res: FilterStep, P0: NDArray, due: NDArray) -> FilterStep:
+    """The switching of the switched SDRE filter: ``P(k+1) := P0`` where ``due``.
+
+    Parameters
+    ----------
+    res : FilterStep
+        A predictor step (``x(k+1|k)``, ``P(k+1)``).
+    P0 : (n, n) or (..., n, n)
+        The covariance to reset to.
+    due : numpy.ndarray of bool, shape (...)
+        Where to reset (:func:`reset_due` of ``k + 1``).
+
+    Returns
+    -------
+    FilterStep
+        ``res`` itself when nothing is due, else a copy with the reset covariances.
+    """
+    due = np.asarray(due, dtype=bool)
+    if not due.any():
+        return res
+    P_new = np.where(due[..., None, None], np.broadcast_to(P0, res.P.shape), res.P)
+    return FilterStep(res.x, P_new, res.ok)
 
 
 class SwitchedSDREFilter(SDREFilter):

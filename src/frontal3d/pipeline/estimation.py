@@ -30,7 +30,7 @@ from frontal3d.errors import InputDataError
 from frontal3d.filters.ekf import ekf_terms
 from frontal3d.filters.riccati import FilterStep, mv, riccati_update_filtered, symmetrize
 from frontal3d.filters.sdre import sdre_terms
-from frontal3d.filters.switched import reset_due
+from frontal3d.filters.switched import reset_covariance, reset_due
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.models.planar import PlanarCarModel
 
@@ -411,12 +411,7 @@ class TrackEstimatorBank:
         # One solve of S gives the predictor step and the filtered x(k|k) reported to the user.
         res, xf, Pf = riccati_update_filtered(x, P, *terms, self.Q, self.R)
         if c.filter == "switched_sdre":
-            due = reset_due(k + 1, period=c.switch_period_frames)
-            rows = np.flatnonzero(due)
-            if rows.size:
-                P_new = res.P.copy()
-                P_new[rows] = P0[rows]
-                res = FilterStep(res.x, P_new, res.ok)
+            res = reset_covariance(res, P0, reset_due(k + 1, period=c.switch_period_frames))
         return xf, Pf, res
 
     def _predict(self, x: NDArray, P: NDArray, u: NDArray) -> tuple[NDArray, NDArray, NDArray]:
