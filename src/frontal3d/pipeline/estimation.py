@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
 from frontal3d.filters.ekf import ekf_terms
-from frontal3d.filters.riccati import FilterStep, mv, riccati_update_filtered, symmetrize
+from frontal3d.filters.riccati import FilterStep, riccati_update_filtered, symmetrize
 from frontal3d.filters.sdre import sdre_terms
 from frontal3d.filters.switched import reset_covariance, reset_due
 from frontal3d.models.observation import GroundPlane, VerticalModel
@@ -417,12 +417,10 @@ class TrackEstimatorBank:
     def _predict(self, x: NDArray, P: NDArray, u: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         m = self.model
         uu = np.broadcast_to(u, x.shape[:-1] + (m.n_u,))
-        if self.config.filter == "ekf":
-            F = m.step_jacobian(x, uu)
-            xn = m.step(x, uu)
-        else:
-            F = m.A(x, uu)
-            xn = mv(F, x) + mv(m.B(x, uu), uu)
+        # The open-loop step is model.step either way (== A x + B u, the SDC contract); the filters
+        # differ in the matrix that propagates P (as in sdre_terms / ekf_terms).
+        F = m.step_jacobian(x, uu) if self.config.filter == "ekf" else m.A(x, uu)
+        xn = m.step(x, uu)
         Pn = symmetrize(F @ P @ np.swapaxes(F, -1, -2) + self.Q)
         return xn, Pn, np.isfinite(xn).all(axis=-1)
 
