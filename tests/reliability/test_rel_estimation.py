@@ -4,6 +4,7 @@ while the others go on, objects leaving the image, long gaps, hundreds of tracks
 from __future__ import annotations
 
 import logging
+import math
 import re
 
 import numpy as np
@@ -150,9 +151,10 @@ def test_new_track_whose_observation_inverts_out_of_range_is_not_born(filt):
 # ---------------------------------------------------------------------- gaps and leaving objects
 @pytest.mark.parametrize("filt", FILTERS)
 def test_zero_detections_for_many_frames(filt, caplog):
-    """3000 empty frames: the unobserved track is predicted open loop until its prediction leaves the
-    range, then ended with a logged reason; the bank never holds NaN; the object comes back new."""
-    b = bank(filt)
+    """3000 empty frames with no coasting limit: the unobserved track is predicted open loop until its
+    prediction leaves the range, then ended with a logged reason; the bank never holds NaN; the
+    object comes back new."""
+    b = bank(filt, max_coast_s=math.inf)
     for k in range(5):
         b.update(k, [1], obs(20.0 - 0.1 * k, 1.0)[None], ["car"], U)
     ended_at = None
@@ -175,9 +177,27 @@ def test_short_gap_keeps_the_track_without_reinitialising(filt):
     b = bank(filt)
     for k in range(5):
         b.update(k, [1], obs(20.0 - 0.1 * k, 1.0)[None], ["car"], U)
-    est = b.update(25, [1], obs(17.5, 1.0)[None], ["car"], U)  # 20 frames (2 s) unseen
+    for k in range(5, 9):  # 4 frames (0.4 s) unseen: within max_coast_s = 0.5 s
+        b.update(k, [], np.zeros((0, 3)), [], U)
+    est = b.update(9, [1], obs(19.1, 1.0)[None], ["car"], U)
     assert est.reinit.tolist() == [False]
-    assert est.z_long_m[0] == pytest.approx(17.5, rel=0.1)
+    assert est.z_long_m[0] == pytest.approx(19.1, rel=0.05)
+    assert b.k[0] == 10  # 5 + 4 open-loop + 1 steps since its birth
+
+
+@pytest.mark.parametrize("filt", FILTERS)
+def test_long_gap_drops_the_track_and_it_comes_back_new(filt, caplog):
+    b = bank(filt)
+    for k in range(5):
+        b.update(k, [1], obs(20.0 - 0.1 * k, 1.0)[None], ["car"], U)
+    with caplog.at_level(logging.INFO, logger=LOGGER):
+        for k in range(5, 11):  # 0.6 s unseen > max_coast_s
+            b.update(k, [], np.zeros((0, 3)), [], U)
+    assert len(b) == 0 and b.n_dropped == 1
+    assert any("track 1 dropped: unobserved for 0.60 s" in r.getMessage() for r in caplog.records)
+    est = b.update(25, [1], obs(17.5, 1.0)[None], ["car"], U)  # comes back 2 s later
+    assert est.reinit.tolist() == [True]
+    assert est.z_long_m[0] == pytest.approx(17.5, rel=0.05)
 
 
 @pytest.mark.parametrize("filt", FILTERS + ("geometry",))

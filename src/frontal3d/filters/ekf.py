@@ -14,11 +14,12 @@ from __future__ import annotations
 
 from numpy.typing import ArrayLike, NDArray
 
-from frontal3d.filters.riccati import FilterStep, riccati_predictor_update
+from frontal3d.filters.riccati import FilterStep
 from frontal3d.filters.sdre import SDREFilter
+from frontal3d.filters.step import ObserverOptions, StepResult, riccati_terms_step, time_update
 from frontal3d.models.protocol import SDCModel
 
-__all__ = ["ekf_step", "ekf_terms", "ExtendedKalmanFilter"]
+__all__ = ["ekf", "ekf_predict", "ekf_step", "ekf_terms", "ExtendedKalmanFilter"]
 
 
 def ekf_step(
@@ -55,7 +56,21 @@ def ekf_step(
         ``x̂(k+1 | k)``, ``P(k+1)`` and the per-element ``ok`` mask (see
         :func:`~frontal3d.filters.riccati.riccati_predictor_update`).
     """
-    return riccati_predictor_update(x, P, *ekf_terms(model, x, y, u), Q, R)
+    return ekf(model, x, P, y, u, Q=Q, R=R).predictor()
+
+
+def ekf(
+    model: SDCModel, x: NDArray, P: NDArray | None, y: NDArray, u: NDArray, *,
+    Q: NDArray | None = None, R: NDArray | None = None, k: ArrayLike = 0, P0: NDArray | None = None,
+    period: int | ArrayLike | None = None, schedule: NDArray | None = None,
+    observer: ObserverOptions | None = None, filtered: bool = False,
+) -> StepResult:  # fmt: skip
+    """The EKF's one composition (:class:`~frontal3d.filters.step.StepFunction`).
+
+    :func:`ekf_terms` into the Riccati update; ``filtered`` also gives ``x(k|k)``, ``P(k|k)``.
+    ``k``, ``P0``, ``period``, ``schedule`` and ``observer`` are not used.
+    """
+    return riccati_terms_step(ekf_terms(model, x, y, u), x, P, Q, R, filtered=filtered)
 
 
 def ekf_terms(
@@ -67,6 +82,17 @@ def ekf_terms(
     ``F = model.step_jacobian(x, u)``, ``H = model.measure_jacobian(x, u)``.
     """
     return model.step(x, u), y - model.measure(x, u), model.step_jacobian(x, u), model.measure_jacobian(x, u)
+
+
+def ekf_predict(
+    model: SDCModel, x: NDArray, P: NDArray, u: NDArray, *, Q: NDArray, k: ArrayLike = 0,
+    P0: NDArray | None = None, period: int | ArrayLike | None = None, schedule: NDArray | None = None,
+) -> FilterStep:  # fmt: skip
+    """The EKF's open-loop step (no measurement): ``x⁺ = f(x, u)``, ``P⁺ = F P Fᵀ + Q``.
+
+    ``k``, ``P0``, ``period``, ``schedule`` are not used.
+    """
+    return time_update(x, P, model.step(x, u), model.step_jacobian(x, u), Q)
 
 
 class ExtendedKalmanFilter(SDREFilter):

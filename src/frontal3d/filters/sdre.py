@@ -10,11 +10,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import NumericalError
-from frontal3d.filters.riccati import FilterStep, riccati_predictor_update
+from frontal3d.filters.riccati import FilterStep
+from frontal3d.filters.step import ObserverOptions, StepResult, riccati_terms_step, time_update
 from frontal3d.models.protocol import SDCModel
 from frontal3d.validation import as_array
 
-__all__ = ["sdre_step", "sdre_terms", "SDREFilter"]
+__all__ = ["sdre", "sdre_predict", "sdre_step", "sdre_terms", "SDREFilter"]
 
 
 def sdre_step(
@@ -57,7 +58,21 @@ def sdre_step(
         ``x̂(k+1 | k)``, ``P(k+1)`` and the per-element ``ok`` mask (see
         :func:`~frontal3d.filters.riccati.riccati_predictor_update`).
     """
-    return riccati_predictor_update(x, P, *sdre_terms(model, x, y, u), Q, R)
+    return sdre(model, x, P, y, u, Q=Q, R=R).predictor()
+
+
+def sdre(
+    model: SDCModel, x: NDArray, P: NDArray | None, y: NDArray, u: NDArray, *,
+    Q: NDArray | None = None, R: NDArray | None = None, k: ArrayLike = 0, P0: NDArray | None = None,
+    period: int | ArrayLike | None = None, schedule: NDArray | None = None,
+    observer: ObserverOptions | None = None, filtered: bool = False,
+) -> StepResult:  # fmt: skip
+    """The SDRE filter's one composition (:class:`~frontal3d.filters.step.StepFunction`).
+
+    :func:`sdre_terms` into the Riccati update; ``filtered`` also gives ``x(k|k)``, ``P(k|k)``.
+    ``k``, ``P0``, ``period``, ``schedule`` and ``observer`` are not used (no switching).
+    """
+    return riccati_terms_step(sdre_terms(model, x, y, u), x, P, Q, R, filtered=filtered)
 
 
 def sdre_terms(
@@ -69,6 +84,18 @@ def sdre_terms(
     (``== y − C x − D u``), ``A = model.A(x, u)``, ``C = model.C(x, u)``.
     """
     return model.step(x, u), y - model.measure(x, u), model.A(x, u), model.C(x, u)
+
+
+def sdre_predict(
+    model: SDCModel, x: NDArray, P: NDArray, u: NDArray, *, Q: NDArray, k: ArrayLike = 0,
+    P0: NDArray | None = None, period: int | ArrayLike | None = None, schedule: NDArray | None = None,
+) -> FilterStep:  # fmt: skip
+    """The SDRE filter's open-loop step (no measurement): ``x⁺ = A x + B u``, ``P⁺ = A P Aᵀ + Q``.
+
+    ``x⁺`` is ``model.step(x, u)`` (``== A x + B u`` by the SDC contract). ``k``, ``P0``,
+    ``period``, ``schedule`` are not used.
+    """
+    return time_update(x, P, model.step(x, u), model.A(x, u), Q)
 
 
 class SDREFilter:

@@ -11,21 +11,33 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from frontal3d.errors import ShapeError
+from frontal3d.errors import InputDataError, ShapeError
 from frontal3d.filters.riccati import FilterStep
-from frontal3d.filters.sdre import SDREFilter, sdre_step
+from frontal3d.filters.sdre import SDREFilter, sdre_predict, sdre_terms
+from frontal3d.filters.step import ObserverOptions, StepResult, riccati_terms_step
 from frontal3d.models.protocol import SDCModel
 
-__all__ = ["reset_due", "reset_covariance", "switched_sdre_step", "SwitchedSDREFilter"]
+__all__ = [
+    "reset_due",
+    "reset_covariance",
+    "switched_sdre",
+    "switched_sdre_predict",
+    "switched_sdre_step",
+    "SwitchedSDREFilter",
+]
 
 
-def _check_period(period: int | None) -> None:
-    if period is not None and (int(period) != period or period < 1):
+def _check_period(period: int | ArrayLike | None) -> None:
+    if period is None:
+        return
+    p = np.asarray(period)
+    if (p.dtype == object or p.size == 0 or not np.all(np.isfinite(p)) or np.any(p != np.round(p))
+            or np.any(p < 1)):  # fmt: skip
         raise ShapeError(f"period: expected a positive integer number of steps, got {period!r}")
 
 
 def reset_due(
-    k_next: ArrayLike, *, period: int | None, schedule: NDArray | None = None
+    k_next: ArrayLike, *, period: int | ArrayLike | None, schedule: NDArray | None = None
 ) -> NDArray:
     """True where step index ``k_next`` is a reset instant.
 
@@ -33,8 +45,9 @@ def reset_due(
     ----------
     k_next : int or array of int, shape (...)
         Index of the step whose covariance is being produced (``P(k_next)``).
-    period : int or None
-        Reset when ``k_next`` is a positive multiple of ``period`` (``N_s``).
+    period : int, array of int (broadcast against ``k_next``) or None
+        Reset when ``k_next`` is a positive multiple of ``period`` (``N_s``); an array gives each
+        batch element its own period (a switching-period sweep in one batch).
     schedule : array of int, optional
         Explicit step indices at which ``P`` is reset (in addition to ``period``).
 
@@ -47,7 +60,8 @@ def reset_due(
     k_next = np.asarray(k_next)
     due = np.zeros(k_next.shape, dtype=bool)
     if period is not None:
-        due |= (k_next > 0) & (k_next % period == 0)
+        p = np.asarray(period, dtype=np.int64)
+        due = due | ((k_next > 0) & (k_next % p == 0))
     if schedule is not None:
         due |= np.isin(k_next, schedule)
     return due
@@ -91,9 +105,47 @@ def switched_sdre_step(
     (FilterStep, numpy.ndarray of bool, shape (...))
         The step result and where a reset happened.
     """
-    res = sdre_step(model, x, P, y, u, Q, R)
+    res = switched_sdre(model, x, P, y, u, Q=Q, R=R, k=k, P0=P0, period=period, schedule=schedule)
+    return res.predictor(), res.reset
+
+
+def switched_sdre(
+    model: SDCModel, x: NDArray, P: NDArray | None, y: NDArray, u: NDArray, *,
+    Q: NDArray | None = None, R: NDArray | None = None, k: ArrayLike = 0, P0: NDArray | None = None,
+    period: int | ArrayLike | None = None, schedule: NDArray | None = None,
+    observer: ObserverOptions | None = None, filtered: bool = False,
+) -> StepResult:  # fmt: skip
+    """The switched SDRE filter's one composition (:class:`~frontal3d.filters.step.StepFunction`).
+
+    The SDRE step (:func:`~frontal3d.filters.sdre.sdre_terms` into the Riccati update), then
+    ``P(k+1) := P0`` where ``k + 1`` is a reset instant of ``period`` (``N_s``; an int or an array
+    of them broadcast against the batch) and/or ``schedule`` (:func:`reset_due`); ``reset`` says
+    where. ``filtered`` also gives ``x(k|k)``, ``P(k|k)`` (from ``P(k)``, before any reset).
+    ``observer`` is not used.
+    """
+    if P0 is None:
+        raise InputDataError("switched_sdre: give P0, the covariance the switching resets to")
+    if period is None and schedule is None:
+        raise ShapeError("switched filter needs a reset period or a schedule, got neither")
+    res = riccati_terms_step(sdre_terms(model, x, y, u), x, P, Q, R, filtered=filtered)
     due = np.broadcast_to(reset_due(np.asarray(k) + 1, period=period, schedule=schedule), res.ok.shape)
-    return reset_covariance(res, P0, due), due
+    return res._replace(P=reset_covariance(res.predictor(), P0, due).P, reset=due)
+
+
+def switched_sdre_predict(
+    model: SDCModel, x: NDArray, P: NDArray, u: NDArray, *, Q: NDArray, k: ArrayLike = 0,
+    P0: NDArray | None = None, period: int | ArrayLike | None = None, schedule: NDArray | None = None,
+) -> FilterStep:  # fmt: skip
+    """The switched filter's open-loop step (a frame without a measurement).
+
+    :func:`~frontal3d.filters.sdre.sdre_predict`, then ``P(k+1) := P0`` where ``k + 1`` is a reset
+    instant: the schedule runs on whether or not the frame had a measurement.
+    """
+    if P0 is None:
+        raise InputDataError("switched_sdre: give P0, the covariance the switching resets to")
+    res = sdre_predict(model, x, P, u, Q=Q)
+    due = np.broadcast_to(reset_due(np.asarray(k) + 1, period=period, schedule=schedule), res.ok.shape)
+    return reset_covariance(res, P0, due)
 
 
 def reset_covariance(res: FilterStep, P0: NDArray, due: NDArray) -> FilterStep:

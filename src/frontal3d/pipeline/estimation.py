@@ -12,9 +12,14 @@ observation cannot re-initialise it; an unobserved track whose open-loop predict
 checks is ended. Each reset or end is logged with its reason and counted (``n_reinit``,
 ``n_ended``); the other tracks of the batch are not affected.
 
-The filters run in predictor form on the nominal frame interval ``dt_s``; the estimate reported at
-frame ``k`` is the filtered one, ``x(k|k) = x̂(k|k−1) + P Cᵀ S⁻¹ (y − C x̂ − D u)``. A track missing
-in a frame gets an open-loop prediction step (its covariance grows).
+The filters are the registered ones (:data:`frontal3d.filters.registry.FILTERS`: each name's one
+step function, the same the simulation study calls), run in predictor form on the nominal frame
+interval ``dt_s``; the estimate reported at frame ``k`` is the filtered one,
+``x(k|k) = x̂(k|k−1) + P Cᵀ S⁻¹ (y − C x̂ − D u)``, from the same solve. A live track missing in a
+frame gets the filter's open-loop step with that frame's input (its covariance grows; the switched
+filter's reset schedule runs on). A track unobserved for longer than ``max_coast_s`` is dropped
+(logged): it is re-initialised if it comes back. The bank's step count ``k`` counts both kinds of
+step since the track's (re)initialisation.
 """
 
 from __future__ import annotations
@@ -27,10 +32,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
-from frontal3d.filters.ekf import ekf_terms
-from frontal3d.filters.riccati import FilterStep, riccati_update_filtered, symmetrize
-from frontal3d.filters.sdre import sdre_terms
-from frontal3d.filters.switched import reset_covariance, reset_due
+from frontal3d.filters.registry import FILTERS as REGISTERED_FILTERS
+from frontal3d.filters.riccati import FilterStep
+from frontal3d.filters.step import StepResult
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.models.planar import PlanarCarModel
 
@@ -84,6 +88,13 @@ class EstimatorConfig:
         Prior std of the object's lateral and forward velocity (relative velocity assumed 0).
     min_depth_m, max_depth_m : float
         Physical range; an estimate outside it re-initialises the track.
+    max_coast_s : float
+        A track unobserved for longer than this (s) is dropped and re-initialised on its return:
+        half a second bridges a brief occlusion or a few missed detections, while the open-loop
+        error it accumulates stays small (2 m/s of unmodelled relative speed move a car 1 m, i.e.
+        5 % at 20 m). ``inf``: never dropped.
+    height_priors_m : mapping of str to (float, float)
+        Class -> (mean, std) of the object height (m), for the box-height cue.
     """
 
     filter: str = "switched_sdre"
@@ -98,15 +109,24 @@ class EstimatorConfig:
     velocity_prior_std_mps: tuple[float, float] = (1.0, 4.0)
     min_depth_m: float = 0.5
     max_depth_m: float = 200.0
+    max_coast_s: float = 0.5
     height_priors_m: MappingProxyType = field(default_factory=lambda: HEIGHT_PRIORS_M)
 
     def __post_init__(self) -> None:
+        if self.filter == "uio":
+            raise InputDataError(
+                "filter 'uio': the unknown input observer is designed for the 3-D SFM model of the "
+                "simulation study (frontal3d simulate / montecarlo); the framework's planar car model "
+                f"carries the object velocity as states instead: choose one of {FILTERS}"
+            )
         if self.filter not in FILTERS:
             raise InputDataError(f"filter: expected one of {FILTERS}, got {self.filter!r}")
         if self.switch_period_frames < 1:
             raise InputDataError(
                 f"switch_period_frames: expected a positive number of frames, got {self.switch_period_frames}"
             )
+        if not self.max_coast_s >= 0:  # also refuses NaN; inf: never dropped
+            raise InputDataError(f"max_coast_s: expected a number of s >= 0, got {self.max_coast_s!r}")
 
 
 @dataclass(frozen=True)
@@ -177,9 +197,11 @@ class TrackEstimatorBank:
         self.P = np.zeros((0, n, n))
         self.P0 = np.zeros((0, n, n))
         self.k = np.zeros(0, dtype=np.int64)
-        self.last_frame = np.zeros(0, dtype=np.int64)
+        self.last_frame = np.zeros(0, dtype=np.int64)  # frame the state has been stepped through
+        self.last_seen = np.zeros(0, dtype=np.int64)  # frame of the last observation
         self.n_reinit = 0
         self.n_ended = 0
+        self.n_dropped = 0
         q = np.zeros(n)
         q[m.index["q1"]] = c.accel_std_mps2[0] ** 2 * dt_s
         q[m.index["q3"]] = c.accel_std_mps2[1] ** 2 * dt_s
@@ -272,12 +294,14 @@ class TrackEstimatorBank:
         class_names: list[str],
         u: ArrayLike,
     ) -> TrackEstimates:
-        """Fuse one frame's observations of the live tracks.
+        """Fuse one frame's observations of the live tracks; step the unobserved ones open loop.
 
         Parameters
         ----------
         frame_index : int
-            Index of this frame (frames are ``dt_s`` apart; gaps get open-loop predictions).
+            Index of this frame (frames are ``dt_s`` apart). Call once per frame: a live track not
+            observed in it gets the filter's open-loop step with this frame's ``u``; frames skipped
+            between two calls are caught up with the later call's ``u``.
         track_ids : array_like of int, shape (N,)
             Ids of the tracks observed in this frame (unique).
         y : array_like, shape (N, n_y)
@@ -293,11 +317,28 @@ class TrackEstimatorBank:
             Estimates of the observed tracks, in the order of ``track_ids``; tracks whose
             observation is unusable (non-finite, above the horizon, inverting outside the depth
             range) and tracks ended in this frame are left out.
+
+        Raises
+        ------
+        InputDataError
+            Inconsistent lengths, duplicate ids, ``y`` of the wrong width, a non-finite ``u``.
         """
         m, c = self.model, self.config
         ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
-        y = np.asarray(y, dtype=float).reshape(-1, m.n_y)
-        u = np.asarray(u, dtype=float).reshape(m.n_u)
+        y = np.asarray(y, dtype=float)
+        if y.size == 0:
+            y = y.reshape(0, m.n_y)
+        if y.ndim != 2 or y.shape[1] != m.n_y:
+            raise InputDataError(
+                f"y: expected shape (N, {m.n_y}), one row [{', '.join(self.observation_columns)}] per "
+                f"track (cues {'+'.join(m.cues)}), got {y.shape}"
+            )
+        u = np.asarray(u, dtype=float)
+        if u.shape not in ((m.n_u,), (1, m.n_u)):
+            raise InputDataError(
+                f"u: expected shape ({m.n_u},) [v_cam m/s, omega_cam rad/s, 1], got {u.shape}"
+            )
+        u = u.reshape(m.n_u)
         names = list(class_names)
         if not (ids.size == y.shape[0] == len(names)):
             raise InputDataError(
@@ -314,8 +355,9 @@ class TrackEstimatorBank:
         if c.filter == "geometry":
             return self._geometry(ids, y, names, u)
 
-        # Open-loop predictions for frames a known track missed (ends those that diverge).
+        # Frames no call was made for: open-loop steps with this frame's input (ends those that diverge).
         self._catch_up(frame_index, u)
+        self._drop_stale(frame_index)
         pos = {int(t): i for i, t in enumerate(self.ids)}
         known = np.array([int(t) in pos for t in ids], dtype=bool)
         # New tracks.
@@ -333,16 +375,17 @@ class TrackEstimatorBank:
         ids, y, rows, reinit = ids[have], y[have], rows[have], reinit[have]
         names = [n for n, h in zip(names, have, strict=True) if h]
 
-        x, P = self.x[rows], self.P[rows]
-        xf, Pf, res = self._filter(x, P, y, u, self.k[rows], self.P0[rows])
+        res = self._step(self.x[rows], self.P[rows], y, u, self.k[rows], self.P0[rows])
+        xf, Pf = res.x_now, res.P_now
         # Failed steps: re-initialise from this observation, or end the track when it cannot.
         why = self._failure(xf, Pf, res)
         bad = (why > 0) & ~reinit
         keep = np.ones(ids.size, dtype=bool)
+        x_next, P_next = res.x, res.P
         if bad.any():
             b_idx = np.flatnonzero(bad)
             x0, P0 = self._init_states(y[bad], u, [names[i] for i in b_idx])
-            step0 = FilterStep(*self._predict(x0, P0, u))
+            step0 = self._open_loop(x0, P0, u, np.zeros(b_idx.size, dtype=np.int64), P0)
             why0 = np.maximum(self._failure(x0, P0), self._failure(step0.x, step0.P))
             for j, i in enumerate(b_idx):
                 if why0[j] == 0:
@@ -353,19 +396,29 @@ class TrackEstimatorBank:
             ok0 = why0 == 0
             sel = b_idx[ok0]
             self.n_reinit += int(ok0.sum())
+            xf, Pf, x_next, P_next = xf.copy(), Pf.copy(), x_next.copy(), P_next.copy()
             xf[sel], Pf[sel] = x0[ok0], P0[ok0]
-            res.x[sel], res.P[sel] = step0.x[ok0], step0.P[ok0]
+            x_next[sel], P_next[sel] = step0.x[ok0], step0.P[ok0]
             self.P0[rows[sel]] = P0[ok0]
             self.k[rows[sel]] = 0
             reinit[sel] = True
             keep[b_idx[~ok0]] = False
-        self.x[rows], self.P[rows] = res.x, res.P
+        self.x[rows], self.P[rows] = x_next, P_next
         self.k[rows] += 1
         self.last_frame[rows] = frame_index
+        self.last_seen[rows] = frame_index
         if not keep.all():
             self.n_ended += int((~keep).sum())
             self.remove(ids[~keep])
+        # Live tracks not observed in this frame: the open-loop step with this frame's input.
+        self._coast(frame_index, u)
         return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep])
+
+    @property
+    def observation_columns(self) -> tuple[str, ...]:
+        """Names of the columns of ``y`` the bank expects, in order (``u_px``, ``v_px``?, ``h_px``?)."""
+        cues = self.model.cues
+        return ("u_px",) + (("v_px",) if "contact" in cues else ()) + (("h_px",) if "height" in cues else ())
 
     #: Reasons a step fails, by code (0: none); the first that applies is reported.
     _REASONS = ("", "singular or non-finite innovation covariance", "non-finite estimate",
@@ -376,11 +429,11 @@ class TrackEstimatorBank:
         c = self.config
         return self._REASONS[int(code)].format(max=f"{c.max_depth_m:g}", min=f"{c.min_depth_m:g}")
 
-    def _failure(self, x: NDArray, P: NDArray, res: FilterStep | None = None) -> NDArray:
+    def _failure(self, x: NDArray, P: NDArray, res: StepResult | FilterStep | None = None) -> NDArray:
         """Per track, the code (index into ``_REASONS``) of the first check it fails, 0 if none.
 
         ``x``, ``P`` are the estimate and its covariance; ``res`` the filter step (its ``ok`` and
-        the predicted covariance it stores), when there was one.
+        the predicted state and covariance it stores), when there was one.
         """
         c = self.config
         s3 = x[:, 1]
@@ -402,52 +455,71 @@ class TrackEstimatorBank:
             code = np.where(passed, code, i)
         return code
 
-    def _filter(
-        self, x: NDArray, P: NDArray, y: NDArray, u: NDArray, k: NDArray, P0: NDArray
-    ) -> tuple[NDArray, NDArray, FilterStep]:
+    def _step(self, x: NDArray, P: NDArray, y: NDArray, u: NDArray, k: NDArray, P0: NDArray) -> StepResult:
+        """The registered filter's step with the filtered estimate (one solve of ``S``)."""
         m, c = self.model, self.config
         uu = np.broadcast_to(u, x.shape[:-1] + (m.n_u,))
-        terms = ekf_terms(m, x, y, uu) if c.filter == "ekf" else sdre_terms(m, x, y, uu)
-        # One solve of S gives the predictor step and the filtered x(k|k) reported to the user.
-        res, xf, Pf = riccati_update_filtered(x, P, *terms, self.Q, self.R)
-        if c.filter == "switched_sdre":
-            res = reset_covariance(res, P0, reset_due(k + 1, period=c.switch_period_frames))
-        return xf, Pf, res
+        return REGISTERED_FILTERS[c.filter].step(
+            m, x, P, y, uu, Q=self.Q, R=self.R, k=k, P0=P0, period=c.switch_period_frames, filtered=True
+        )
 
-    def _predict(self, x: NDArray, P: NDArray, u: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        m = self.model
+    def _open_loop(self, x: NDArray, P: NDArray, u: NDArray, k: NDArray, P0: NDArray) -> FilterStep:
+        """The registered filter's open-loop step (a frame without a measurement)."""
+        m, c = self.model, self.config
         uu = np.broadcast_to(u, x.shape[:-1] + (m.n_u,))
-        # The open-loop step is model.step either way (== A x + B u, the SDC contract); the filters
-        # differ in the matrix that propagates P (as in sdre_terms / ekf_terms).
-        F = m.step_jacobian(x, uu) if self.config.filter == "ekf" else m.A(x, uu)
-        xn = m.step(x, uu)
-        Pn = symmetrize(F @ P @ np.swapaxes(F, -1, -2) + self.Q)
-        return xn, Pn, np.isfinite(xn).all(axis=-1)
+        predict = REGISTERED_FILTERS[c.filter].predict
+        assert predict is not None  # every filter of the bank is a Riccati filter
+        return predict(m, x, P, uu, Q=self.Q, k=k, P0=P0, period=c.switch_period_frames)
+
+    def _advance_open_loop(self, rows: NDArray, u: NDArray, what: str) -> tuple[list[int], NDArray]:
+        """One open-loop step of ``rows``: the ids whose prediction failed (not advanced), and ``ok``."""
+        res = self._open_loop(self.x[rows], self.P[rows], u, self.k[rows], self.P0[rows])
+        why = np.where(res.ok, self._failure(res.x, res.P), 2)
+        failed: list[int] = []
+        for r, code in zip(rows[why > 0], why[why > 0], strict=True):
+            log.info("track %d ended: its open-loop prediction %s failed: %s",
+                     self.ids[r], what, self._why(code))  # fmt: skip
+            failed.append(int(self.ids[r]))
+        ok = why == 0
+        adv = rows[ok]
+        self.x[adv], self.P[adv] = res.x[ok], res.P[ok]
+        self.last_frame[adv] += 1
+        self.k[adv] += 1
+        return failed, ok
 
     def _catch_up(self, frame_index: int, u: NDArray) -> None:
-        gap = frame_index - self.last_frame - 1
-        rows = np.flatnonzero(gap > 0)
-        diverged: list[int] = []
-        for _ in range(int(gap.max()) if rows.size else 0):
-            rows = rows[gap[rows] > 0]
-            if rows.size == 0:
-                break
-            xn, Pn, _ = self._predict(self.x[rows], self.P[rows], u)
-            why = self._failure(xn, Pn)
-            for r, code in zip(rows[why > 0], why[why > 0], strict=True):
-                missed = int(frame_index - self.last_frame[r] - 1)
-                log.info("track %d ended: its open-loop prediction over %d missed frame(s) failed: %s",
-                         self.ids[r], missed, self._why(code))  # fmt: skip
-                diverged.append(int(self.ids[r]))
-            ok = why == 0
+        """Frames between two calls (none when called every frame): open-loop steps with ``u``."""
+        rows = np.flatnonzero(frame_index - self.last_frame - 1 > 0)
+        failed: list[int] = []
+        while rows.size:
+            f, ok = self._advance_open_loop(rows, u, "over a frame with no update call")
+            failed += f
             rows = rows[ok]
-            self.x[rows], self.P[rows] = xn[ok], Pn[ok]
-            self.last_frame[rows] += 1
-            self.k[rows] += 1
-            gap = frame_index - self.last_frame - 1
-        if diverged:
-            self.n_ended += len(diverged)
-            self.remove(diverged)
+            rows = rows[frame_index - self.last_frame[rows] - 1 > 0]
+        if failed:
+            self.n_ended += len(failed)
+            self.remove(failed)
+
+    def _coast(self, frame_index: int, u: NDArray) -> None:
+        """Live tracks not observed in ``frame_index``: their open-loop step with this frame's input."""
+        rows = np.flatnonzero(self.last_frame == frame_index - 1)
+        if rows.size == 0:
+            return
+        failed, _ = self._advance_open_loop(rows, u, "over a frame without an observation")
+        if failed:
+            self.n_ended += len(failed)
+            self.remove(failed)
+
+    def _drop_stale(self, frame_index: int) -> None:
+        """Drop tracks unobserved for longer than ``max_coast_s`` (re-initialised if they return)."""
+        unseen_s = (frame_index - self.last_seen) * self.model.dt_s
+        stale = unseen_s > self.config.max_coast_s + 1e-9
+        if stale.any():
+            for t, s_ in zip(self.ids[stale], unseen_s[stale], strict=True):
+                log.info("track %d dropped: unobserved for %.2f s (max_coast_s %g s)", t, s_,
+                         self.config.max_coast_s)  # fmt: skip
+            self.n_dropped += int(stale.sum())
+            self.remove(self.ids[stale])
 
     def _append(self, ids: NDArray, x0: NDArray, P0: NDArray, frame_index: int) -> None:
         self.ids = np.concatenate([self.ids, ids])
@@ -456,11 +528,12 @@ class TrackEstimatorBank:
         self.P0 = np.concatenate([self.P0, P0])
         self.k = np.concatenate([self.k, np.zeros(ids.size, dtype=np.int64)])
         self.last_frame = np.concatenate([self.last_frame, np.full(ids.size, frame_index - 1)])
+        self.last_seen = np.concatenate([self.last_seen, np.full(ids.size, frame_index)])
 
     def remove(self, track_ids: ArrayLike) -> None:
         """Finalise ended tracks: drop their states."""
         keep = ~np.isin(self.ids, np.asarray(track_ids, dtype=np.int64))
-        for name in ("ids", "x", "P", "P0", "k", "last_frame"):
+        for name in ("ids", "x", "P", "P0", "k", "last_frame", "last_seen"):
             setattr(self, name, getattr(self, name)[keep])
 
     # -- outputs ------------------------------------------------------------------------------

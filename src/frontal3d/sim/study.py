@@ -2,20 +2,22 @@
 
 One call of :func:`simulate_batch` integrates the true system of ``n_runs`` runs and steps every
 estimator over all of them at once: each estimator takes ONE vectorised step per sample over the
-batch (the common and switched SDRE filters, and the switched filter of a switching-period sweep,
-even share one :func:`~frontal3d.filters.sdre.sdre_step` call over a ``(filters, runs)`` batch).
+batch, through the filter registry (:data:`frontal3d.filters.registry.FILTERS`: the same step
+functions the framework's estimator bank calls). The switched filter of the design and those of a
+switching-period sweep share one ``"switched_sdre"`` call over a ``(periods, runs)`` batch, each
+row with its own period.
 
 Estimators (the columns of the results):
 
 ``uio``
-    :class:`~frontal3d.filters.uio.UnknownInputObserver`, unknown input along ``D`` (design).
-    Its estimate at sample ``k`` is ``x̂(k) = z(k) − E y(k)`` (it uses ``y(k)``).
+    ``FILTERS["uio"]``, unknown input along ``D`` (design). Its estimate at sample ``k`` is
+    ``x̂(k) = z(k) − E y(k)`` (it uses ``y(k)``).
 ``sdre``, ``switched_sdre``, ``switched_sdre@N``
-    :func:`~frontal3d.filters.sdre.sdre_step` in predictor form; the switched ones reset
+    ``FILTERS["sdre"]`` / ``FILTERS["switched_sdre"]`` in predictor form; the switched ones reset
     ``P := P0`` when :func:`~frontal3d.filters.switched.reset_due` says so (period ``N_s`` of the
     design, or ``N`` of the sweep). Estimate at sample ``k``: ``x̂(k | k−1)``.
 ``ekf``
-    :func:`~frontal3d.filters.ekf.ekf_step`, same timing as the SDRE filters.
+    ``FILTERS["ekf"]``, same timing as the SDRE filters.
 
 All start from ``x̂(0) = [y1(0), y2(0), f s3(0)]`` (``f`` = ``initial_inverse_depth_factor``) and
 ``P(0) = P0``, and are given ``u = [c ⊙ v_c(t), omega_c(t), 1]`` where ``c`` is the scenario's
@@ -47,10 +49,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from frontal3d.errors import InputDataError, NumericalError
-from frontal3d.filters.ekf import ekf_step
-from frontal3d.filters.sdre import sdre_step
-from frontal3d.filters.switched import reset_due
-from frontal3d.filters.uio import UnknownInputObserver
+from frontal3d.filters.registry import FILTERS, observer_estimate, observer_state
+from frontal3d.filters.step import ObserverOptions
 from frontal3d.models.sfm3d import SFM3DModel, state_from_point
 from frontal3d.sim.scenario import DivergenceBound, Scenario
 from frontal3d.sim.truth import TruthInputs, rk4_truth_step, truth_inputs
@@ -433,18 +433,12 @@ def simulate_batch(
     P_r = np.broadcast_to(P0, (G, B, 3, 3)).copy()
     X_e = x0.copy()
     P_e = np.broadcast_to(P0, (B, 3, 3)).copy()
-    uio = UnknownInputObserver(
-        model,
-        x0,
-        D_dir=design.uio_unknown_input_direction,
-        poles_ct=design.uio_poles_ct,
-        y0=y,
-        on_nonfinite="hold",
-    )
-    due = np.stack(
-        [np.zeros(T, dtype=bool) if p is None else reset_due(np.arange(1, T + 1), period=p) for p in periods]
-    )  # (G, T): reset P(k+1) := P0 after step k
-    any_due = due.any(axis=0)
+    observer = ObserverOptions(D_dir=design.uio_unknown_input_direction, poles_ct=design.uio_poles_ct)
+    z_u = observer_state(x0, y, observer)  # x̂(0) = x0 at y(0)
+    x_u = x0.copy()
+    # the switched columns (design period, then the sweep) as one batch, each row its own N_s
+    sw_periods = np.array(periods[1:], dtype=np.int64)[:, None]  # (G - 1, 1)
+    sdre_f, switched_f, ekf_f, uio_f = (FILTERS[n].step for n in ("sdre", "switched_sdre", "ekf", "uio"))
 
     # accumulators
     w = np.ones((C, B)) if exclude is None else (~np.asarray(exclude, dtype=bool)).astype(float)
@@ -523,21 +517,22 @@ def simulate_batch(
         m = new[i_uio]
         if m.any():
             x_uio[m] = safe[m]
-            uio.z[m] = safe[m] + y_k[m] @ uio.E.T
+            z_u[m] = observer_state(safe[m], y_k[m], observer)
 
     done = 0
     for k in range(T):
         u = inputs.at_sample(k) * scale7
-        x_uio = uio.step(y, u).copy()
-        ok_u = uio.last_ok.copy()
-        record(k, x_uio)
-        res = sdre_step(model, X_r, P_r, y, u, Q, R)
-        X_r, P_r, ok_r = res.x, res.P, np.asarray(res.ok)
-        if any_due[k]:
-            P_r = P_r.copy()
-            P_r[due[:, k]] = P0
-        res_e = ekf_step(model, X_e, P_e, y, u, Q, R)
-        X_e, P_e, ok_e = res_e.x, res_e.P, np.asarray(res_e.ok)
+        r_u = uio_f(model, z_u, None, y, u, observer=observer)
+        ok_u = np.asarray(r_u.ok)
+        x_u = np.where(ok_u[:, None], r_u.x_now, x_u)  # a failed step holds z and x̂
+        z_u = r_u.x
+        record(k, x_u)
+        r_s = sdre_f(model, X_r[0], P_r[0], y, u, Q=Q, R=R)
+        r_w = switched_f(model, X_r[1:], P_r[1:], y, u, Q=Q, R=R, k=k, P0=P0, period=sw_periods)
+        X_r, P_r = np.concatenate([r_s.x[None], r_w.x]), np.concatenate([r_s.P[None], r_w.P])
+        ok_r = np.concatenate([np.asarray(r_s.ok)[None], np.asarray(r_w.ok)])
+        r_e = ekf_f(model, X_e, P_e, y, u, Q=Q, R=R)
+        X_e, P_e, ok_e = r_e.x, r_e.P, np.asarray(r_e.ok)
         # truth: k -> k + 1
         s = rk4_truth_step(s, k, inputs)
         pn = noise.process(k)
@@ -547,9 +542,9 @@ def simulate_batch(
         if progress is not None and (k + 1) % 500 == 0:
             progress(500)
             done += 500
-    x_uio = uio.estimate(y).copy()
-    ok_u = np.isfinite(x_uio).all(axis=-1)
-    record(T, x_uio)
+    x_u = observer_estimate(z_u, y, observer)
+    ok_u = np.isfinite(x_u).all(axis=-1)
+    record(T, x_u)
     if progress is not None and T > done:
         progress(T - done)
 
