@@ -7,7 +7,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from frontal3d.models.cuboid import box_corners, lowest_corner, near_edge_midpoint, project_box_xyxy
+from frontal3d.models.cuboid import (
+    box_corners,
+    lowest_corner,
+    near_edge_midpoint,
+    nearest_footprint_point,
+    project_box_xyxy,
+)
 
 FX, FY, CX, CY = 720.0, 720.0, 600.0, 180.0
 
@@ -72,6 +78,78 @@ def test_batched_reference_points_match_one_at_a_time():
             assert np.allclose(near[i, j], near_edge_midpoint(one[:4]))
             assert np.allclose(low[i, j], lowest_corner(one[:4]))
             assert np.allclose(box[i, j], project_box_xyxy(one, FX, FY, CX, CY))
+
+
+def _footprint(x, z, rotation_y, w=1.8, l=4.0):
+    return box_corners([1.5, w, l], [x, 1.65, z], rotation_y)[:4]
+
+
+def test_nearest_footprint_point_of_a_square_on_car():
+    # Seen from behind (rotation_y = -pi/2), 20 m ahead: the near edge (the rear face) is at z = 18 m.
+    centred = _footprint(0.0, 20.0, -np.pi / 2)
+    assert np.allclose(nearest_footprint_point(centred), near_edge_midpoint(centred))
+    assert np.allclose(nearest_footprint_point(centred), [0.0, 1.65, 18.0])
+    # Off to the side: the point of the near edge toward the camera axis, |x_c| - w/2 from it.
+    assert np.allclose(nearest_footprint_point(_footprint(3.5, 20.0, -np.pi / 2)), [2.6, 1.65, 18.0])
+    assert np.allclose(nearest_footprint_point(_footprint(-3.5, 20.0, -np.pi / 2)), [-2.6, 1.65, 18.0])
+    # Straddling the camera axis (|x_c| < w/2): straight ahead on the near edge.
+    assert np.allclose(nearest_footprint_point(_footprint(0.5, 20.0, -np.pi / 2)), [0.0, 1.65, 18.0])
+    assert np.allclose(nearest_footprint_point(_footprint(-0.7, 20.0, -np.pi / 2)), [0.0, 1.65, 18.0])
+
+
+@pytest.mark.parametrize("yaw_deg", [30.0, 40.0, 50.0, -40.0, -90.0 + 35.0, -90.0 - 45.0])
+def test_nearest_footprint_point_of_an_oblique_car_is_a_corner(yaw_deg):
+    foot = _footprint(1.0, 15.0, np.deg2rad(yaw_deg))
+    nearest = nearest_footprint_point(foot)
+    d_corners = np.hypot(foot[:, 0], foot[:, 2])
+    assert np.allclose(nearest, foot[np.argmin(d_corners)])
+    # ... and not the near-edge midpoint, which is half an edge away from it.
+    assert np.hypot(*(nearest - near_edge_midpoint(foot))[[0, 2]]) > 0.5
+
+
+def test_nearest_footprint_point_shapes_and_camera_inside():
+    one = _footprint(2.0, 12.0, 0.3)
+    assert nearest_footprint_point(one).shape == (3,)
+    assert nearest_footprint_point(one[None]).shape == (1, 3)
+    rng = np.random.default_rng(5)
+    feet = box_corners(rng.uniform([1.2, 1.5, 3.0], [2.5, 2.2, 6.0], (2, 5, 3)),
+                       np.concatenate([rng.uniform(-6, 6, (2, 5, 1)), np.full((2, 5, 1), 1.6),
+                                       rng.uniform(5, 50, (2, 5, 1))], axis=-1),
+                       rng.uniform(-np.pi, np.pi, (2, 5)))[..., :4, :]
+    batch = nearest_footprint_point(feet)
+    assert batch.shape == (2, 5, 3)
+    for i in range(2):
+        for j in range(5):
+            assert np.allclose(batch[i, j], nearest_footprint_point(feet[i, j]))
+    # The camera over the footprint (never the case for a vehicle in front of it): the point below it.
+    assert np.allclose(nearest_footprint_point(_footprint(0.3, 0.5, 0.2)), [0.0, 1.65, 0.0])
+    assert np.allclose(nearest_footprint_point(_footprint(0.3, 0.5, 0.2)[::-1]), [0.0, 1.65, 0.0])
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    x=st.floats(-8, 8), z=st.floats(8, 60), yaw=st.floats(-np.pi, np.pi),
+    w=st.floats(1.4, 2.5), l=st.floats(3.0, 7.0),
+)
+def test_nearest_footprint_point_is_the_closest_point_of_the_rectangle(x, z, yaw, w, l):
+    foot = _footprint(x, z, yaw, w, l)
+    edge = np.roll(foot, -1, axis=0) - foot
+    p = nearest_footprint_point(foot)
+    # On the rectangle's boundary: within 1e-9 m of one of its four edge segments.
+    s = np.clip(np.einsum("ki,ki->k", p - foot, edge) / np.einsum("ki,ki->k", edge, edge), 0.0, 1.0)
+    assert np.linalg.norm(foot + s[:, None] * edge - p, axis=1).min() < 1e-9
+    # No farther from the camera (ground distance) than any corner or any edge midpoint.
+    d = np.hypot(p[0], p[2])
+    mids = 0.5 * (foot + np.roll(foot, -1, axis=0))
+    assert d <= np.hypot(foot[:, 0], foot[:, 2]).min() + 1e-12
+    assert d <= np.hypot(mids[:, 0], mids[:, 2]).min() + 1e-12
+    # The brute-force minimum over 2,000 points along the edges (500 per edge), to within its step.
+    u = np.linspace(0.0, 1.0, 500)
+    dense = (foot[:, None, :] + u[None, :, None] * edge[:, None, :]).reshape(-1, 3)
+    step = np.linalg.norm(edge, axis=1).max() / (u.size - 1)
+    brute = np.hypot(dense[:, 0], dense[:, 2]).min()
+    assert d <= brute + 1e-12
+    assert brute - d <= step
 
 
 def test_kitti_label_boxes_are_projected_cuboids(kitti_dir):

@@ -5,12 +5,20 @@ projected 3-D label to about 1 px) is the bounding box of its projected cuboid. 
 cuboid define it depends on the vehicle's yaw relative to the camera:
 
 - the **bottom row** is the footprint corner with the smallest depth (:func:`lowest_corner`), not
-  the midpoint of the near edge (:func:`near_edge_midpoint`, the reference DESIGN.md §7 scores
-  against), unless the vehicle is seen square on;
+  the midpoint of the near edge (:func:`near_edge_midpoint`) nor the footprint point nearest the
+  camera (:func:`nearest_footprint_point`), unless the vehicle is seen square on;
 - the **columns** are the outermost corners, so the bottom-centre column of an oblique vehicle is
   not the column of any point of its near face;
 - the **top row** is the nearest roof corner for a vehicle taller than the camera and the farthest
   for a lower one.
+
+The reference points of the footprint (the box's ground rectangle, corners 0-3):
+
+- :func:`nearest_footprint_point`: the point of the footprint nearest the camera (the near-edge
+  midpoint for a vehicle seen square on and centred, the near corner for an oblique one), what
+  LiDAR and radar measure; the reference DESIGN.md §7 scores distances against;
+- :func:`near_edge_midpoint`: the midpoint of the footprint edge nearest the camera;
+- :func:`lowest_corner`: the corner of smallest depth, the one the bottom row of the 2-D box shows.
 
 Frames: a camera frame with x right, y down, z forward (m); pixels (px) of a pinhole camera
 without distortion. Corner order and yaw follow the KITTI devkit (:func:`box_corners`).
@@ -23,7 +31,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.validation import as_array
 
-__all__ = ["box_corners", "near_edge_midpoint", "lowest_corner", "project_box_xyxy"]
+__all__ = [
+    "box_corners",
+    "near_edge_midpoint",
+    "nearest_footprint_point",
+    "lowest_corner",
+    "project_box_xyxy",
+]
 
 
 def box_corners(
@@ -78,6 +92,49 @@ def near_edge_midpoint(footprint_m: ArrayLike) -> NDArray[np.float64]:
     mids = 0.5 * (foot + np.roll(foot, -1, axis=-2))
     k = np.argmin(np.hypot(mids[..., 0], mids[..., 2]), axis=-1)
     return np.take_along_axis(mids, k[..., None, None], axis=-2)[..., 0, :]
+
+
+def nearest_footprint_point(footprint_m: ArrayLike) -> NDArray[np.float64]:
+    """The point of the footprint nearest the camera centre in the ground plane.
+
+    What LiDAR and radar measure of a vehicle, and the reference DESIGN.md §7 scores distances
+    against: the near-edge midpoint for a vehicle seen square on and centred, the corner-side point
+    of the near edge for a square-on one off to the side, the near corner for an oblique one.
+
+    Parameters
+    ----------
+    footprint_m : array_like, shape (..., 4, 3)
+        Footprint corners in order around it (camera frame, m), e.g. ``box_corners(...)[..., :4, :]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        Of the orthogonal projections of the camera centre onto the four edges ``(k, k+1)``,
+        each clamped to its segment, the one closest to the camera centre (distance
+        ``hypot(x, z)``): the nearest point of the footprint's boundary, with ``y`` interpolated
+        along its edge. When the camera centre's ground projection lies inside the footprint (never
+        for a vehicle in front of the camera), the nearest point of the footprint is that projection
+        itself: ``(0, y, 0)`` with ``y`` the mean of the corners' ``y``, at distance 0.
+    """
+    foot = np.asarray(footprint_m, dtype=np.float64)
+    edge = np.roll(foot, -1, axis=-2) - foot  # edge k runs from corner k to corner k + 1
+    ex, ez = edge[..., 0], edge[..., 2]
+    len2 = ex * ex + ez * ez
+    # The camera centre's projection on the line of edge k is at foot + t * edge.
+    t = np.divide(
+        -(foot[..., 0] * ex + foot[..., 2] * ez), len2, out=np.zeros_like(len2), where=len2 > 0
+    )
+    pts = foot + np.clip(t, 0.0, 1.0)[..., None] * edge  # (..., 4, 3)
+    k = np.argmin(np.hypot(pts[..., 0], pts[..., 2]), axis=-1)
+    nearest = np.take_along_axis(pts, k[..., None, None], axis=-2)[..., 0, :]
+    # Inside a convex polygon the camera centre is on the same side of every edge.
+    side = ez * foot[..., 0] - ex * foot[..., 2]
+    inside = ((side >= 0).all(axis=-1) & (side > 0).any(axis=-1)) | (
+        (side <= 0).all(axis=-1) & (side < 0).any(axis=-1)
+    )
+    below = np.zeros_like(nearest)
+    below[..., 1] = foot[..., 1].mean(axis=-1)
+    return np.where(inside[..., None], below, nearest)
 
 
 def lowest_corner(footprint_m: ArrayLike) -> NDArray[np.float64]:
