@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from frontal3d.egomotion import kitti_camera_poses
 from frontal3d.io.kitti import (
     BOX2D_XYXY_COLUMNS,
     BOX3D_XYXY_COLUMNS,
@@ -148,3 +149,26 @@ def test_ground_truth_near_camera_box_is_truncated(gt: pd.DataFrame) -> None:
     assert close["box3d_truncated"].all()
     assert np.isnan(close["near_u_px"]).all()
 
+
+
+def test_ground_truth_nearest_footprint_point(gt: pd.DataFrame, seq: KittiSequence) -> None:
+    # the nearest footprint point is no farther (ground distance) than the near-edge midpoint and
+    # the lowest corner, on every row; it lies on the ground, like the footprint
+    d_nearest = np.hypot(gt["x_nearest_m"], gt["z_nearest_m"])
+    assert np.all(d_nearest <= np.hypot(gt["x_near_m"], gt["z_near_m"]) + 1e-9)
+    assert np.all(d_nearest <= np.hypot(gt["x_low_m"], gt["z_low_m"]) + 1e-9)
+    np.testing.assert_allclose(gt["y_nearest_m"], gt["y_center_m"])
+    # parked cars (their centres stay within 1 m in the world of the camera poses) seen obliquely
+    # (20-70 deg between their length and the line of sight): the nearest point is a corner side,
+    # not the near-edge midpoint (measured: tracks 6 and 7, 0.8 m apart laterally)
+    T = kitti_camera_poses(seq)[gt["frame"].to_numpy()]
+    centre = gt[["x_center_m", "y_center_m", "z_center_m"]].to_numpy()
+    world = np.einsum("nij,nj->ni", T[:, :3, :3], centre) + T[:, :3, 3]
+    spread = pd.DataFrame(world[:, [0, 2]]).groupby(gt["track_id"].to_numpy()).agg(np.ptp).max(axis=1)
+    parked = gt["track_id"].map(spread) < 1.0
+    ray = np.arctan2(gt["x_center_m"], gt["z_center_m"])
+    off_square = np.degrees(np.abs((gt["rotation_y"] - ray) % np.pi - np.pi / 2))
+    oblique_parked = (gt["type"] == "Car") & parked & (off_square > 20) & (off_square < 70)
+    assert oblique_parked.sum() > 10
+    lateral = (gt["x_nearest_m"] - gt["x_near_m"]).abs()
+    assert (lateral[oblique_parked] > 0.2).any()

@@ -11,7 +11,12 @@ from numpy.typing import NDArray
 
 from frontal3d.errors import InputDataError
 from frontal3d.io.kitti.labels import VEHICLE_CLASSES, select_labels
-from frontal3d.models.cuboid import box_corners, lowest_corner, near_edge_midpoint
+from frontal3d.models.cuboid import (
+    box_corners,
+    lowest_corner,
+    near_edge_midpoint,
+    nearest_footprint_point,
+)
 
 if TYPE_CHECKING:
     from frontal3d.io.kitti.sequence import KittiSequence
@@ -79,6 +84,10 @@ def ground_truth(
         - ``x_center_m, y_center_m, z_center_m``: bottom centre of the 3-D box in camera ``c``.
         - ``x_near_m, y_near_m, z_near_m``: midpoint of the footprint edge nearest the camera
           (the edge whose midpoint is closest to the camera centre), camera ``c``.
+        - ``x_nearest_m, y_nearest_m, z_nearest_m``: the footprint point nearest the camera (the
+          closest point of the footprint rectangle to the camera centre in the ground plane, the
+          reference DESIGN.md §7 scores distances against;
+          :func:`frontal3d.models.cuboid.nearest_footprint_point`), camera ``c``.
         - ``x_low_m, z_low_m``: the footprint corner of smallest depth, which the bottom row of the
           box shows (:func:`frontal3d.models.cuboid.lowest_corner`), camera ``c``.
         - :data:`BOX2D_XYXY_COLUMNS`: the hand-drawn label box (image_02), moved to camera ``c``
@@ -120,6 +129,7 @@ def ground_truth(
 
     near = near_edge_midpoint(corners[:, :4]) if len(lab) else np.zeros((0, 3))
     low = lowest_corner(corners[:, :4]) if len(lab) else np.zeros((0, 3))
+    nearest = nearest_footprint_point(corners[:, :4]) if len(lab) else np.zeros((0, 3))
 
     # 3-D box projection, cut at the near plane.
     a = corners[:, _BOX_EDGES[:, 0]]
@@ -200,6 +210,9 @@ def ground_truth(
             "x_near_m": near[:, 0],
             "y_near_m": near[:, 1],
             "z_near_m": near[:, 2],
+            "x_nearest_m": nearest[:, 0],
+            "y_nearest_m": nearest[:, 1],
+            "z_nearest_m": nearest[:, 2],
             "x_low_m": low[:, 0],
             "z_low_m": low[:, 2],
         }
