@@ -21,12 +21,13 @@ from frontal3d.sim.study import FILTER_NAMES, BatchResult, RunningStats, run_sce
 from frontal3d.sim.summary import summarize, validate_summary
 
 if TYPE_CHECKING:
-    from frontal3d.sim.drive import default_scenario, simulate_drive
+    from frontal3d.sim.drive import simulate_drive
+    from frontal3d.sim.drive_scenario import default_scenario
     from frontal3d.sim.render import SceneRenderer
 
 #: Exports loaded on first use: the drive and the renderer pull in ego-motion (SciPy, pandas) and
 #: OpenCV, ~0.7 s and ~100 MB that every Monte Carlo worker would otherwise pay at start-up.
-_LAZY = {"default_scenario": "drive", "simulate_drive": "drive", "SceneRenderer": "render"}
+_LAZY = {"default_scenario": "drive_scenario", "simulate_drive": "drive", "SceneRenderer": "render"}
 
 
 def __getattr__(name: str) -> Any:
