@@ -23,7 +23,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.validation import as_array
 
-__all__ = ["box_corners", "near_edge_midpoint", "lowest_corner", "project_box_xyxy"]
+__all__ = [
+    "box_corners",
+    "near_edge_midpoint",
+    "lowest_corner",
+    "project_box_xyxy",
+    "nearest_footprint_point",
+]
 
 
 def box_corners(
@@ -125,3 +131,38 @@ def project_box_xyxy(
     v = fy_px * pts[..., 1] / zs + cy_px
     out = np.stack([u.min(-1), v.min(-1), u.max(-1), v.max(-1)], axis=-1)
     return np.where(front[..., None], out, np.nan)
+
+
+def nearest_footprint_point(footprint_m: ArrayLike) -> NDArray[np.float64]:
+    """The point of the footprint's boundary nearest the camera centre in the ground plane.
+
+    For each of the four edges ``(k, k+1)`` the camera centre's orthogonal projection onto the
+    edge in ``(x, z)``, clamped to the segment; of those, the one with the smallest ground distance
+    ``hypot(x, z)``. It is never farther than :func:`near_edge_midpoint` or :func:`lowest_corner`,
+    and equals the near-edge midpoint for a vehicle seen square on and centred on the optical axis.
+
+    Parameters
+    ----------
+    footprint_m : array_like, shape (..., 4, 3)
+        Footprint corners in order around the rectangle (camera frame: x right, y down, z forward;
+        m), e.g. ``box_corners(...)[..., :4, :]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        The nearest boundary point (m); its ``y`` is interpolated along the edge like ``x, z``.
+
+    Raises
+    ------
+    ShapeError
+        If the input is not of shape ``(..., 4, 3)``.
+    """
+    foot = as_array(footprint_m, name="footprint_m", shape=("...", 4, 3), finite=False)
+    a = foot
+    d = np.roll(foot, -1, axis=-2) - a
+    dd = d[..., 0] ** 2 + d[..., 2] ** 2
+    ad = a[..., 0] * d[..., 0] + a[..., 2] * d[..., 2]
+    t = np.divide(-ad, dd, out=np.zeros_like(ad), where=dd > 0)
+    p = a + np.clip(t, 0.0, 1.0)[..., None] * d
+    k = np.argmin(np.hypot(p[..., 0], p[..., 2]), axis=-1)
+    return np.take_along_axis(p, k[..., None, None], axis=-2)[..., 0, :]
