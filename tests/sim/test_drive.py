@@ -15,6 +15,7 @@ from frontal3d.errors import InputDataError
 from frontal3d.models.observation import GroundPlane
 from frontal3d.sim.drive import (
     CURLY_VEHICLE_ID,
+    LANE_WIDTH_M,
     CameraRig,
     Motion,
     Ramp,
@@ -182,6 +183,34 @@ def test_truth_table_rows_are_the_vehicles_in_the_image(drive):
     inside = t[~t.box_clipped]
     near_u = inside.near_u_px.to_numpy()
     assert np.all((near_u >= inside.box_x1_px - 1e-6) & (near_u <= inside.box_x2_px + 1e-6))
+
+
+def test_truth_nearest_point_is_never_farther_than_the_other_references(drive):
+    t = drive.truth_table()
+    ground = {k: np.hypot(t[f"x_{k}_m"], t[f"z_{k}_m"]).to_numpy() for k in ("nearest", "near", "low")}
+    assert len(t) > 1000
+    assert np.all(ground["nearest"] <= ground["near"] + 1e-12)
+    assert np.all(ground["nearest"] <= ground["low"] + 1e-12)
+    assert np.any(ground["nearest"] < ground["near"] - 0.1)  # oblique and offset vehicles: it differs
+
+
+def test_truth_nearest_point_of_square_on_vehicles_is_on_their_near_edge():
+    # on the straight (0-50 m of road, 2 s): one car centred in the host's lane, one in the right lane
+    def square_on(i: int, s0_m: float, d0_m: float) -> VehicleSpec:
+        return VehicleSpec(i, "car", 4.4, 1.8, 1.5, (0, 0, 200), Motion(s0_m, 15.0, d0_m=d0_m))
+
+    cast = [square_on(1, 14.0, 0.0), square_on(2, 18.0, -LANE_WIDTH_M)]
+    scn = with_vehicles(default_scenario(seed=0), cast)
+    t = simulate_drive(scn, n_frames=20).truth_table()
+    assert sorted(t.groupby("track_id").size().tolist()) == [20, 20]
+    centred = t[t.track_id == 1]
+    for c in ("x", "y", "z"):
+        np.testing.assert_allclose(centred[f"{c}_nearest_m"], centred[f"{c}_near_m"], rtol=0, atol=1e-9)
+    x_c, w = t.x_center_m.to_numpy(), t.width_m.to_numpy()
+    want = np.sign(x_c) * np.maximum(np.abs(x_c) - 0.5 * w, 0.0)
+    np.testing.assert_allclose(t.x_nearest_m, want, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(t.z_nearest_m, t.z_near_m, rtol=0, atol=1e-9)
+    assert t[t.track_id == 2].x_nearest_m.min() > 2.6  # the right-lane car's inner near corner
 
 
 def test_truncated_drive_and_errors():

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import EgoMotion
 from frontal3d.errors import InputDataError
-from frontal3d.models.cuboid import lowest_corner, near_edge_midpoint
+from frontal3d.models.cuboid import lowest_corner, near_edge_midpoint, nearest_footprint_point
 from frontal3d.sim.drive_scenario import (
     CURLY_VEHICLE_ID,
     VEHICLE_KINDS,
@@ -178,7 +178,9 @@ class Drive:
 
         Columns ``frame, t_s, track_id, type, length_m, width_m, height_m, x_near_m, y_near_m,
         z_near_m, x_center_m, y_center_m, z_center_m, x_low_m, z_low_m`` (the footprint corner of
-        smallest depth, which the box's bottom row shows), ``near_u_px, near_v_px``, the projected box
+        smallest depth, which the box's bottom row shows), ``x_nearest_m, y_nearest_m, z_nearest_m``
+        (the footprint point nearest the camera in the ground plane,
+        :func:`~frontal3d.models.cuboid.nearest_footprint_point`), ``near_u_px, near_v_px``, the projected box
         ``box_x1_px, box_y1_px, box_x2_px, box_y2_px`` clipped to the image and ``box_clipped``
         (it touched the border or reached behind the near plane).
         """
@@ -188,7 +190,9 @@ class Drive:
         fr, vi = np.nonzero(vis)
         near = self.near_cam_m[fr, vi]
         cen = self.center_cam_m[fr, vi]
-        low = lowest_corner(self.corners_cam_m[fr, vi, :4])
+        foot = self.corners_cam_m[fr, vi, :4]
+        low = lowest_corner(foot)
+        nearest = nearest_footprint_point(foot)
         with np.errstate(invalid="ignore", divide="ignore"):
             uv = self.intrinsics.project(np.where(near[:, 2:3] > 0, near, 1.0), behind="nan")
         uv[near[:, 2] <= 0] = np.nan
@@ -201,7 +205,9 @@ class Drive:
             "height_m": [specs[i].height_m for i in vi],
             "x_near_m": near[:, 0], "y_near_m": near[:, 1], "z_near_m": near[:, 2],
             "x_center_m": cen[:, 0], "y_center_m": cen[:, 1], "z_center_m": cen[:, 2],
-            "x_low_m": low[:, 0], "z_low_m": low[:, 2], "near_u_px": uv[:, 0], "near_v_px": uv[:, 1],
+            "x_low_m": low[:, 0], "z_low_m": low[:, 2],
+            "x_nearest_m": nearest[:, 0], "y_nearest_m": nearest[:, 1], "z_nearest_m": nearest[:, 2],
+            "near_u_px": uv[:, 0], "near_v_px": uv[:, 1],
             "box_x1_px": b[:, 0], "box_y1_px": b[:, 1], "box_x2_px": b[:, 2], "box_y2_px": b[:, 3],
             "box_clipped": flag[fr, vi],
         })  # fmt: skip
