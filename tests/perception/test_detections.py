@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from frontal3d.errors import ShapeError
-from frontal3d.perception.detections import Detections
+from frontal3d.errors import Frontal3dError, ShapeError
+from frontal3d.perception.detections import Detections, contact_points_uv
 
 
 @pytest.fixture
@@ -37,6 +37,17 @@ def test_empty():
 def test_contact_points_are_bottom_centre():
     d = Detections([[10, 20, 30, 60], [0, 0, 1, 2]], [0.5, 0.9], [3, 8])
     np.testing.assert_array_equal(d.contact_points_px(), [[20.0, 60.0], [0.5, 2.0]])
+
+
+def test_contact_points_uv_values_shapes_and_errors():
+    got = contact_points_uv([[10, 20, 30, 60], [0, 0, 1, 2], [-4.5, 3.0, 5.5, 7.25]])
+    assert got.shape == (3, 2) and got.dtype == np.float64
+    np.testing.assert_array_equal(got, [[20.0, 60.0], [0.5, 2.0], [0.5, 7.25]])
+    assert contact_points_uv(np.zeros((0, 4))).shape == (0, 2)
+    for bad in ([10, 20, 30, 60], np.zeros((2, 3)), np.zeros((1, 2, 4))):
+        with pytest.raises(ShapeError, match=r"box_xyxy: expected shape \(N, 4\)") as err:
+            contact_points_uv(bad)
+        assert isinstance(err.value, Frontal3dError)
 
 
 def test_arrays_are_copied_and_read_only():

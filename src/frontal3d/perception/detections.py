@@ -2,7 +2,8 @@
 
 Boxes are ``xyxy`` in image pixels (``x`` right, ``y`` down, origin at the top-left corner of the
 top-left pixel). The observation of an object is its ground-contact point, the bottom centre of its
-box (:meth:`Detections.contact_points_px`).
+box: :func:`contact_points_uv` is the one home of that rule (:meth:`Detections.contact_points_px`
+and the tracker's ``TrackStates.contact_uv_px`` use it).
 """
 
 from __future__ import annotations
@@ -18,7 +19,32 @@ from numpy.typing import ArrayLike, NDArray
 from frontal3d.errors import ShapeError
 from frontal3d.validation import as_array, readonly_copy
 
-__all__ = ["Detections"]
+__all__ = ["Detections", "contact_points_uv"]
+
+
+def contact_points_uv(box_xyxy: ArrayLike) -> NDArray[np.float64]:
+    """The observation model's ground-contact point of each box: its bottom centre.
+
+    The estimators observe an object at the point where it meets the road, taken as the centre of
+    the bottom edge of its 2-D box, ``[(x1 + x2) / 2, y2]``.
+
+    Parameters
+    ----------
+    box_xyxy : array_like, shape (N, 4)
+        Boxes ``[x1, y1, x2, y2]`` (px).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 2)
+        Contact points ``(u, v)`` (px), a new array (non-finite where the box is).
+
+    Raises
+    ------
+    ShapeError
+        If ``box_xyxy`` is not of shape ``(N, 4)`` or cannot be converted to numbers.
+    """
+    b = as_array(box_xyxy, name="box_xyxy", shape=("N", 4), finite=False)
+    return np.stack([0.5 * (b[:, 0] + b[:, 2]), b[:, 3]], axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,9 +154,11 @@ class Detections:
         )
 
     def contact_points_px(self) -> NDArray[np.float64]:
-        """Ground-contact points: bottom centre ``[(x1 + x2) / 2, y2]`` of each box, px, ``(N, 2)``."""
-        b = self.boxes_xyxy
-        return np.stack([0.5 * (b[:, 0] + b[:, 2]), b[:, 3]], axis=1)
+        """Ground-contact points: bottom centre ``[(x1 + x2) / 2, y2]`` of each box, px, ``(N, 2)``.
+
+        See :func:`contact_points_uv`.
+        """
+        return contact_points_uv(self.boxes_xyxy)
 
     def nms(self, iou_threshold: float = 0.45, *, class_agnostic: bool = True) -> Detections:
         """Greedy non-maximum suppression (``cv2.dnn.NMSBoxes``).

@@ -41,7 +41,8 @@ class TrackState:
     box_xyxy : numpy.ndarray, shape (4,)
         Box in px, clipped to the image.
     contact_uv_px : numpy.ndarray, shape (2,)
-        Ground-contact point, bottom centre of ``box_xyxy``, px.
+        Ground-contact point, bottom centre of ``box_xyxy``, px
+        (:func:`~frontal3d.perception.detections.contact_points_uv`).
     score : float
         Confidence of the last associated detection.
     truncated : bool
@@ -77,7 +78,8 @@ class TrackStates:
     box_xyxy : numpy.ndarray, shape (K, 4)
         Boxes in px, clipped to the image.
     contact_uv_px : numpy.ndarray, shape (K, 2)
-        Bottom centre of each box, px.
+        Ground-contact point, bottom centre of each box, px
+        (:func:`~frontal3d.perception.detections.contact_points_uv`).
     score : numpy.ndarray, shape (K,)
     truncated : numpy.ndarray of bool, shape (K,)
     source : numpy.ndarray of str, shape (K,)

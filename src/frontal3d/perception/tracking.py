@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 from frontal3d.errors import InputDataError
 from frontal3d.perception.association import associate_iou
 from frontal3d.perception.box_trackers import BoxTracker, make_box_tracker
-from frontal3d.perception.detections import Detections
+from frontal3d.perception.detections import Detections, contact_points_uv
 from frontal3d.perception.detectors.base import Detector, check_frame
 from frontal3d.perception.reid import ReidMemory, appearance_hsv
 from frontal3d.perception.track_states import Source, TrackState, TrackStates
@@ -538,14 +538,13 @@ class MultiObjectTracker:
         box = np.clip(raw, 0.0, [w, h, w, h])
         m = self.border_margin_px
         truncated = (box[:, 0] <= m) | (box[:, 1] <= m) | (box[:, 2] >= w - m) | (box[:, 3] >= h - m)
-        contact = np.stack([0.5 * (box[:, 0] + box[:, 2]), box[:, 3]], axis=1)
         return TrackStates(
             frame_index=frame_index,
             t_s=t_s,
             track_id=np.array([t.track_id for t in shown], dtype=np.int64),
             class_id=np.array([t.class_id for t in shown], dtype=np.int64),
             box_xyxy=box,
-            contact_uv_px=contact,
+            contact_uv_px=contact_points_uv(box),
             score=np.array([t.score for t in shown], dtype=np.float64),
             truncated=truncated,
             source=np.array([t.source for t in shown], dtype="<U8"),
