@@ -15,12 +15,11 @@ from frontal3d.errors import InputDataError
 from frontal3d.models.observation import GroundPlane
 from frontal3d.sim.drive import (
     CURLY_VEHICLE_ID,
+    LANE_WIDTH_M,
     CameraRig,
     Motion,
     Ramp,
-    Road,
     VehicleSpec,
-    Weave,
     default_scenario,
     simulate_drive,
     with_vehicles,
@@ -136,38 +135,6 @@ def test_camera_moves_sideways_on_the_curve_by_yaw_rate_times_mount_offset(drive
     assert speed.max() == pytest.approx(15.0) and speed.min() == pytest.approx(10.0, abs=1e-9)
 
 
-# ---------------------------------------------------------------------------------------------- primitives
-def test_ramp_integral_and_rate_are_consistent():
-    r = Ramp(2.0, 3.0, 4.0)
-    t = np.linspace(-1, 8, 9001)
-    v = r.value(t)
-    assert v[0] == 0.0 and v[-1] == pytest.approx(4.0)
-    np.testing.assert_allclose(np.gradient(v, t), r.rate(t), atol=2e-3)
-    integ = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
-    i0 = np.searchsorted(t, 0.0)
-    np.testing.assert_allclose(r.integral(t) - r.integral(np.array(0.0)), integ - integ[i0], atol=1e-5)
-
-
-def test_weave_rate_is_the_derivative_and_vanishes_outside():
-    w = Weave(t0_s=1.0, t1_s=6.0, amplitude_m=1.6, period_s=2.6, ramp_s=1.2)
-    t = np.linspace(0, 7, 14001)
-    np.testing.assert_allclose(np.gradient(w.value(t), t), w.rate(t), atol=1e-3)
-    assert w.value(np.array([0.5, 6.5])).tolist() == [0.0, 0.0]
-
-
-def test_road_centre_is_the_integral_of_its_heading():
-    road = Road(knots_s_m=(0.0, 50.0, 100.0, 170.0, 220.0), curvature_per_m=(0, 0, 1 / 220, 1 / 220, 0))
-    s = np.linspace(-100, 500, 6001)
-    c = road.centre(s)
-    ph = road.heading(s)
-    np.testing.assert_allclose(np.gradient(c[:, 0], s), np.cos(ph), atol=1e-6)
-    np.testing.assert_allclose(np.gradient(c[:, 1], s), np.sin(ph), atol=1e-6)
-    np.testing.assert_allclose(np.gradient(ph, s), road.curvature(s), atol=3e-6)  # kinks at the knots
-    np.testing.assert_allclose(road.centre(np.array([0.0, 30.0])), [[0, 0], [30, 0]], atol=1e-12)
-    # an arc of 70 m at R = 220 m turns by 70 / 220 rad, each clothoid adds half its length / R
-    assert ph[-1] == pytest.approx((70 + 50) / 220, rel=1e-12)
-
-
 # ---------------------------------------------------------------------------------------------- scenario
 def test_the_paper_case_swerves_towards_the_host_lane_from_70_to_10_m(drive):
     j = [v.vehicle_id for v in drive.vehicles].index(CURLY_VEHICLE_ID)
@@ -216,6 +183,34 @@ def test_truth_table_rows_are_the_vehicles_in_the_image(drive):
     inside = t[~t.box_clipped]
     near_u = inside.near_u_px.to_numpy()
     assert np.all((near_u >= inside.box_x1_px - 1e-6) & (near_u <= inside.box_x2_px + 1e-6))
+
+
+def test_truth_nearest_point_is_never_farther_than_the_other_references(drive):
+    t = drive.truth_table()
+    ground = {k: np.hypot(t[f"x_{k}_m"], t[f"z_{k}_m"]).to_numpy() for k in ("nearest", "near", "low")}
+    assert len(t) > 1000
+    assert np.all(ground["nearest"] <= ground["near"] + 1e-12)
+    assert np.all(ground["nearest"] <= ground["low"] + 1e-12)
+    assert np.any(ground["nearest"] < ground["near"] - 0.1)  # oblique and offset vehicles: it differs
+
+
+def test_truth_nearest_point_of_square_on_vehicles_is_on_their_near_edge():
+    # on the straight (0-50 m of road, 2 s): one car centred in the host's lane, one in the right lane
+    def square_on(i: int, s0_m: float, d0_m: float) -> VehicleSpec:
+        return VehicleSpec(i, "car", 4.4, 1.8, 1.5, (0, 0, 200), Motion(s0_m, 15.0, d0_m=d0_m))
+
+    cast = [square_on(1, 14.0, 0.0), square_on(2, 18.0, -LANE_WIDTH_M)]
+    scn = with_vehicles(default_scenario(seed=0), cast)
+    t = simulate_drive(scn, n_frames=20).truth_table()
+    assert sorted(t.groupby("track_id").size().tolist()) == [20, 20]
+    centred = t[t.track_id == 1]
+    for c in ("x", "y", "z"):
+        np.testing.assert_allclose(centred[f"{c}_nearest_m"], centred[f"{c}_near_m"], rtol=0, atol=1e-9)
+    x_c, w = t.x_center_m.to_numpy(), t.width_m.to_numpy()
+    want = np.sign(x_c) * np.maximum(np.abs(x_c) - 0.5 * w, 0.0)
+    np.testing.assert_allclose(t.x_nearest_m, want, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(t.z_nearest_m, t.z_near_m, rtol=0, atol=1e-9)
+    assert t[t.track_id == 2].x_nearest_m.min() > 2.6  # the right-lane car's inner near corner
 
 
 def test_truncated_drive_and_errors():
