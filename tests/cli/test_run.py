@@ -129,7 +129,7 @@ def test_ctrl_c_leaves_complete_outputs(kitti_dir, tmp_path):
 def test_calibrate_then_run_with_that_file(kitti_dir, tmp_path, monkeypatch, capsys):
     """Round trip: the JSON `frontal3d calibrate` writes is what `frontal3d run --calib` reads; the
     ground plane takes its pitch, ``--vertical fitted`` its double exponential."""
-    from frontal3d.calibration import load_calibration
+    from frontal3d.io.camera_file import load_calibration
 
     cal = tmp_path / "calib.json"
     assert cli(monkeypatch, "calibrate", "--kitti", str(kitti_dir), "--out", str(cal)) == 0

@@ -1,5 +1,5 @@
-"""Fuzz the calibration JSON readers: ``calibration.load_calibration``, ``load_camera_file`` (the
-camera file of ``frontal3d run --calib``, both formats) and its view
+"""Fuzz the calibration JSON readers: ``io.camera_file.load_calibration``, ``load_camera_file``
+(the camera file of ``frontal3d run --calib``, both formats) and its view
 ``pipeline.framework.read_calib_json``; ``calibration_from_dict`` on documents.
 
 Both files are owned elsewhere. The bugs this fuzzing found in files (huge and 5000-digit integers,
@@ -18,7 +18,9 @@ from fuzzlib import FUZZ, any_input, json_values, mutated_doc, outcome, write
 from hypothesis import given
 from hypothesis import strategies as st
 
-from frontal3d.calibration import (
+from frontal3d.camera import CameraIntrinsics
+from frontal3d.errors import CalibrationError
+from frontal3d.io.camera_file import (
     Calibration,
     CameraFile,
     calibration_from_dict,
@@ -26,8 +28,6 @@ from frontal3d.calibration import (
     load_calibration,
     load_camera_file,
 )
-from frontal3d.camera import CameraIntrinsics
-from frontal3d.errors import CalibrationError
 from frontal3d.models.observation import DoubleExponential
 from frontal3d.pipeline.framework import read_calib_json
 
@@ -58,7 +58,7 @@ def _check_calibration(cal: Calibration) -> None:
 @FUZZ
 @given(data=any_input(CAL_TEXT) | mutated_doc(CAL_DOC).map(_doc_bytes) | json_values().map(_doc_bytes))
 def test_load_calibration_any_input(tmp_path, data):
-    cal = outcome("calibration.load_calibration", load_calibration, write(tmp_path, data, "cal.json"))
+    cal = outcome("camera_file.load_calibration", load_calibration, write(tmp_path, data, "cal.json"))
     if cal is not None:
         _check_calibration(cal)
 
@@ -66,7 +66,7 @@ def test_load_calibration_any_input(tmp_path, data):
 @FUZZ
 @given(doc=mutated_doc(CAL_DOC, giant=True) | json_values(giant=True))
 def test_calibration_from_dict_any_document(doc):
-    cal = outcome("calibration.calibration_from_dict", calibration_from_dict, doc, where="fuzz", about=doc)
+    cal = outcome("camera_file.calibration_from_dict", calibration_from_dict, doc, where="fuzz", about=doc)
     if cal is not None:
         _check_calibration(cal)
 
@@ -82,11 +82,11 @@ _CAMERA_INPUTS = st.one_of(
 @given(data=_CAMERA_INPUTS)
 def test_load_camera_file_any_input(tmp_path, data):
     p = write(tmp_path, data, "cam.json")
-    cam = outcome("calibration.load_camera_file", load_camera_file, p)
+    cam = outcome("camera_file.load_camera_file", load_camera_file, p)
     if cam is not None:
         assert isinstance(cam, CameraFile) and cam.fx_px > 0 and cam.fy_px > 0
         assert all(math.isfinite(v) for v in (cam.fx_px, cam.fy_px, cam.cx_px, cam.cy_px))
-        intr = outcome("calibration.CameraFile.intrinsics", cam.intrinsics, cam.width_px or 640,
+        intr = outcome("camera_file.CameraFile.intrinsics", cam.intrinsics, cam.width_px or 640,
                        cam.height_px or 480)  # fmt: skip
         assert intr is None or isinstance(intr, CameraIntrinsics)
     view = outcome("framework.read_calib_json", read_calib_json, p)

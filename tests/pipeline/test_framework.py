@@ -537,7 +537,7 @@ def test_read_calib_json_accepts_K(tmp_path):
 
 
 def _calibration_file(tmp_path: Path, intr: CameraIntrinsics, *, fitted: bool = True) -> Path:
-    from frontal3d.calibration import Calibration, save_calibration
+    from frontal3d.io.camera_file import Calibration, save_calibration
     from frontal3d.models.observation import DoubleExponential
 
     de = DoubleExponential(a1=120.0, b1=0.12, a2=60.0, b2=0.01, c0=30.0) if fitted else None

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from relhelpers import INTR, batches, camera_json, image_folder, kitti_sequence
 
-from frontal3d.calibration import Calibration, calibration_to_dict, load_calibration, load_camera_file
 from frontal3d.egomotion import (
     OXTS_FIELDS,
     TWIST_CSV_COLUMNS,
@@ -22,6 +21,7 @@ from frontal3d.egomotion import (
     read_twist_csv,
 )
 from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.io.camera_file import Calibration, calibration_to_dict, load_calibration, load_camera_file
 from frontal3d.io.kitti import read_tracking_calib
 from frontal3d.models.observation import GroundPlane
 from frontal3d.pipeline.framework import make_bank, open_source, resolve_ego, run_pipeline

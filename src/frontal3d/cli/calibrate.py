@@ -33,10 +33,11 @@ def calibrate(
 
     OUT is the calibration `frontal3d run --calib` and `frontal3d evaluate --calib` read.
     """
-    from frontal3d.calibration import calibrate_kitti, save_calibration
     from frontal3d.errors import CalibrationError
+    from frontal3d.eval.calibration import calibrate_kitti
     from frontal3d.eval.metrics import metrics_table
     from frontal3d.eval.plots import plot_calibration_fit
+    from frontal3d.io.camera_file import save_calibration
     from frontal3d.io.kitti import KittiSequence
     from frontal3d.models.observation import GroundPlane
 

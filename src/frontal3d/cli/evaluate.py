@@ -47,10 +47,10 @@ def evaluate(
     """Drive the estimators with label or detector boxes and score them per range bin."""
     from dataclasses import replace
 
-    from frontal3d.calibration import load_calibration
     from frontal3d.errors import CalibrationError, InputDataError
     from frontal3d.eval.kitti_eval import evaluate_kitti, write_outputs
     from frontal3d.eval.metrics import metrics_table
+    from frontal3d.io.camera_file import load_calibration
     from frontal3d.io.kitti import KittiSequence
     from frontal3d.models.observation import GroundPlane
     from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig

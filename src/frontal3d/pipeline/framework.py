@@ -58,7 +58,7 @@ from frontal3d.pipeline.estimation import EstimatorConfig, TrackEstimates, Track
 from frontal3d.validation import readonly_copy
 
 if TYPE_CHECKING:
-    from frontal3d.calibration import CameraFile
+    from frontal3d.io.camera_file import CameraFile
     from frontal3d.io.kitti import KittiSequence
     from frontal3d.perception.tracking import MultiObjectTracker
 
@@ -934,7 +934,7 @@ def read_calib_json(path: str | Path) -> dict[str, Any]:
     CalibrationError
         Malformed JSON, missing or non-numeric intrinsics.
     """
-    from frontal3d.calibration import load_camera_file
+    from frontal3d.io.camera_file import load_camera_file
 
     cam = load_camera_file(path)
     out: dict[str, Any] = {"fx": cam.fx_px, "fy": cam.fy_px, "cx": cam.cx_px, "cy": cam.cy_px}
@@ -1112,7 +1112,7 @@ def open_source(
         No ``calib`` for a video or an image folder, a malformed one, an image size that does
         not match it, or (KITTI) a file for other intrinsics.
     """
-    from frontal3d.calibration import load_camera_file
+    from frontal3d.io.camera_file import load_camera_file
     from frontal3d.io.video import ImageFolderReader, VideoFileReader
 
     p = Path(path)
