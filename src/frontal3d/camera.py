@@ -19,7 +19,11 @@ from numpy.typing import ArrayLike, NDArray
 from frontal3d.errors import CalibrationError, InputDataError
 from frontal3d.validation import as_array
 
-__all__ = ["CameraIntrinsics"]
+__all__ = ["CameraIntrinsics", "DEFAULT_CAMERA_HEIGHT_M"]
+
+#: Height of the camera above the road (m) when the user gives none: KITTI's, whose setup page
+#: (https://www.cvlibs.net/datasets/kitti/setup.php) puts the cameras 1.65 m above the road.
+DEFAULT_CAMERA_HEIGHT_M: float = 1.65
 
 
 @dataclass(frozen=True)

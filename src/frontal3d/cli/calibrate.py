@@ -10,10 +10,10 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-__all__ = ["register", "DEFAULT_CAMERA_HEIGHT_M"]
+from frontal3d.camera import DEFAULT_CAMERA_HEIGHT_M
 
-#: KITTI's documented camera mounting height above the road (m); the CLI default only.
-DEFAULT_CAMERA_HEIGHT_M = 1.65
+# DEFAULT_CAMERA_HEIGHT_M stays importable from here; its home is frontal3d.camera.
+__all__ = ["register", "DEFAULT_CAMERA_HEIGHT_M"]
 
 
 def calibrate(
@@ -24,7 +24,8 @@ def calibrate(
                                         help="Camera index (images image_0C).")] = 3,
     camera_height_m: Annotated[float, typer.Option(
         "--camera-height",
-        help="Height of the camera above the road, m (default: KITTI's documented 1.65 m).",
+        help="Height of the camera above the road, m (default: KITTI's documented "
+             f"{DEFAULT_CAMERA_HEIGHT_M} m).",
     )] = DEFAULT_CAMERA_HEIGHT_M,
     plot: Annotated[Path | None, typer.Option(
         "--plot", help="PNG of the fit (default: OUT with the suffix .png).")] = None,

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from frontal3d.cli.calibrate import DEFAULT_CAMERA_HEIGHT_M
+from frontal3d.camera import DEFAULT_CAMERA_HEIGHT_M
 
 __all__ = ["register"]
 

@@ -39,7 +39,7 @@ import pandas as pd
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from frontal3d.camera import CameraIntrinsics
+from frontal3d.camera import DEFAULT_CAMERA_HEIGHT_M, CameraIntrinsics
 from frontal3d.eval.metrics import BinnedMetrics, DepthMetrics, binned_metrics
 from frontal3d.io.kitti import BOX2D_XYXY_COLUMNS
 from frontal3d.models.cuboid import box_corners, near_edge_midpoint, project_box_xyxy
@@ -56,7 +56,6 @@ HYPOTHESES = ("flat", "cuboid_prior_aligned", "cuboid_prior_true_yaw", "cuboid_t
 SIZE_PRIORS_HWL_M: Mapping[str, tuple[float, float, float]] = MappingProxyType(
     {"car": (1.52, 1.75, 4.3), "van": (2.1, 1.95, 5.0)}
 )
-DEFAULT_CAMERA_HEIGHT_M = 1.65
 _ALIGNED_YAW = -np.pi / 2  # KITTI rotation_y of a vehicle whose length runs along the optical axis
 
 
