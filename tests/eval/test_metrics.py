@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from frontal3d.errors import InputDataError, ShapeError
@@ -108,15 +109,55 @@ def test_inputs_are_not_modified():
     binned_metrics(z, z, z, z)
 
 
+def _delta_oracle(z_est: np.ndarray, z_true: np.ndarray) -> float:
+    """δ < 1.25 pair by pair, as the metric defines it: the ratio ``max(d/d*, d*/d)`` formed in
+    float64 from the two distances actually passed (not from the factor that made them), strict."""
+    hits = [float(d) > 0 and max(float(d) / float(t), float(t) / float(d)) < 1.25
+            for d, t in zip(z_est, z_true, strict=True)]  # fmt: skip
+    return sum(hits) / len(hits)
+
+
+#: Factors at the δ boundary and one float step either side of it, drawn besides any factor.
+_BOUNDARY_FACTORS = (1.25, 0.8, *(float(np.nextafter(f, to)) for f in (1.25, 0.8) for to in (0.0, 2.0)))
+
+
 @settings(max_examples=50, deadline=None)
 @given(
     st.lists(st.floats(0.5, 99.0), min_size=1, max_size=30),
-    st.floats(0.5, 2.0),
+    st.floats(0.5, 2.0) | st.sampled_from(_BOUNDARY_FACTORS),
 )
+# The old oracle, ``max(factor, 1/factor) < 1.25``, failed here: 3.0 * 0.8 = 2.4000000000000004,
+# so the ratio the metric sees is 3.0 / 2.4000000000000004 = 1.2499999999999998 (counted), while
+# 1 / 0.8 rounds to 1.25 (not counted).
+@example(z_true=[3.0], factor=0.8)
 def test_scaled_estimates_have_known_relative_error(z_true, factor):
     zt = np.array(z_true)
-    b = binned_metrics(zt * factor, zt, zt, zt)
+    z_est = zt * factor
+    b = binned_metrics(z_est, zt, zt, zt)
     assert b.overall.long_abs_rel == pytest.approx(abs(factor - 1.0), rel=1e-9, abs=1e-12)
     assert b.overall.lat_mae_m == 0.0
-    assert b.overall.delta_1_25 == (1.0 if max(factor, 1 / factor) < 1.25 else 0.0)
+    assert b.overall.delta_1_25 == _delta_oracle(z_est, zt)
+    if abs(max(factor, 1 / factor) - 1.25) > 1e-9:  # away from the boundary: all pairs or none
+        assert b.overall.delta_1_25 == (1.0 if max(factor, 1 / factor) < 1.25 else 0.0)
     assert sum(m.n for _, m in b.bins) == zt.size
+
+
+def test_delta_at_exactly_1_25_is_not_counted_and_one_step_below_is():
+    """The boundary by construction: over-estimates of 8 m and under-estimates of 10 m (dividing
+    by 8 is exact), at ratio exactly 1.25 and one float step of the estimate either side of it."""
+    z_true = np.array([8.0, 8.0, 8.0, 10.0, 10.0, 10.0])
+    z_est = np.array([10.0, np.nextafter(10.0, 0.0), np.nextafter(10.0, 20.0),
+                      8.0, np.nextafter(8.0, 16.0), np.nextafter(8.0, 0.0)])  # fmt: skip
+    exact = [max(Fraction(d) / Fraction(t), Fraction(t) / Fraction(d))
+             for d, t in zip(z_est, z_true, strict=True)]  # fmt: skip
+    q = Fraction(5, 4)
+    assert exact[0] == exact[3] == q  # exactly 1.25
+    assert exact[1] < q and exact[4] < q  # just below
+    assert exact[2] > q and exact[5] > q  # just above
+    # the float ratios the metric forms are 1.25 and its neighbours, on the same side as the exact ones
+    below, above = np.nextafter(1.25, 0.0), np.nextafter(1.25, 2.0)
+    assert [z_est[0] / 8.0, z_est[1] / 8.0, z_est[2] / 8.0] == [1.25, below, above]
+    assert [10.0 / z_est[3], 10.0 / z_est[4], 10.0 / z_est[5]] == [1.25, below, above]
+    counted = [depth_metrics([d], [t], [0.0], [0.0]).delta_1_25 for d, t in zip(z_est, z_true, strict=True)]
+    assert counted == [0.0, 1.0, 0.0, 0.0, 1.0, 0.0]  # strict: 1.25 itself is not within 1.25
+    assert depth_metrics(z_est, z_true, np.zeros(6), np.zeros(6)).delta_1_25 == 2 / 6
