@@ -104,9 +104,22 @@ def test_errors_quote_the_bad_input():
 
 
 def test_inputs_are_not_modified():
-    z = np.array([10.0, 20.0])
-    z.setflags(write=False)
-    binned_metrics(z, z, z, z)
+    z_est = np.array([11.0, 18.0, 33.0, 150.0])
+    z_true = np.array([10.0, 20.0, 30.0, 120.0])
+    x_est = np.array([1.5, -1.1, -0.3, 2.0])
+    x_true = np.array([1.0, -1.0, 0.0, 2.5])
+    inputs = (z_est, z_true, x_est, x_true)
+    before = [a.copy() for a in inputs]
+    binned_metrics(*inputs)
+    depth_metrics(*inputs)
+    for a, b in zip(inputs, before, strict=True):
+        np.testing.assert_array_equal(a, b)  # values unchanged
+        assert a.flags.writeable  # and the caller's arrays not frozen behind its back
+    # Read-only inputs are accepted: an in-place write would raise here, and the result is the same.
+    frozen = [a.copy() for a in before]
+    for a in frozen:
+        a.setflags(write=False)
+    assert binned_metrics(*frozen).to_dict() == binned_metrics(*before).to_dict()  # (NaN-free form)
 
 
 def _delta_oracle(z_est: np.ndarray, z_true: np.ndarray) -> float:
