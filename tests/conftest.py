@@ -1,13 +1,44 @@
-"""Shared fixtures. Keep this file small: one fixture per shared resource."""
+"""Shared fixtures and the hypothesis profiles. Keep this file small: one fixture per shared
+resource."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import is_hypothesis_test, settings
 
 #: ../shared/data relative to the repository root (read-only KITTI test data, never copied here).
 SHARED_DATA_DIR = (Path(__file__).parents[1] / ".." / "shared" / "data").resolve()
+
+# Hypothesis profiles (loaded here, before any test module builds its @settings, which inherit
+# from the loaded profile):
+# - "ci", the default: derandomized (the examples are a function of the test, so every run tries
+#   the same ones and a failure reproduces), no deadline (a shared 2-core machine), and a failing
+#   example printed with its reproduction blob;
+# - "fuzz": random examples on every run, for the long fuzz sessions of tests/fuzz; loaded by
+#   HYPOTHESIS_PROFILE=fuzz, or whenever FRONTAL3D_FUZZ_EXAMPLES is set (tests/fuzz/fuzzlib.py).
+# HYPOTHESIS_PROFILE=<name> loads any registered profile and wins over FRONTAL3D_FUZZ_EXAMPLES.
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("fuzz", derandomize=False, deadline=None, print_blob=True)
+settings.load_profile(
+    os.environ.get("HYPOTHESIS_PROFILE") or ("fuzz" if os.environ.get("FRONTAL3D_FUZZ_EXAMPLES") else "ci")
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Refuse a hypothesis test whose own settings override the profile's derandomize."""
+    for item in items:
+        fn = getattr(item, "obj", None)
+        if fn is not None and is_hypothesis_test(fn):
+            own = getattr(fn, "_hypothesis_internal_use_settings", settings.default)
+            if own.derandomize != settings.default.derandomize:
+                raise pytest.UsageError(
+                    f"{item.nodeid}: its @settings sets derandomize={own.derandomize}, the loaded "
+                    f"hypothesis profile {settings.get_current_profile_name()!r} "
+                    f"derandomize={settings.default.derandomize}; leave derandomize to the profile"
+                )
 
 
 @pytest.fixture(scope="session")

@@ -5,10 +5,12 @@ family (:class:`~frontal3d.errors.Frontal3dError`); any other exception fails th
 input hypothesis shrank it to.
 
 The default run is short (``FUZZ`` below: ``FRONTAL3D_FUZZ_EXAMPLES`` examples per test, default
-60); a long session sets the variable, e.g. ``FRONTAL3D_FUZZ_EXAMPLES=5000``. The number of
-inputs each parser saw, and how they ended (valid result, own error, known bug of a file owned
-elsewhere) is printed at the end of the session (``conftest.py``) and written as JSON to
-``FRONTAL3D_FUZZ_REPORT`` when that is set.
+60) and, under the "ci" hypothesis profile of ``tests/conftest.py``, derandomized: the same inputs
+every run. A long session sets the variable, e.g. ``FRONTAL3D_FUZZ_EXAMPLES=5000``, which also
+loads the "fuzz" profile: new random inputs every run (as does ``HYPOTHESIS_PROFILE=fuzz``).
+The number of inputs each parser saw, and how they ended (valid result, own error, known bug of a
+file owned elsewhere) is printed at the end of the session (``conftest.py``) and written as JSON
+to ``FRONTAL3D_FUZZ_REPORT`` when that is set.
 """
 
 from __future__ import annotations
