@@ -1,5 +1,5 @@
-"""Shared fixtures and the hypothesis profiles. Keep this file small: one fixture per shared
-resource."""
+"""Shared fixtures, the hypothesis profiles and the data marker. Keep this file small: one fixture
+per shared resource."""
 
 from __future__ import annotations
 
@@ -11,6 +11,10 @@ from hypothesis import is_hypothesis_test, settings
 
 #: ../shared/data relative to the repository root (read-only KITTI test data, never copied here).
 SHARED_DATA_DIR = (Path(__file__).parents[1] / ".." / "shared" / "data").resolve()
+
+#: Fixtures that read SHARED_DATA_DIR; every test using one (directly or through another fixture)
+#: is marked ``data`` at collection, so ``-m "not data"`` runs without the shared folder.
+DATA_FIXTURES = frozenset({"kitti_dir"})
 
 # Hypothesis profiles (loaded here, before any test module builds its @settings, which inherit
 # from the loaded profile):
@@ -28,8 +32,10 @@ settings.load_profile(
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Refuse a hypothesis test whose own settings override the profile's derandomize."""
+    """Mark ``data`` the tests that need ../shared/data; refuse a test that overrides derandomize."""
     for item in items:
+        if DATA_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.data)
         fn = getattr(item, "obj", None)
         if fn is not None and is_hypothesis_test(fn):
             own = getattr(fn, "_hypothesis_internal_use_settings", settings.default)

@@ -47,6 +47,7 @@ def cli(monkeypatch, *args: str) -> int:
     return int(info.value.code or 0)
 
 
+@pytest.mark.slow  # about 7 s
 def test_short_demo_runs_offline_and_writes_every_output(offline, monkeypatch, capsys):
     code = cli(monkeypatch, "demo", "--frames", "40", "--out", "demo")
     cap = capsys.readouterr()
@@ -106,6 +107,7 @@ def _within(measured: dict, golden: dict, where: str) -> None:
         assert measured["delta_1_25"] >= golden["delta_1_25"] - 0.01, f"{where} delta"
 
 
+@pytest.mark.slow  # about 14 s
 def test_golden_demo_metrics(offline):
     res = run_demo(DemoOptions(out_dir=offline / "g", video=False, plots=False), handle_sigint=False)
     doc = res.doc

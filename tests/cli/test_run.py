@@ -126,6 +126,7 @@ def test_ctrl_c_leaves_complete_outputs(kitti_dir, tmp_path):
     assert (out / "tracks.parquet").is_file()
 
 
+@pytest.mark.slow  # about 5 s
 def test_calibrate_then_run_with_that_file(kitti_dir, tmp_path, monkeypatch, capsys):
     """Round trip: the JSON `frontal3d calibrate` writes is what `frontal3d run --calib` reads; the
     ground plane takes its pitch, ``--vertical fitted`` its double exponential."""

@@ -45,6 +45,7 @@ def test_true_cuboid_inversion_is_exact_on_projected_cuboids():
     assert over.loc["flat", "lat_mae_given_depth_m"] > 0.1
 
 
+@pytest.mark.slow  # about 7 s
 def test_kitti_box_inversions(kitti_dir):
     """The figures of docs/evaluation.md §5 (floors and ceilings measured on KITTI 0000)."""
     from frontal3d.eval.kitti_eval import scored_mask

@@ -168,6 +168,7 @@ def test_oracle_metrics_do_not_regress(oracle_run):
             assert m["lat_mae_m"] <= ga["lat_mae_m"] + 0.03, (f, cue)
 
 
+@pytest.mark.slow  # about 5.5 s
 def test_evaluate_with_calibration_plots_and_no_ego(kitti_dir, tmp_path):
     runner = CliRunner()
     calib = tmp_path / "calib.json"

@@ -26,8 +26,6 @@ from frontal3d.io.kitti import (
     select_labels,
 )
 
-pytestmark = pytest.mark.data
-
 
 @pytest.fixture(scope="module")
 def calib(kitti_dir: Path) -> TrackingCalib:

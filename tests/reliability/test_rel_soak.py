@@ -25,6 +25,7 @@ def soak_module():  # noqa: ANN201
     del sys.modules[spec.name]
 
 
+@pytest.mark.slow  # about 6 s
 def test_small_soak_leaks_no_tracks_and_no_threads(soak_module):
     before = {t.ident for t in threading.enumerate()}
     doc = soak_module.soak(frames=2000, objects=50, seed=11, csv=True)

@@ -43,6 +43,7 @@ def test_simulate_unknown_scenario(runner, tmp_path):
     assert isinstance(res.exception, InputDataError) and "no scenario 'foggy'" in str(res.exception)
 
 
+@pytest.mark.slow  # about 6.5 s
 def test_montecarlo_writes_summary_plots_and_claims(runner, tmp_path):
     out = tmp_path / "mc"
     args = [

@@ -18,6 +18,9 @@ from frontal3d.sim.scenario import load_study
 from frontal3d.sim.study import FILTER_NAMES, run_scenario
 from frontal3d.sim.summary import summarize
 
+#: Every test here uses the module fixture ``current`` (the nominal scenario, about 10 s).
+pytestmark = pytest.mark.slow
+
 GOLDEN = Path(__file__).with_name("golden_nominal.json")
 #: A metric may be this much worse (relative) than its golden value before the test fails.
 REL_TOL = 0.05

@@ -38,6 +38,7 @@ def _same(a, b):
         np.testing.assert_array_equal(getattr(a.stats, name), getattr(b.stats, name), err_msg=name)
 
 
+@pytest.mark.slow  # about 12 s
 def test_two_workers_give_the_same_summary_as_one(small, one_worker):
     two = run_montecarlo(
         small, runs=RUNS, seed=SEED, chunk_size=CHUNK, workers=2, sweep_periods=(100,), show_progress=False
@@ -46,6 +47,7 @@ def test_two_workers_give_the_same_summary_as_one(small, one_worker):
     _same(one_worker, two)
 
 
+@pytest.mark.slow  # about 28 s: a Ray cluster starts
 @pytest.mark.skipif(
     importlib.util.find_spec("ray") is None, reason='ray is not installed (pip install "frontal3d[ray]")'
 )
