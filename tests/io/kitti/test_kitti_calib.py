@@ -10,8 +10,6 @@ import pytest
 from frontal3d.errors import CalibrationError, InputDataError
 from frontal3d.io.kitti import TrackingCalib, read_tracking_calib
 
-pytestmark = pytest.mark.data
-
 
 def test_calib_values(calib: TrackingCalib) -> None:
     assert calib.P[2][0, 0] == pytest.approx(721.5377)

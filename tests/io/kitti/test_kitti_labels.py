@@ -11,8 +11,6 @@ import pytest
 from frontal3d.errors import InputDataError
 from frontal3d.io.kitti import LABEL_COLUMNS, read_labels, select_labels
 
-pytestmark = pytest.mark.data
-
 
 def test_labels_parse(labels: pd.DataFrame) -> None:
     assert list(labels.columns) == list(LABEL_COLUMNS)

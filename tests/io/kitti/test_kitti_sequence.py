@@ -12,8 +12,6 @@ from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError
 from frontal3d.io.kitti import KittiSequence, ground_truth
 
-pytestmark = pytest.mark.data
-
 
 def test_sequence_open(seq: KittiSequence, kitti_dir: Path) -> None:
     assert seq.n_frames == 154

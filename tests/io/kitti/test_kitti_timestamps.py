@@ -10,8 +10,6 @@ import pytest
 from frontal3d.errors import InputDataError
 from frontal3d.io.kitti import KittiSequence, read_timestamps, read_timestamps_ns
 
-pytestmark = pytest.mark.data
-
 
 def test_timestamps(seq: KittiSequence) -> None:
     t = seq.timestamps_s

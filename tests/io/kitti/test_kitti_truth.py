@@ -18,8 +18,6 @@ from frontal3d.io.kitti import (
     select_labels,
 )
 
-pytestmark = pytest.mark.data
-
 
 def _unclipped(lab: pd.DataFrame) -> pd.Series:
     """Fully visible: unoccluded, untruncated, box away from the 1242x375 border."""
