@@ -6,7 +6,7 @@ A program, not a test (STYLE.md §14)::
 
 1. **Estimator inside the framework.** A seeded synthetic observation source (cars at random
    positions on a flat road, exact pinhole contact points and box heights, no image) with 1, 10 and
-   100 live tracks is run through :func:`~frontal3d.pipeline.framework.run_pipeline` (producer
+   100 live tracks is run through :func:`~frontal3d.pipeline.runtime.run_pipeline` (producer
    thread, bounded queue, estimation stage; no sink). Reported: the switched-SDRE bank's cost per
    object-step (``bank.update`` + ``bank.remove`` time / object-steps) and the framework's frame
    rate. The baseline, measured in the same run through the same framework, is the paper's layout
@@ -38,8 +38,8 @@ import numpy as np
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import none_egomotion
+from frontal3d.pipeline import ObservationBatch, make_bank, run_pipeline
 from frontal3d.pipeline.estimation import EstimatorConfig
-from frontal3d.pipeline.framework import ObservationBatch, make_bank, run_pipeline
 
 TARGET_FPS = 30.0
 SIZES = (1, 10, 100)
@@ -133,7 +133,7 @@ def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
     from frontal3d.egomotion import from_kitti_sequence
     from frontal3d.perception.detectors.ssd_mobilenet import SsdMobilenetDetector
     from frontal3d.perception.tracking import MultiObjectTracker
-    from frontal3d.pipeline.framework import open_source, perception_observations, run_source
+    from frontal3d.pipeline import open_source, perception_observations, run_source
 
     src = open_source(seq_dir)
     ego = from_kitti_sequence(src.kitti)

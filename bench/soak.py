@@ -9,7 +9,7 @@ A seeded world of up to ``--objects`` cars on a flat road ahead of a level camer
 (10 Hz): each free slot gets a new car with probability 1/20 per frame, each car leaves with
 probability 1/200 per frame (or when it drives out of 6-120 m or +-12 m sideways), a live car is
 missed by the "detector" in 5 % of the frames, observations carry 1 px of noise. The batches go
-through :func:`~frontal3d.pipeline.framework.run_pipeline` as an external observation source
+through :func:`~frontal3d.pipeline.runtime.run_pipeline` as an external observation source
 (producer thread, bounded queue, batched switched-SDRE bank); a car's end is reported in the
 batch after its last frame. A sink counts rows and checks them for NaN (``--csv`` also writes
 ``tracks.csv`` to a temporary folder).
@@ -45,8 +45,8 @@ import numpy as np
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import none_egomotion
+from frontal3d.pipeline import FrameResult, ObservationBatch, make_bank, run_pipeline
 from frontal3d.pipeline.estimation import EstimatorConfig
-from frontal3d.pipeline.framework import FrameResult, ObservationBatch, make_bank, run_pipeline
 
 INTR = CameraIntrinsics(fx=360.77, fy=360.77, cx=304.78, cy=86.43, width_px=621, height_px=187)
 DT_S = 0.1

@@ -12,17 +12,17 @@ import pandas as pd
 import pytest
 
 from frontal3d.cli import main
+from frontal3d.eval.demo import DemoOptions, run_demo
 from frontal3d.pipeline.estimation import FILTERS
 from frontal3d.pipeline.outputs import TRACK_COLUMNS, read_tracks_csv
-from frontal3d.sim.demo import DemoOptions, run_demo
 
 GOLDEN = json.loads((Path(__file__).parents[1] / "sim" / "golden_demo.json").read_text())
 
-#: The keys of `frontal3d evaluate`'s metrics.json (eval.kitti_eval.KittiEvaluation.to_json, without
-#: the ablation block), which the demo's metrics.json has too.
-EVALUATE_KEYS = {"sequence", "camera", "boxes", "cues", "selection", "truth_reference", "ego_motion",
-                 "vertical_model", "dt_s", "estimator_config", "matching", "results", "results_center",
-                 "results_low_corner", "counts"}  # fmt: skip
+#: The keys of `frontal3d evaluate`'s metrics.json (eval.evaluate.Evaluation.to_json, without the
+#: ablation block), which the demo's metrics.json has too (it is scored by the same path).
+EVALUATE_KEYS = {"sequence", "truth", "boxes", "cues", "selection", "truth_reference", "references",
+                 "ego_motion", "vertical_model", "dt_s", "estimator_config", "matching", "results",
+                 "results_near", "results_center", "results_low_corner", "counts", "pipeline"}  # fmt: skip
 
 
 @pytest.fixture
@@ -70,11 +70,11 @@ def test_short_demo_runs_offline_and_writes_every_output(offline, monkeypatch, c
     video.release()
     assert n == 40
     doc = json.loads((out / "metrics.json").read_text())
-    assert EVALUATE_KEYS | {"demo"} == set(doc)
+    assert EVALUATE_KEYS | {"demo", "camera"} == set(doc)
     assert list(doc["results"]) == list(FILTERS) and doc["boxes"] == "simulated"
     assert doc["results"]["switched_sdre"]["overall"]["n"] > 20
     assert [b["range_m"] for b in doc["results"]["sdre"]["bins"]][0] == [0.0, 10.0]
-    for p in ("estimates.csv", "truth.csv", "error_vs_range.png"):
+    for p in ("estimates.csv", "truth.csv", "error_vs_range.png", "metrics.md"):
         assert (out / p).is_file(), p
     assert list((out / "vs_truth").glob("vehicle_*.png")) and list((out / "plots").glob("track_*.png"))
 
@@ -111,15 +111,17 @@ def _within(measured: dict, golden: dict, where: str) -> None:
 def test_golden_demo_metrics(offline):
     res = run_demo(DemoOptions(out_dir=offline / "g", video=False, plots=False), handle_sigint=False)
     doc = res.doc
-    summary = res.summaries["switched_sdre"]
+    summary = res.evaluation.summary
     assert summary.status == "completed" and summary.thread_joined
     assert set(doc["results"]) == set(GOLDEN["results"])
-    for f, g in GOLDEN["results"].items():
-        r = doc["results"][f]
-        _within(r["overall"], g["overall"], f"{f} overall")
-        bins = {f"{b['range_m'][0]:g}-{b['range_m'][1]:g}": b for b in r["bins"]}
-        for name, gb in g["bins"].items():
-            _within(bins[name], gb, f"{f} {name} m")
+    for key in ("results", "results_near"):
+        for f, g in GOLDEN[key].items():
+            r = doc[key][f]
+            _within(r["overall"], g["overall"], f"{key} {f} overall")
+            bins = {f"{b['range_m'][0]:g}-{b['range_m'][1]:g}": b for b in r["bins"]}
+            for name, gb in g["bins"].items():
+                _within(bins[name], gb, f"{key} {f} {name} m")
+    for f in GOLDEN["results"]:
         curly = doc["demo"]["per_vehicle"][f][str(doc["demo"]["curly_vehicle_id"])]
         _within(curly, GOLDEN["curly"][f], f"{f} curly car")
     # every filter saw the very same observations

@@ -9,7 +9,7 @@ import cv2
 import pytest
 
 from frontal3d.cli import main
-from frontal3d.perception.run_tracking import CSV_COLUMNS
+from frontal3d.pipeline.track2d import CSV_COLUMNS
 
 
 def cli(monkeypatch, *args: str) -> int:

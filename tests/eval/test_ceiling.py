@@ -48,7 +48,7 @@ def test_true_cuboid_inversion_is_exact_on_projected_cuboids():
 @pytest.mark.slow  # about 7 s
 def test_kitti_box_inversions(kitti_dir):
     """The figures of docs/evaluation.md §5 (floors and ceilings measured on KITTI 0000)."""
-    from frontal3d.eval.kitti_eval import scored_mask
+    from frontal3d.eval.truth import kitti_scored_mask as scored_mask
     from frontal3d.io.kitti import KittiSequence, ground_truth
 
     seq = KittiSequence.open(kitti_dir, camera=3)
@@ -132,7 +132,7 @@ def test_multiview_on_kitti_parked_cars(kitti_dir):
     """docs/evaluation.md §5: the whole-track static fit of KITTI 0000's parked cars."""
     from frontal3d.egomotion import kitti_camera_poses
     from frontal3d.eval.ceiling import STATIC_MAX_RMS_PX, _multiview_summary, multiview_inversions
-    from frontal3d.eval.kitti_eval import scored_mask
+    from frontal3d.eval.truth import kitti_scored_mask as scored_mask
     from frontal3d.io.kitti import KittiSequence, ground_truth
 
     seq = KittiSequence.open(kitti_dir, camera=3)

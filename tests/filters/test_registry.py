@@ -92,7 +92,9 @@ def test_switched_step_resets_exactly_on_its_schedule(nominal_run):
     np.testing.assert_array_equal(res.P, sw(model, x, P, y0, u, Q=d.Q, R=d.R, k=9, P0=d.P0, period=5).P)
     assert due.all()
     assert reset_due(np.arange(1, 8), period=np.array([[3], [7]])).tolist() == [
-        [False, False, True, False, False, True, False], [False] * 6 + [True]]
+        [False, False, True, False, False, True, False],
+        [False] * 6 + [True],
+    ]
     with pytest.raises(ShapeError, match="positive integer"):
         reset_due(3, period=np.array([2, 0]))
     with pytest.raises(InputDataError, match="give P0"):
@@ -135,8 +137,19 @@ def test_bank_track_equals_the_registered_step_applied_by_hand(name):
             P0 = P.copy()
         uu = U[None]
         if f in ys:
-            r = entry.step(m, x, P, ys[f][None], uu, Q=bank.Q, R=bank.R, k=np.array([k_steps]), P0=P0,
-                           period=4, filtered=True)
+            r = entry.step(
+                m,
+                x,
+                P,
+                ys[f][None],
+                uu,
+                Q=bank.Q,
+                R=bank.R,
+                k=np.array([k_steps]),
+                P0=P0,
+                period=4,
+                filtered=True,
+            )
             z_hand = 1.0 / r.x_now[0, 1]
             assert est.z_long_m[0] == pytest.approx(z_hand, rel=1e-12)
             assert est.x_lat_m[0] == pytest.approx(r.x_now[0, 0] * z_hand, rel=1e-12)

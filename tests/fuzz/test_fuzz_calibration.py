@@ -1,6 +1,5 @@
 """Fuzz the calibration JSON readers: ``io.camera_file.load_calibration``, ``load_camera_file``
-(the camera file of ``frontal3d run --calib``, both formats) and its view
-``pipeline.framework.read_calib_json``; ``calibration_from_dict`` on documents.
+(the camera file of ``frontal3d run --calib``, both formats); ``calibration_from_dict`` on documents.
 
 Both files are owned elsewhere. The bugs this fuzzing found in files (huge and 5000-digit integers,
 deep nesting, a non-numeric ``K``) were fixed there in 7352982; the tests at the end pin them. The last
@@ -29,7 +28,6 @@ from frontal3d.io.camera_file import (
     load_camera_file,
 )
 from frontal3d.models.observation import DoubleExponential
-from frontal3d.pipeline.framework import read_calib_json
 
 CAL = Calibration(
     intrinsics=CameraIntrinsics(fx=360.8, fy=360.8, cx=304.8, cy=86.4, width_px=621, height_px=187),
@@ -89,10 +87,6 @@ def test_load_camera_file_any_input(tmp_path, data):
         intr = outcome("camera_file.CameraFile.intrinsics", cam.intrinsics, cam.width_px or 640,
                        cam.height_px or 480)  # fmt: skip
         assert intr is None or isinstance(intr, CameraIntrinsics)
-    view = outcome("framework.read_calib_json", read_calib_json, p)
-    if view is not None:
-        assert {"fx", "fy", "cx", "cy"} <= set(view)
-        assert all(isinstance(v, float) and math.isfinite(v) for v in view.values())
 
 
 # ------------------------------------- the bugs found (fixed by the owner in 7352982; regressions)
@@ -129,25 +123,25 @@ def test_load_calibration_deeply_nested_json_is_a_calibration_error(tmp_path):
 def test_camera_json_non_numeric_K_is_a_calibration_error(tmp_path, K):
     p = write(tmp_path, json.dumps({"K": K}).encode())
     with pytest.raises(CalibrationError):
-        read_calib_json(p)
+        load_camera_file(p)
 
 
 def test_camera_json_huge_integer_is_a_calibration_error(tmp_path):
     p = write(tmp_path, _with(CAMERA_DOC, ("fx",), 10**400).encode())
     with pytest.raises(CalibrationError):
-        read_calib_json(p)
+        load_camera_file(p)
 
 
 def test_camera_json_integer_of_5000_digits_is_a_calibration_error(tmp_path):
     p = write(tmp_path, CAMERA_TEXT.replace("721.5", "7" * 5000, 1).encode())
     with pytest.raises(CalibrationError):
-        read_calib_json(p)
+        load_camera_file(p)
 
 
 def test_camera_json_deeply_nested_json_is_a_calibration_error(tmp_path):
     p = write(tmp_path, b'{"K": ' + b"[" * 100_000)
     with pytest.raises(CalibrationError):
-        read_calib_json(p)
+        load_camera_file(p)
 
 
 @pytest.mark.parametrize("key", ["format", "version", "camera_height_m", "source"])

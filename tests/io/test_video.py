@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from frontal3d.errors import InputDataError
-from frontal3d.io.annotate import AnnotatedVideoWriter, draw_tracks, track_colour_bgr
 from frontal3d.io.video import (
     Frame,
     ImageFolderReader,
@@ -18,6 +17,7 @@ from frontal3d.io.video import (
     read_timestamps_file,
 )
 from frontal3d.perception.tracking import TrackStates
+from frontal3d.pipeline.annotate import AnnotatedVideoWriter, draw_tracks, track_colour_bgr
 
 W, H = 96, 64
 

@@ -15,21 +15,21 @@ import pytest
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.egomotion import none_egomotion
 from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.io.camera_file import load_camera_file
 from frontal3d.io.video import Frame
 from frontal3d.perception.tracking import TrackStates
-from frontal3d.pipeline.estimation import EstimatorConfig
-from frontal3d.pipeline.framework import (
+from frontal3d.pipeline import (
     FrameResult,
     ObservationBatch,
     PipelineError,
-    kitti_oracle_observations,
     make_bank,
     open_source,
     perception_observations,
-    read_calib_json,
     resolve_ego,
     run_pipeline,
+    tracked_box_observations,
 )
+from frontal3d.pipeline.estimation import EstimatorConfig
 from frontal3d.pipeline.outputs import TRACK_COLUMNS, make_output_sinks, read_tracks_csv
 
 INTR = CameraIntrinsics(fx=360.0, fy=360.0, cx=310.0, cy=90.0, width_px=620, height_px=188)
@@ -470,17 +470,22 @@ def test_detection_ahead_gives_the_batches_of_the_synchronous_front_end():
         list(perception_observations(frames, MultiObjectTracker(flow="klt"), detect_ahead=True))
 
 
-def test_kitti_oracle_source_runs_through_the_framework(kitti_dir, tmp_path):
+def test_kitti_truth_boxes_run_through_the_framework(kitti_dir, tmp_path):
     from frontal3d.egomotion import from_kitti_sequence
+    from frontal3d.eval.truth import kitti_truth
     from frontal3d.io.kitti import KittiSequence
 
     seq = KittiSequence.open(kitti_dir)
-    batches = list(kitti_oracle_observations(seq))
+    tracks = kitti_truth(seq).tracked_boxes()
+    size = seq.image_size
+    batches = list(tracked_box_observations(tracks, t_s=seq.timestamps_s, image_size=size))
     assert [b.frame_index for b in batches] == list(range(seq.n_frames))
-    assert all(b.sources == ("oracle",) * len(b) for b in batches)
+    assert all(b.sources == ("truth",) * len(b) for b in batches)
     # label track 3 ends at frame 114 and track 4 at 120 (sequence 0000)
-    assert batches[115].ended_track_ids.tolist() == [3] and batches[121].ended_track_ids.tolist() == [4]
-    assert len(list(kitti_oracle_observations(seq, max_frames=5))) == 5
+    assert 3 in batches[115].ended_track_ids.tolist() and 4 in batches[121].ended_track_ids.tolist()
+    # the border rule: no box whose bottom is within 2 px of the lower border
+    assert all((b.box_xyxy[:, 3] < size[1] - 2.0).all() for b in batches if len(b))
+    assert sum(len(b) for b in batches) == int((tracks.box_xyxy[:, 3] < size[1] - 2.0).sum())
     sinks, paths = make_output_sinks(tmp_path, video_fps=None, plots=False, parquet=False)
     b = make_bank(seq.intrinsics, dt_s=0.1036, camera_height_m=1.65)
     s = run_pipeline(batches, bank=b, ego=from_kitti_sequence(seq), sinks=sinks)
@@ -522,18 +527,18 @@ def test_open_source_needs_calib_for_images_and_video(tmp_path):
     [("{", "not valid JSON"), ('{"fx": 1, "fy": 1}', "missing intrinsics"),
      ('{"fx": "a", "fy": 1, "cx": 1, "cy": 1}', "fx: expected a number"), ("[1]", "JSON object")],
 )
-def test_read_calib_json_errors(tmp_path, content, match):
+def test_camera_file_errors(tmp_path, content, match):
     p = tmp_path / "c.json"
     p.write_text(content)
     with pytest.raises(CalibrationError, match=match):
-        read_calib_json(p)
+        load_camera_file(p)
 
 
-def test_read_calib_json_accepts_K(tmp_path):
+def test_camera_file_accepts_K(tmp_path):
     p = tmp_path / "c.json"
     p.write_text(json.dumps({"K": [[700, 0, 600], [0, 710, 180], [0, 0, 1]], "camera_height_m": 1.4}))
-    c = read_calib_json(p)
-    assert (c["fx"], c["fy"], c["cx"], c["cy"], c["camera_height_m"]) == (700, 710, 600, 180, 1.4)
+    c = load_camera_file(p)
+    assert (c.fx_px, c.fy_px, c.cx_px, c.cy_px, c.camera_height_m) == (700, 710, 600, 180, 1.4)
 
 
 def _calibration_file(tmp_path: Path, intr: CameraIntrinsics, *, fitted: bool = True) -> Path:
@@ -565,9 +570,9 @@ def test_open_source_reads_a_calibration_file_and_its_vertical_models(tmp_path):
         src.vertical_model("spline")  # type: ignore[arg-type]
     b = make_bank(src.intrinsics, dt_s=0.2, vertical=src.vertical_model("fitted"))
     assert isinstance(b.model.vertical, DoubleExponential)
-    assert read_calib_json(cal) == {"fx": 50.0, "fy": 51.0, "cx": 32.0, "cy": 24.0, "width_px": 64.0,
-                                    "height_px": 48.0, "camera_height_m": 1.4,
-                                    "pitch_rad": -0.01}  # fmt: skip
+    c = load_camera_file(cal)
+    assert (c.fx_px, c.fy_px, c.cx_px, c.cy_px, c.width_px, c.height_px, c.camera_height_m, c.pitch_rad) == (
+        50.0, 51.0, 32.0, 24.0, 64, 48, 1.4, -0.01)
     wrong = _calibration_file(tmp_path, CameraIntrinsics(fx=50.0, fy=51.0, cx=32.0, cy=24.0, width_px=128,
                                                          height_px=96))  # fmt: skip
     with pytest.raises(CalibrationError, match="width_px = 128 but the frames are 64x48 px"):

@@ -8,9 +8,9 @@ import pandas as pd
 import pytest
 
 from frontal3d.errors import InputDataError
-from frontal3d.eval.birdseye import BirdseyeView, TrailBuffer
-from frontal3d.io.annotate import track_colour_bgr
-from frontal3d.pipeline.framework import FrameResult, ObservationBatch
+from frontal3d.pipeline import FrameResult, ObservationBatch
+from frontal3d.pipeline.annotate import track_colour_bgr
+from frontal3d.pipeline.birdseye import BirdseyeView, TrailBuffer
 from frontal3d.pipeline.outputs import (
     TRACK_COLUMNS,
     DistanceVideoWriter,

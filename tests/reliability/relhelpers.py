@@ -11,8 +11,8 @@ import cv2
 import numpy as np
 
 from frontal3d.camera import CameraIntrinsics
-from frontal3d.io.annotate import AnnotatedVideoWriter
-from frontal3d.pipeline.framework import ObservationBatch
+from frontal3d.pipeline import ObservationBatch
+from frontal3d.pipeline.annotate import AnnotatedVideoWriter
 
 #: Half-resolution KITTI frames (px) and their intrinsics.
 W, H = 621, 187

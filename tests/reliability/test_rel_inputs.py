@@ -24,7 +24,7 @@ from frontal3d.errors import CalibrationError, InputDataError
 from frontal3d.io.camera_file import Calibration, calibration_to_dict, load_calibration, load_camera_file
 from frontal3d.io.kitti import read_tracking_calib
 from frontal3d.models.observation import GroundPlane
-from frontal3d.pipeline.framework import make_bank, open_source, resolve_ego, run_pipeline
+from frontal3d.pipeline import make_bank, open_source, resolve_ego, run_pipeline
 from frontal3d.pipeline.outputs import make_output_sinks, read_tracks_csv
 
 HEADER = ",".join(TWIST_CSV_COLUMNS)

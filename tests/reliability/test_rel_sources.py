@@ -15,7 +15,7 @@ from frontal3d.egomotion import none_egomotion, read_twist_csv
 from frontal3d.errors import InputDataError
 from frontal3d.io.kitti import KittiSequence, read_labels, read_timestamps
 from frontal3d.io.video import ImageFolderReader, KittiSequenceReader, VideoFileReader, open_frames
-from frontal3d.pipeline.framework import PipelineError, make_bank, open_source, run_pipeline
+from frontal3d.pipeline import PipelineError, make_bank, open_source, run_pipeline
 from frontal3d.pipeline.outputs import make_output_sinks, read_tracks_csv
 
 VIDEO_LOG = "frontal3d.io.video"

@@ -50,10 +50,10 @@ def demo(
     from dataclasses import replace
 
     from frontal3d.errors import InputDataError
-    from frontal3d.eval.demo_report import demo_table
-    from frontal3d.eval.metrics import metrics_table
+    from frontal3d.eval.demo import DemoOptions, run_demo
+    from frontal3d.eval.demo_report import demo_table, per_vehicle
+    from frontal3d.eval.metrics import REFERENCE_LABELS, metrics_table
     from frontal3d.pipeline.estimation import EstimatorConfig
-    from frontal3d.sim.demo import DemoOptions, run_demo
     from frontal3d.sim.drive import default_scenario
 
     t0 = time.perf_counter()
@@ -91,21 +91,26 @@ def demo(
                   f"{'estimated online' if doc['vertical_model']['horizon_estimated_online'] else 'fixed'}",
                   highlight=False)
     console.print(f"scored: {doc['selection']}; matching: {doc['matching']}", highlight=False)
-    console.print(demo_table({f: s.near for f, s in res.scores.items()},
-                             title="errors by range bin (truth: near-edge midpoint of the footprint)"))
-    console.print(metrics_table([(f, sc.near) for f, sc in res.scores.items()], by="label",
+    ev = res.evaluation
+    head, *others = ev.references
+    console.print(demo_table({f: ev.main(f).headline for f in ev.filters},
+                             title=f"errors by range bin (truth: {REFERENCE_LABELS[head]})"))
+    console.print(metrics_table([(f, ev.main(f).headline) for f in ev.filters], by="label",
                                 title="overall, every filter"))
+    for ref in others:
+        console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
+                                    title=f"overall vs the {REFERENCE_LABELS[ref]}"))
     curly = d["curly_vehicle_id"]
     rows = []
-    for f, s in res.scores.items():
-        pv = s.per_vehicle().get(curly)
+    for f in ev.filters:
+        pv = per_vehicle(ev.main(f)).get(curly)
         if pv is not None:
             rows.append((f, pv))
     if rows:
         console.print(metrics_table(rows, by="label",
                                     title=f"the paper's case: vehicle {curly}, the swerving oncoming car"))
     main = filters[0]
-    s = res.summaries[main]
+    s = ev.summary
     t = Table(title="frontal3d demo", show_header=False, title_justify="left")
     t.add_column("item", style="bold")
     t.add_column("value")

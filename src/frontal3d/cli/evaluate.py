@@ -1,4 +1,4 @@
-"""``frontal3d evaluate``: score the distance estimators on a KITTI sequence."""
+"""``frontal3d evaluate``: the ``run`` pipeline on a source with its truth attached, then scoring."""
 
 from __future__ import annotations
 
@@ -8,33 +8,48 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from frontal3d.camera import DEFAULT_CAMERA_HEIGHT_M
+from frontal3d.pipeline.estimation import FILTERS
 
-__all__ = ["register"]
+__all__ = ["register", "evaluate"]
 
 
 def evaluate(
-    kitti: Annotated[Path, typer.Option("--kitti", help="KITTI tracking sequence folder.",
-                                        exists=True, file_okay=False)],
-    out: Annotated[Path, typer.Option("--out", help="Output folder (metrics.json, plots).")],
-    camera: Annotated[int, typer.Option("--camera", min=0, max=3, help="Camera index.")] = 3,
+    source: Annotated[Path | None, typer.Argument(
+        help="What `frontal3d run` takes: a KITTI sequence folder (its labels are the truth), a video "
+        "file or an image folder (then --truth FILE).")] = None,
+    out: Annotated[Path, typer.Option("--out", help="Output folder (metrics.json, metrics.md, plots).")] =
+        Path("runs/eval"),
+    truth: Annotated[Path | None, typer.Option(
+        "--truth", help="Truth CSV: frame,object_id,class,z_m,x_m[,x1_px,y1_px,x2_px,y2_px] "
+        "(docs/evaluation.md); default for a KITTI folder: its label_02 labels.")] = None,
+    kitti: Annotated[Path | None, typer.Option(
+        "--kitti", help="Same as SOURCE for a KITTI sequence folder (kept for older scripts).")] = None,
     boxes: Annotated[str, typer.Option(
-        "--boxes", help="oracle: label boxes; detector: SSD-MobileNet + box-tracker tracks.")] = "oracle",
+        "--boxes", help="detector: the run's detector + Median-flow tracks; truth: the truth's boxes fed "
+        "as 2-D tracks (an oracle detector; 'oracle' is the same).")] = "detector",
     filter_name: Annotated[list[str] | None, typer.Option(
-        "--filter", help="Filter to run (repeatable): switched_sdre, sdre, ekf, geometry.")] = None,
+        "--filter", help="Filter to run (repeatable): switched_sdre, sdre, ekf, geometry; the first one "
+        "runs the pipeline, the others on its observations.")] = None,
     all_filters: Annotated[bool, typer.Option(
         "--all-filters", help="Run every filter (the default when no --filter is given).")] = False,
     calib: Annotated[Path | None, typer.Option(
-        "--calib", help="Calibration JSON from `frontal3d calibrate`.", exists=True, dir_okay=False)] = None,
+        "--calib", help="Camera file, as for `frontal3d run` (required for a video or images).")] = None,
     vertical: Annotated[str, typer.Option(
-        "--vertical", help="Contact-row model: fitted (needs --calib) or ground_plane. "
-        "Default: fitted with --calib, else the level ground plane.")] = "auto",
+        "--vertical", help="Contact-row model: fitted (needs a `frontal3d calibrate` --calib) or "
+        "ground_plane. Default: fitted with such a file, else the ground plane.")] = "auto",
     cues: Annotated[str, typer.Option(
         "--cues", help="Vertical cues fused with the contact column: contact, height or both.")] =
         "contact,height",
-    camera_height_m: Annotated[float | None, typer.Option(
-        "--camera-height", help="Camera height above the road, m, without --calib "
-        "(default: KITTI's documented 1.65 m).")] = None,
+    camera_height: Annotated[float | None, typer.Option(
+        "--camera-height", help="Camera height above the road, m (default: the camera file's, else "
+        "1.65 m, KITTI's).")] = None,
+    camera: Annotated[int | None, typer.Option("--camera", min=0, max=3, help="KITTI camera (default 3).")] =
+        None,
+    fps: Annotated[float | None, typer.Option("--fps", help="Frame rate of a video or image folder.")] = None,
+    ego: Annotated[Path | None, typer.Option(
+        "--ego", help="Twist CSV: t_s, vx_mps..wz_radps in the camera frame.")] = None,
+    ego_kitti_poses: Annotated[Path | None, typer.Option(
+        "--ego-kitti-poses", help="Pose file (KITTI odometry format), one per frame.")] = None,
     no_ego: Annotated[bool, typer.Option(
         "--no-ego", help="No ego-motion: the object-velocity states carry the relative motion.")] = False,
     no_horizon_state: Annotated[bool, typer.Option(
@@ -42,72 +57,88 @@ def evaluate(
         False,
     ablation: Annotated[bool, typer.Option(
         "--ablation/--no-ablation", help="Also run contact alone, height alone and both.")] = True,
+    detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    max_frames: Annotated[int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")] =
+        None,
+    video: Annotated[bool, typer.Option("--video/--no-video", help="Write the run's annotated.mp4.")] = False,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
 ) -> None:
-    """Drive the estimators with label or detector boxes and score them per range bin."""
+    """Score every filter per range bin: the `run` pipeline with the truth attached.
+
+    Runs exactly what `frontal3d run` runs on SOURCE (and writes its tracks.csv/parquet into OUT),
+    the other filters and cue sets on the same observations, matches the tracks to the truth and
+    writes OUT/metrics.json, metrics.md, estimates.csv and the figures.
+    """
     from dataclasses import replace
 
-    from frontal3d.errors import CalibrationError, InputDataError
-    from frontal3d.eval.kitti_eval import evaluate_kitti, write_outputs
-    from frontal3d.eval.metrics import metrics_table
-    from frontal3d.io.camera_file import load_calibration
-    from frontal3d.io.kitti import KittiSequence
-    from frontal3d.models.observation import GroundPlane
-    from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
+    from frontal3d.cli._progress import frame_progress
+    from frontal3d.errors import InputDataError
+    from frontal3d.eval.evaluate import evaluate as run_evaluation
+    from frontal3d.eval.metrics import REFERENCE_LABELS, metrics_table
+    from frontal3d.eval.report import write_outputs
+    from frontal3d.eval.truth import kitti_truth, read_truth_csv
+    from frontal3d.pipeline.ego import resolve_ego
+    from frontal3d.pipeline.estimation import EstimatorConfig
+    from frontal3d.pipeline.sources import describe_vertical, open_source
 
     console = Console()
+    err = Console(stderr=True)
+    if (source is None) == (kitti is None):
+        raise InputDataError("give the source once: SOURCE, or --kitti DIR for a KITTI sequence folder")
+    path = source if source is not None else kitti
     if filter_name and all_filters:
         raise InputDataError("give either --filter NAME (repeatable) or --all-filters, not both")
     filters = tuple(filter_name) if filter_name else FILTERS
-    cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
-    if boxes not in ("oracle", "detector"):
-        raise InputDataError(f"--boxes: expected 'oracle' or 'detector', got {boxes!r}")
+    bad = [f for f in filters if f not in FILTERS]
+    if bad:
+        raise InputDataError(f"--filter: expected names from {', '.join(FILTERS)}, got {bad[0]!r}")
+    box_source = "truth" if boxes == "oracle" else boxes
+    if box_source not in ("detector", "truth"):
+        raise InputDataError(f"--boxes: expected detector or truth, got {boxes!r}")
     if vertical not in ("auto", "fitted", "ground_plane"):
         raise InputDataError(f"--vertical: expected auto, fitted or ground_plane, got {vertical!r}")
-    seq = KittiSequence.open(kitti, camera=camera)
-    intr = seq.intrinsics
-    if calib is not None:
-        cal = load_calibration(calib)
-        if camera_height_m is not None and abs(camera_height_m - cal.camera_height_m) > 1e-9:
-            raise CalibrationError(
-                f"--camera-height {camera_height_m} m disagrees with the calibration's "
-                f"{cal.camera_height_m} m ({calib}); leave it out to use the calibration's"
-            )
-        kind = "fitted" if vertical == "auto" else vertical
-        vmodel = cal.vertical_model(kind)  # type: ignore[arg-type]
-        intr = cal.intrinsics
-        source = f"{calib} ({kind})"
+    cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
+    src = open_source(path, calib=calib, fps=fps, camera=camera)  # type: ignore[arg-type]
+    if truth is not None:
+        gt = read_truth_csv(truth)
+    elif src.kitti is not None:
+        gt = kitti_truth(src.kitti)
     else:
-        if vertical == "fitted":
-            raise CalibrationError("--vertical fitted needs --calib FILE (run `frontal3d calibrate`)")
-        h = DEFAULT_CAMERA_HEIGHT_M if camera_height_m is None else camera_height_m
-        vmodel = GroundPlane(fy_px=intr.fy, cy_px=intr.cy, camera_height_m=h)
-        source = f"level pinhole ground plane, H = {h} m, horizon = cy"
+        raise InputDataError(f"{str(path)!r} is not a KITTI sequence: pass --truth FILE (a truth CSV)")
+    cam = src.camera_file
+    kind = vertical if vertical != "auto" else (
+        "fitted" if cam is not None and cam.calibration is not None
+        and cam.calibration.double_exponential is not None else "ground_plane")  # fmt: skip
+    ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
+    if note:
+        err.print(f"[yellow]warning:[/] {note}", highlight=False)
     config = replace(EstimatorConfig(), estimate_horizon=not no_horizon_state)
-    if boxes == "detector":
-        console.print("running the detector and box tracker over the images...")
-    ev = evaluate_kitti(
-        seq, vertical=vmodel, intrinsics=intr, boxes=boxes,  # type: ignore[arg-type]
-        filters=filters, cues=cue_list, ablation=ablation, use_ego=not no_ego, config=config,
-        vertical_source=source,
-    )  # fmt: skip
+    model = src.vertical_model(kind, camera_height_m=camera_height)  # type: ignore[arg-type]
+    total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
+    with frame_progress("evaluate", total, err) as progress:
+        ev = run_evaluation(
+            src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
+            ablation=ablation, config=config, vertical=kind, camera_height_m=camera_height,  # type: ignore[arg-type]
+            out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
+            progress=progress,
+        )  # fmt: skip
     written = write_outputs(ev, out, plots=plots)
-    console.print(f"[bold]{ev.sequence}[/] camera {ev.camera}, {ev.boxes} boxes, cues {ev.cues}; "
-                  f"vertical model: {source}; ego-motion: {ev.ego_source}")
-    console.print(f"scored objects: {ev.to_json()['selection']}; matching: {ev.matching}")
+    console.print(f"[bold]{ev.name}[/], {ev.boxes} boxes, cues {ev.cues}; truth: {gt.source}; "
+                  f"contact row: {describe_vertical(model)}; ego-motion: {ev.ego_source}", highlight=False)
+    console.print(f"scored objects: {gt.selection}; matching: {ev.matching}", highlight=False)
+    head, *others = ev.references
     for f in ev.filters:
         r = ev.main(f)
-        console.print(metrics_table([(f, r.near)], title=f"{f} vs near-edge midpoint "
-                                    f"({r.n_reinit} re-initialisations)"))
-    console.print(metrics_table([(f, ev.main(f).center) for f in ev.filters], by="label",
-                                title="overall vs box centre"))
-    console.print(metrics_table([(f, ev.main(f).low) for f in ev.filters], by="label",
-                                title="overall vs lowest footprint corner (what the box bottom shows)"))
+        console.print(metrics_table([(f, r.headline)], title=f"{f} vs {REFERENCE_LABELS.get(head, head)} "
+                                    f"({r.n_reinit} re-initialisations, {r.n_dropped} dropped)"))
+    for ref in others:
+        console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
+                                    title=f"overall vs {REFERENCE_LABELS.get(ref, ref)}"))
     if len(ev.ablation_cues()) > 1:
         for f in ev.filters:
-            console.print(metrics_table([(c, ev.runs[(f, c)].near) for c in ev.ablation_cues()],
+            console.print(metrics_table([(c, ev.runs[(f, c)].headline) for c in ev.ablation_cues()],
                                         by="label", title=f"cue ablation: {f} (overall)"))
-    console.print(f"wrote {written['metrics']} and {len(written) - 1} more files in {out}")
+    console.print(f"wrote {written['metrics']} and {len(written) - 1} more files in {out}", highlight=False)
 
 
 def register(app: typer.Typer) -> None:

@@ -8,9 +8,9 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from frontal3d.cli._progress import frame_progress
 from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
 
 __all__ = ["register", "run"]
@@ -65,6 +65,11 @@ def run(
         typer.Option("--ego-kitti-poses", help="Pose file (KITTI odometry format), one per frame."),
     ] = None,
     no_ego: Annotated[bool, typer.Option("--no-ego", help="Run without ego-motion.")] = False,
+    boxes: Annotated[
+        Path | None,
+        typer.Option("--boxes", help="2-D tracks made elsewhere, instead of the detector and tracker: a CSV "
+                     "frame,track_id,class,x1_px,y1_px,x2_px,y2_px[,score] (px of the frames)."),
+    ] = None,
     filter_name: Annotated[
         str, typer.Option("--filter", help=f"Estimator: {', '.join(FILTERS)}.")
     ] = "switched_sdre",
@@ -110,13 +115,8 @@ def run(
     OUT/plots/track_NNNN.png. Ctrl-C stops cleanly: the outputs hold every frame estimated so far.
     """
     from frontal3d.errors import InputDataError
-    from frontal3d.pipeline.framework import (
-        PipelineError,
-        describe_vertical,
-        open_source,
-        resolve_ego,
-        run_source,
-    )
+    from frontal3d.perception.tracked_boxes import TrackedBoxes
+    from frontal3d.pipeline import PipelineError, describe_vertical, open_source, resolve_ego, run_source
 
     err = Console(stderr=True)
     if filter_name not in FILTERS:
@@ -135,9 +135,10 @@ def run(
     from frontal3d.perception.detectors.base import set_opencv_threads
 
     set_opencv_threads(threads)
+    tracks = TrackedBoxes.read_csv(boxes) if boxes is not None else None
     src = open_source(source, calib=calib, fps=fps, camera=camera)
     model = src.vertical_model(vertical, camera_height_m=camera_height)  # type: ignore[arg-type]
-    detector_text = f"every {detect_every} frames, {mode}"
+    detector_text = f"every {detect_every} frames, {mode}" if tracks is None else f"none (tracks: {boxes})"
     vertical_text = describe_vertical(model) + (f" ({calib.name})" if calib is not None else "")
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
     if note:
@@ -145,25 +146,15 @@ def run(
     config = EstimatorConfig(filter=filter_name)
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
     summary = paths = None
-    with Progress(
-        TextColumn("[bold]run[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
-        TimeElapsedColumn(), console=err, transient=False,
-    ) as bar:  # fmt: skip
-        task = bar.add_task("run", total=total or None, info="")
-
-        def progress(result: object) -> None:
-            n = len(result)  # type: ignore[arg-type]
-            bar.update(task, advance=1, info=f"frame {result.frame_index}  tracks {n}")  # type: ignore[attr-defined]
-
+    with frame_progress("run", total, err) as progress:
         try:
             summary, paths = run_source(
                 src, ego=ego_motion, out_dir=out, config=config, detect_every=detect_every,
                 camera_height_m=camera_height, vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
-                video=video, plots=plots, progress=progress, detect_mode=mode,
-                detect_latency_frames=detect_latency,
+                video=video, plots=plots, progress=progress, detect_mode=mode,  # type: ignore[arg-type]
+                detect_latency_frames=detect_latency, tracks=tracks,
             )  # fmt: skip
         except PipelineError as exc:
-            bar.stop()
             table = _summary_table(exc.summary, None, ego_source=ego_motion.source, filter_name=filter_name,
                                    vertical=vertical_text, detector=detector_text)  # fmt: skip
             err.print(table)

@@ -1,6 +1,6 @@
 """``frontal3d track``: 2-D vehicle tracking (detector every N frames, Median-flow in between).
 
-Only parses options and calls :func:`frontal3d.perception.run_tracking.run_tracking`.
+Only parses options and calls :func:`frontal3d.pipeline.track2d.run_tracking`.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def track(
 ) -> None:
     """Detect and track vehicles; write tracks_2d.csv and an annotated tracks_2d.mp4."""
     from frontal3d.perception.detectors import make_detector
-    from frontal3d.perception.run_tracking import run_tracking
+    from frontal3d.pipeline.track2d import run_tracking
 
     if detector not in _DETECTORS:
         raise InputDataError(f"--detector: expected one of {', '.join(_DETECTORS)}, got {detector!r}")

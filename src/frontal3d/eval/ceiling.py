@@ -384,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     from rich.table import Table
 
     from frontal3d.errors import Frontal3dError
-    from frontal3d.eval.kitti_eval import scored_mask
+    from frontal3d.eval.truth import kitti_scored_mask as scored_mask
     from frontal3d.io.kitti import KittiSequence, ground_truth
 
     args = list(sys.argv[1:] if argv is None else argv)

@@ -20,8 +20,9 @@ metrics (``None`` in JSON). ``overall`` is computed over every pair, in a bin or
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -45,6 +46,7 @@ __all__ = [
     "json_float",
     "metrics_table",
     "REFERENCES",
+    "REFERENCE_LABELS",
     "TRUTH_COLUMNS",
     "score_references",
 ]
@@ -298,15 +300,21 @@ def metrics_table(
     return table
 
 
-#: Truth references an estimate is scored against: the near-edge midpoint (the targets'), the
-#: footprint centre, the lowest footprint corner (what a box's bottom row shows).
-REFERENCES = ("near", "center", "low")
-#: The truth columns of :data:`REFERENCES`: ``z_near_m, x_near_m, z_center_m, ...`` (m).
+#: Truth references an estimate is scored against, headline first (DESIGN.md §7): the footprint
+#: point nearest the camera (what LiDAR and radar measure), the near-edge midpoint, the footprint
+#: centre, the lowest footprint corner (what a box's bottom row shows).
+REFERENCES: tuple[str, ...] = ("nearest", "near", "center", "low")
+#: Words for each reference point, for tables and plots.
+REFERENCE_LABELS: Mapping[str, str] = MappingProxyType({
+    "nearest": "nearest footprint point", "near": "near-edge midpoint", "center": "box centre",
+    "low": "lowest footprint corner", "given": "truth file's point",
+})  # fmt: skip
+#: The truth columns of :data:`REFERENCES`: ``z_nearest_m, x_nearest_m, z_near_m, ...`` (m).
 TRUTH_COLUMNS = tuple(f"{axis}_{ref}_m" for ref in REFERENCES for axis in ("z", "x"))
 
 
 def score_references(
-    est: pd.DataFrame, matches: pd.DataFrame
+    est: pd.DataFrame, matches: pd.DataFrame, *, references: Sequence[str] = REFERENCES
 ) -> tuple[pd.DataFrame, dict[str, BinnedMetrics]]:
     """Join estimates with their matched truth and compute the binned metrics per reference.
 
@@ -315,20 +323,22 @@ def score_references(
     est : pandas.DataFrame
         Columns ``frame, track_id, z_long_m, x_lat_m`` (more are kept).
     matches : pandas.DataFrame
-        Columns ``frame, track_id`` and ``z_<ref>_m, x_<ref>_m`` for each of :data:`REFERENCES`
+        Columns ``frame, track_id`` and ``z_<ref>_m, x_<ref>_m`` for each of ``references``
         (camera frame, m).
+    references : sequence of str, keyword-only
+        The reference points, headline first (default :data:`REFERENCES`).
 
     Returns
     -------
     (pandas.DataFrame, dict)
-        The joined table (rows with a finite estimate; ``z_true_m``/``x_true_m`` = near edge) and
-        ``{ref: BinnedMetrics}`` for each of :data:`REFERENCES`.
+        The joined table (rows with a finite estimate; ``z_true_m``/``x_true_m`` = the headline
+        reference) and ``{ref: BinnedMetrics}`` for each of ``references``.
     """
+    refs = tuple(references)
+    if not refs:
+        raise InputDataError("references: expected at least one reference point")
     j = est.merge(matches, on=["frame", "track_id"], how="inner")
     j = j[np.isfinite(j["z_long_m"]) & np.isfinite(j["x_lat_m"])].reset_index(drop=True)
-    j["z_true_m"], j["x_true_m"] = j["z_near_m"], j["x_near_m"]
-    out = {
-        ref: binned_metrics(j["z_long_m"], j[f"z_{ref}_m"], j["x_lat_m"], j[f"x_{ref}_m"])
-        for ref in REFERENCES
-    }
+    j["z_true_m"], j["x_true_m"] = j[f"z_{refs[0]}_m"], j[f"x_{refs[0]}_m"]
+    out = {ref: binned_metrics(j["z_long_m"], j[f"z_{ref}_m"], j["x_lat_m"], j[f"x_{ref}_m"]) for ref in refs}
     return j, out

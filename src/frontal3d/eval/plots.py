@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-from frontal3d.eval.metrics import RANGE_BINS_M, BinnedMetrics
+from frontal3d.eval.metrics import RANGE_BINS_M, REFERENCE_LABELS, BinnedMetrics
 from frontal3d.models.observation import VerticalModel
 
 __all__ = [
@@ -107,18 +107,22 @@ def plot_track_estimates(
     path: str | Path,
     *,
     title: str,
+    references: Sequence[str] = ("near", "center"),
 ) -> Path:
     """Longitudinal and lateral distance of one track over time: truth and each estimator.
 
     Parameters
     ----------
     truth : pandas.DataFrame
-        Columns ``t_s, z_near_m, x_near_m`` and optionally ``z_center_m, x_center_m``.
+        Columns ``t_s`` and ``z_<ref>_m, x_<ref>_m`` of the first of ``references`` (those of the
+        others are drawn when present).
     estimates : mapping of str to pandas.DataFrame
         Label -> table with columns ``t_s, z_long_m, x_lat_m`` (and optionally ``std_z_m``).
     path : str or pathlib.Path
         PNG file to write.
     title : str, keyword-only
+    references : sequence of str, keyword-only
+        Truth reference points to draw, the first solid (the headline one), the others dashed.
 
     Returns
     -------
@@ -128,10 +132,14 @@ def plot_track_estimates(
     fig, (az, ax) = plt.subplots(2, 1, figsize=(8.0, 6.5), sharex=True)
     for axis, col_t, col_e, lab in ((az, "z", "z_long_m", "longitudinal z (m)"),
                                     (ax, "x", "x_lat_m", "lateral x (m)")):  # fmt: skip
-        axis.plot(truth["t_s"], truth[f"{col_t}_near_m"], "k.-", lw=1.2, ms=3, label="truth (near edge)")
-        if f"{col_t}_center_m" in truth:
-            axis.plot(truth["t_s"], truth[f"{col_t}_center_m"], color="0.6", ls="--", lw=1,
-                      label="truth (box centre)")
+        first, *more = references
+        axis.plot(truth["t_s"], truth[f"{col_t}_{first}_m"], "k.-", lw=1.2, ms=3,
+                  label=f"truth ({REFERENCE_LABELS.get(first, first)})")
+        for j, ref in enumerate(more):
+            if f"{col_t}_{ref}_m" in truth:
+                grey = ("0.6", "0.75", "0.85")[j % 3]
+                axis.plot(truth["t_s"], truth[f"{col_t}_{ref}_m"], color=grey, ls="--", lw=1,
+                          label=f"truth ({REFERENCE_LABELS.get(ref, ref)})")
         for i, (name, est) in enumerate(estimates.items()):
             c = _COLORS[i % len(_COLORS)]
             axis.plot(est["t_s"], est[col_e], ".-", color=c, lw=1, ms=2.5, label=name)

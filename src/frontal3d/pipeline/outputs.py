@@ -1,6 +1,6 @@
 """The outputs of a run: ``tracks.csv``, ``tracks.parquet``, an annotated MP4, per-track plots.
 
-Every writer is a :class:`~frontal3d.pipeline.framework.ResultSink`: the estimation stage calls
+Every writer is a :class:`~frontal3d.pipeline.types.ResultSink`: the estimation stage calls
 ``write(result)`` once per frame and ``close()`` exactly once, also after an interruption.
 
 ``tracks.csv`` / ``tracks.parquet`` columns (:data:`TRACK_COLUMNS`), one row per track and frame:
@@ -35,7 +35,7 @@ import csv
 import io
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -44,9 +44,9 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from frontal3d.errors import InputDataError
-from frontal3d.eval.birdseye import BirdseyeView, TrailBuffer
-from frontal3d.io.annotate import AnnotatedVideoWriter, track_colour_bgr
-from frontal3d.pipeline.framework import FrameResult, ResultSink
+from frontal3d.pipeline.annotate import AnnotatedVideoWriter, track_colour_bgr
+from frontal3d.pipeline.birdseye import BirdseyeView, TrailBuffer
+from frontal3d.pipeline.types import FrameResult, ObservationBatch, ResultSink
 
 __all__ = [
     "TRACK_COLUMNS",
@@ -55,6 +55,8 @@ __all__ = [
     "TrackPlotWriter",
     "DistanceVideoWriter",
     "OutputPaths",
+    "ResultRecorder",
+    "RECORD_COLUMNS",
     "make_output_sinks",
     "read_tracks_csv",
     "result_columns",
@@ -95,6 +97,52 @@ def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
         "std_x_m": result.std_x_m,
         "filter": np.full(k, result.filter, dtype=object),
     }
+
+
+#: Columns of :meth:`ResultRecorder.table`: :data:`TRACK_COLUMNS`, the box (px) and ``reinit``.
+RECORD_COLUMNS: tuple[str, ...] = (
+    *TRACK_COLUMNS, "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "reinit",
+)  # fmt: skip
+
+
+class ResultRecorder:
+    """A result sink that keeps the estimates in memory as a table, and optionally the batches.
+
+    Parameters
+    ----------
+    keep_batches : bool, keyword-only
+        Also keep every frame's :class:`~frontal3d.pipeline.types.ObservationBatch` without its
+        image (:attr:`batches`), to run other estimators on the very same observations.
+    """
+
+    def __init__(self, *, keep_batches: bool = False) -> None:
+        self.keep_batches = keep_batches
+        self.batches: list[ObservationBatch] = []
+        self._parts: list[dict[str, np.ndarray]] = []
+
+    def write(self, result: FrameResult) -> None:
+        """Record one frame."""
+        b = result.batch
+        if self.keep_batches:
+            self.batches.append(replace(b, image_bgr=None) if b.image_bgr is not None else b)
+        k = len(result)
+        if k == 0:
+            return
+        box = b.box_xyxy[result.rows] if b.box_xyxy is not None else np.full((k, 4), np.nan)
+        cols = result_columns(result)
+        cols.update({"box_x1_px": box[:, 0], "box_y1_px": box[:, 1], "box_x2_px": box[:, 2],
+                     "box_y2_px": box[:, 3], "reinit": result.reinit})  # fmt: skip
+        self._parts.append(cols)
+
+    def close(self) -> None:
+        """Nothing to finish."""
+
+    def table(self) -> pd.DataFrame:
+        """Every recorded estimate, columns :data:`RECORD_COLUMNS` (NaN marks a missing value)."""
+        if not self._parts:
+            return pd.DataFrame({c: pd.Series([], dtype=object if c in _STR_COLUMNS else float)
+                                 for c in RECORD_COLUMNS})  # fmt: skip
+        return pd.DataFrame({c: np.concatenate([p[c] for p in self._parts]) for c in RECORD_COLUMNS})
 
 
 def _fmt(value: float, decimals: int) -> str:
@@ -289,7 +337,7 @@ class TrackPlotWriter:
 class DistanceVideoWriter:
     """An MP4 of the frames with per-box distance labels and a bird's-eye inset (OpenCV).
 
-    Drawing is done here; the frames go to :class:`frontal3d.io.annotate.AnnotatedVideoWriter`
+    Drawing is done here; the frames go to :class:`frontal3d.pipeline.annotate.AnnotatedVideoWriter`
     (``mp4v``), which finalises the container on :meth:`close`.
 
     Each estimated track gets its box, a label ``"id 3  z 23.4 m  x -1.2 m"`` and a dot at its

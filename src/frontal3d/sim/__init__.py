@@ -5,7 +5,7 @@ four estimators in one batch; :func:`run_montecarlo` spreads a large study over 
 or Ray; :mod:`frontal3d.sim.reports` writes ``summary.json``, plots and ``claims.md``.
 
 The synthetic drive of the demo: :func:`default_scenario` and :func:`simulate_drive` (exact truth),
-:class:`SceneRenderer` (OpenCV frames); :func:`frontal3d.sim.demo.run_demo` runs it through the
+:class:`SceneRenderer` (OpenCV frames); :func:`frontal3d.eval.demo.run_demo` runs it through the
 framework (not imported here, and the drive and renderer only on first use, to keep Monte Carlo
 workers light).
 """

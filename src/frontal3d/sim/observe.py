@@ -4,7 +4,7 @@ By default a simulated detector turns the projected ground-truth boxes of each f
 :class:`~frontal3d.perception.detections.Detections` with the faults of a real one, and they are fed
 to :class:`~frontal3d.perception.tracking.MultiObjectTracker` through its ``detections=`` argument
 (:class:`ExternalDetectionFeed`), inside the framework's own perception front end
-(:func:`~frontal3d.pipeline.framework.perception_observations`): the tracker, its Median-flow box
+(:func:`~frontal3d.pipeline.observations.perception_observations`): the tracker, its Median-flow box
 tracker between detections, the confirmed-track rule, the bottom-border rule and the ended-track
 rule all run unchanged. :func:`detector_observations` runs the real SSD detector on the rendered
 frames instead.
@@ -36,7 +36,8 @@ from frontal3d.errors import InputDataError
 from frontal3d.io.video import Frame
 from frontal3d.perception.detections import Detections
 from frontal3d.perception.tracking import MultiObjectTracker, TrackStates
-from frontal3d.pipeline.framework import ObservationBatch, perception_observations
+from frontal3d.pipeline.observations import perception_observations
+from frontal3d.pipeline.types import ObservationBatch
 from frontal3d.sim.drive import VEHICLE_KINDS, Drive
 from frontal3d.sim.render import SceneRenderer, Visibility
 
@@ -235,7 +236,7 @@ def simulate_detections(
 class ExternalDetectionFeed:
     """A :class:`MultiObjectTracker` driven by precomputed detections (its ``detections=`` input).
 
-    It offers what :func:`~frontal3d.pipeline.framework.perception_observations` uses of a
+    It offers what :func:`~frontal3d.pipeline.observations.perception_observations` uses of a
     tracker (``update(frame, index, t_s)``, ``detect_every``, ``max_misses``) and passes frame
     ``k``'s detections to the tracker on detector frames (``k`` a multiple of ``detect_every``); in
     between the tracker's box tracker carries the boxes.

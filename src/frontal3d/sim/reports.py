@@ -199,7 +199,7 @@ def simulation_report(
     -------
     Report
     """
-    from frontal3d.eval.plots_sim import plot_errors, plot_p_condition, plot_states
+    from frontal3d.sim.plots import plot_errors, plot_p_condition, plot_states
 
     console = console or Console(stderr=True)
     scenario = _overrides(scenario, duration_s, transient_s)
@@ -279,7 +279,7 @@ def montecarlo_report(
     -------
     Report
     """
-    from frontal3d.eval.plots_sim import (
+    from frontal3d.sim.plots import (
         plot_mc_mean,
         plot_mc_variance,
         plot_p_condition,

@@ -14,11 +14,11 @@ from pathlib import Path
 from typing import Literal
 
 from frontal3d.errors import InputDataError
-from frontal3d.io.annotate import AnnotatedVideoWriter
 from frontal3d.io.video import Frame, FrameSource, open_frames
 from frontal3d.perception.detectors.base import Detector
 from frontal3d.perception.lookahead import detections_ahead
 from frontal3d.perception.tracking import MultiObjectTracker, TrackStates
+from frontal3d.pipeline.annotate import AnnotatedVideoWriter
 
 __all__ = ["CSV_COLUMNS", "TrackingRunResult", "run_tracking", "track_frames", "track_rows"]
 

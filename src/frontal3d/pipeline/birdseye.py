@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
-from frontal3d.io.annotate import track_colour_bgr
+from frontal3d.pipeline.annotate import track_colour_bgr
 
 __all__ = ["BirdseyeView", "TrailBuffer"]
 

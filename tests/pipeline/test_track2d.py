@@ -9,7 +9,7 @@ import pytest
 from frontal3d.errors import InputDataError
 from frontal3d.io.video import VideoFileReader
 from frontal3d.perception.detections import Detections
-from frontal3d.perception.run_tracking import CSV_COLUMNS, run_tracking
+from frontal3d.pipeline.track2d import CSV_COLUMNS, run_tracking
 
 W, H = 160, 96
 

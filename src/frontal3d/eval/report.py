@@ -1,0 +1,148 @@
+"""The files ``evaluate`` writes: ``metrics.json``, ``metrics.md``, ``estimates.csv`` and the figures."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from frontal3d.eval.evaluate import Evaluation
+from frontal3d.eval.metrics import REFERENCE_LABELS, BinnedMetrics
+
+__all__ = ["markdown_tables", "write_outputs"]
+
+
+def _cell(m: Any) -> str:
+    if m.n == 0:
+        return "–"
+    return f"{100 * m.long_abs_rel:.1f} / {m.lat_mae_m:.2f}"
+
+
+def markdown_tables(ev: Evaluation) -> str:
+    """The results as Markdown: per filter and range bin, depth abs-rel % / lateral MAE m.
+
+    One table per reference point (the headline one first), then the cue ablation when it was
+    run. Empty bins are left out.
+    """
+    lines = [f"<!-- written by frontal3d evaluate: {ev.name}, {ev.boxes} boxes, cues {ev.cues}; "
+             f"truth: {ev.truth.source} -->", ""]  # fmt: skip
+
+    def table(title: str, rows: list[tuple[str, BinnedMetrics]]) -> None:
+        # bins by the true z of this table's reference: their counts are its own
+        first = rows[0][1]
+        keep = [i for i, (_, m) in enumerate(first.bins) if m.n > 0]
+        heads = [f"{first.bins[i][0][0]:g}-{first.bins[i][0][1]:g} m (n {first.bins[i][1].n})" for i in keep]
+        lines.extend([f"**{title}** — longitudinal abs-rel (%) / lateral MAE (m)", "",
+                      "| | " + " | ".join(heads) + " | overall |",
+                      "|---|" + "---|" * (len(heads) + 1)])  # fmt: skip
+        for name, bm in rows:
+            cells = [_cell(bm.bins[i][1]) for i in keep] + [_cell(bm.overall)]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append("")
+
+    for ref in ev.references:
+        table(f"vs {REFERENCE_LABELS.get(ref, ref)}", [(f, ev.main(f).metrics[ref]) for f in ev.filters])
+    if len(ev.ablation_cues()) > 1:
+        head = REFERENCE_LABELS.get(ev.references[0], ev.references[0])
+        table(f"cue ablation, vs {head}",
+              [(f"{f}, {c}", ev.runs[(f, c)].headline) for f in ev.filters for c in ev.ablation_cues()])
+    return "\n".join(lines)
+
+
+def write_outputs(
+    ev: Evaluation,
+    out_dir: str | Path,
+    *,
+    plots: bool = True,
+    doc: Mapping[str, Any] | None = None,
+    track_plots: str = "tracks/track_{id:03d}.png",
+    object_names: Mapping[int, str] | None = None,
+) -> dict[str, Path]:
+    """Write ``metrics.json``, ``metrics.md``, ``estimates.csv`` and the figures into ``out_dir``.
+
+    Files: ``metrics.json`` (``doc``, default :meth:`Evaluation.to_json`); ``estimates.csv``
+    (every run's scored estimates with their truth); ``metrics.md`` (:func:`markdown_tables`);
+    ``error_vs_range.png``; ``ablation.png`` (with more than one cue set); one figure per scored
+    object (``track_plots``, formatted with its truth ``id``: z and x over time, every filter, main
+    cue set; lines break where frames are missing).
+
+    Parameters
+    ----------
+    ev : Evaluation
+    out_dir : path
+    plots : bool, keyword-only
+    doc : mapping, optional, keyword-only
+        The metrics.json document, when it has more than :meth:`Evaluation.to_json` (the demo's).
+    track_plots : str, keyword-only
+        Path of an object's figure under ``out_dir``.
+    object_names : mapping of int to str, optional, keyword-only
+        Names of the truth objects, for the figures' titles (default their class).
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        What was written.
+    """
+    from frontal3d.eval.plots import plot_cue_ablation, plot_error_vs_range, plot_track_estimates
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: dict[str, Path] = {}
+    p = out / "metrics.json"
+    p.write_text(json.dumps(dict(doc) if doc is not None else ev.to_json(), indent=2, allow_nan=False) + "\n")
+    written["metrics"] = p
+    table = pd.concat([r.scored.assign(filter=r.filter, cues=r.cues) for r in ev.runs.values()],
+                      ignore_index=True)
+    p = out / "estimates.csv"
+    table.to_csv(p, index=False, float_format="%.6g")
+    written["estimates"] = p
+    p = out / "metrics.md"
+    p.write_text(markdown_tables(ev))
+    written["markdown"] = p
+    if not plots:
+        return written
+    label = f"{ev.name}, {ev.boxes} boxes, cues {ev.cues}"
+    written["error_vs_range"] = plot_error_vs_range(
+        {f: ev.main(f).scored for f in ev.filters}, {f: ev.main(f).headline for f in ev.filters},
+        out / "error_vs_range.png", title=f"error vs range: {label}")
+    if len(ev.ablation_cues()) > 1:
+        written["ablation"] = plot_cue_ablation(
+            {f: {c: ev.runs[(f, c)].headline for c in ev.ablation_cues()} for f in ev.filters},
+            out / "ablation.png", title=f"cue ablation: {ev.name}, {ev.boxes} boxes")
+    truth = ev.truth.scored_rows().copy()
+    t = ev.t_s
+    truth["t_s"] = t[truth["frame"].to_numpy()] - t[0]
+    for tid, tr in truth.groupby("track_id"):
+        ests = {}
+        for f in ev.filters:
+            s = ev.main(f).scored
+            s = s[s["gt_track_id"] == tid]
+            if len(s):
+                ests[f] = _with_gaps(s.sort_values("frame"))
+        if not ests:
+            continue
+        kind = (object_names or {}).get(int(tid), str(tr["class"].iloc[0]))
+        written[f"track_{tid}"] = plot_track_estimates(
+            _with_gaps(tr.sort_values("frame")), ests, out / track_plots.format(id=int(tid)),
+            title=f"{label}: {kind} {int(tid)}", references=ev.references[:2])
+    return written
+
+
+def _with_gaps(df: pd.DataFrame) -> pd.DataFrame:
+    """Insert a NaN row where consecutive frames are more than 1 apart, so that lines break."""
+    f = df["frame"].to_numpy()
+    if f.size < 2:
+        return df
+    cut = np.flatnonzero(np.diff(f) > 1)
+    if cut.size == 0:
+        return df
+    gaps = df.iloc[cut].copy()
+    for c in gaps.columns:
+        if c != "frame" and pd.api.types.is_float_dtype(gaps[c]):
+            gaps[c] = np.nan
+    gaps["frame"] = gaps["frame"] + 0.5
+    return pd.concat([df, gaps]).sort_values("frame", kind="stable").reset_index(drop=True)

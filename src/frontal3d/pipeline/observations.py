@@ -1,0 +1,278 @@
+"""The one observation builder: 2-D track boxes -> :class:`~frontal3d.pipeline.types.ObservationBatch`.
+
+Every source of observations goes through :func:`observation_batch`, so every run applies the same
+observation model and the same border rule, whatever made the boxes:
+
+* :func:`perception_observations`: the framework's own front end (detector every ``n`` frames,
+  Median-flow in between; confirmed tracks);
+* :func:`tracked_box_observations`: 2-D tracks made elsewhere
+  (:class:`~frontal3d.perception.tracked_boxes.TrackedBoxes`: a user's tracker, or the
+  ground-truth label boxes ``frontal3d evaluate --boxes truth`` feeds).
+
+The observation of a box is its ground-contact point, the bottom centre
+(:func:`~frontal3d.perception.detections.contact_points_uv`), and its height (the box-height cue).
+**Border rule**: a box whose bottom edge is within :data:`BOTTOM_MARGIN_PX` of the image's lower
+border shows no ground contact (the road under it is outside the image); it is left out of that
+frame and the estimator steps the track open loop (:attr:`EstimatorConfig.max_coast_s
+<frontal3d.pipeline.estimation.EstimatorConfig>` bounds how long). Boxes cut by a side or the top
+border are observed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from frontal3d.errors import InputDataError
+from frontal3d.io.video import Frame
+from frontal3d.perception.detections import contact_points_uv
+from frontal3d.perception.tracked_boxes import TrackedBoxes
+from frontal3d.pipeline.types import ObservationBatch
+
+if TYPE_CHECKING:
+    from frontal3d.perception.tracking import MultiObjectTracker
+
+__all__ = [
+    "BOTTOM_MARGIN_PX",
+    "contact_visible",
+    "observation_batch",
+    "perception_observations",
+    "tracked_box_observations",
+]
+
+#: A box whose bottom edge is this close (px) to the image's lower border shows no ground contact.
+BOTTOM_MARGIN_PX = 2.0
+
+
+def contact_visible(
+    box_xyxy: ArrayLike, image_height_px: float, *, bottom_margin_px: float = BOTTOM_MARGIN_PX
+) -> NDArray[np.bool_]:
+    """The border rule: which boxes show their ground contact (bottom edge inside the image).
+
+    Parameters
+    ----------
+    box_xyxy : array_like, shape (N, 4)
+        Boxes (px).
+    image_height_px : float
+        Height of the image (px).
+    bottom_margin_px : float, keyword-only
+        Margin to the lower border (px).
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (N,)
+        ``y2 < image_height_px - bottom_margin_px``.
+    """
+    b = np.asarray(box_xyxy, dtype=np.float64).reshape(-1, 4)
+    return b[:, 3] < float(image_height_px) - bottom_margin_px
+
+
+def observation_batch(
+    frame_index: int,
+    t_s: float,
+    *,
+    track_ids: ArrayLike,
+    box_xyxy: ArrayLike,
+    class_names: Sequence[str],
+    image_size: tuple[int, int],
+    ended_track_ids: ArrayLike = (),
+    image_bgr: NDArray[np.uint8] | None = None,
+    sources: Sequence[str] | None = None,
+    bottom_margin_px: float = BOTTOM_MARGIN_PX,
+) -> ObservationBatch:
+    """One frame's observations from its track boxes (the one builder every source uses).
+
+    Parameters
+    ----------
+    frame_index : int
+    t_s : float
+        Frame time (s) on the ego-motion's clock.
+    track_ids : array_like of int, shape (N,)
+    box_xyxy : array_like, shape (N, 4)
+        Track boxes (px).
+    class_names : sequence of str, length N
+    image_size : (int, int), keyword-only
+        ``(width, height)`` of the image (px), for the border rule.
+    ended_track_ids : array_like of int, keyword-only
+        Tracks that ended at or before this frame.
+    image_bgr : numpy.ndarray, optional, keyword-only
+        The frame, for the annotated video.
+    sources : sequence of str, optional, keyword-only
+        Where each box came from.
+    bottom_margin_px : float, keyword-only
+        The border rule (:func:`contact_visible`).
+
+    Returns
+    -------
+    ObservationBatch
+        The boxes that show their contact: contact point (bottom centre), height, box.
+
+    Raises
+    ------
+    InputDataError
+        Inconsistent lengths or a box array that is not ``(N, 4)``.
+    """
+    ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
+    boxes = np.asarray(box_xyxy, dtype=np.float64)
+    if boxes.size == 0:
+        boxes = boxes.reshape(0, 4)
+    names = list(class_names)
+    if boxes.ndim != 2 or boxes.shape != (ids.size, 4) or len(names) != ids.size:
+        raise InputDataError(
+            f"frame {frame_index}: expected one box [x1, y1, x2, y2] (px) and one class per track: "
+            f"{ids.size} track ids, box_xyxy of shape {boxes.shape}, {len(names)} class names"
+        )
+    keep = contact_visible(boxes, image_size[1], bottom_margin_px=bottom_margin_px)
+    b = boxes[keep]
+    return ObservationBatch(
+        frame_index=frame_index,
+        t_s=t_s,
+        track_ids=ids[keep],
+        class_names=tuple(str(n).lower() for n, k in zip(names, keep, strict=True) if k),
+        contact_uv_px=contact_points_uv(b),
+        box_height_px=b[:, 3] - b[:, 1],
+        box_xyxy=b,
+        ended_track_ids=np.asarray(ended_track_ids, dtype=np.int64).reshape(-1),
+        image_bgr=image_bgr,
+        sources=None if sources is None else tuple(s for s, k in zip(sources, keep, strict=True) if k),
+    )
+
+
+def perception_observations(
+    frames: Iterable[Frame],
+    tracker: MultiObjectTracker,
+    *,
+    keep_images: bool = False,
+    include_tentative: bool = False,
+    bottom_margin_px: float = BOTTOM_MARGIN_PX,
+    detect_ahead: bool = False,
+) -> Iterator[ObservationBatch]:
+    """The perception front end: frames -> 2-D tracks -> observation batches.
+
+    Parameters
+    ----------
+    frames : iterable of frontal3d.io.video.Frame
+        Decoded frames (a reader of :mod:`frontal3d.io.video`); ``frame.index`` becomes the
+        batch's ``frame_index``.
+    tracker : MultiObjectTracker
+        Detector every ``detect_every`` frames, Median-flow in between.
+    keep_images : bool, default False, keyword-only
+        Put the frame image into each batch (needed for the annotated video).
+    include_tentative : bool, default False, keyword-only
+        Also observe tracks that are not confirmed yet (default: confirmed tracks only).
+    bottom_margin_px : float, default :data:`BOTTOM_MARGIN_PX`, keyword-only
+        The border rule of :func:`observation_batch`.
+    detect_ahead : bool, default False, keyword-only
+        Run the tracker's detector in a worker thread on the detector frames ahead of the
+        tracking (:func:`frontal3d.perception.lookahead.detections_ahead`) and hand each frame's
+        detections to the tracker with it: the same tracks as the tracker running its detector
+        itself, with the detector overlapping decoding and Median-flow. Needs a tracker with a
+        detector and no update yet.
+
+    Yields
+    ------
+    ObservationBatch
+        One per frame; ``sources`` are the tracker's (``"detector"`` or ``"tracker"``);
+        ``ended_track_ids`` are the tracker's
+        (:attr:`~frontal3d.perception.tracking.TrackStates.ended_track_ids`: an id reported ended
+        never comes back; a track that may still be re-identified is not ended yet).
+    """
+    feed: Iterator[tuple[Frame, Any]]
+    if detect_ahead:
+        from frontal3d.perception.lookahead import detections_ahead
+
+        if tracker.detector is None:
+            raise InputDataError("detect_ahead: the tracker has no detector to run ahead")
+        feed = detections_ahead(frames, tracker.detector, detect_every=tracker.detect_every)
+    else:
+        feed = ((f, None) for f in frames)  # a generator, to be closed alike
+    try:
+        for frame, dets in feed:
+            if detect_ahead and (dets is not None) != tracker.is_detector_frame():
+                raise InputDataError(
+                    f"detect_ahead: frame {frame.index} is {'' if dets is not None else 'not '}a detector "
+                    "frame ahead but the tracker's schedule says otherwise (a tracker updated before?)"
+                )
+            if detect_ahead:
+                st = tracker.update(frame.image_bgr, frame.index, frame.t_s, detections=dets)
+            else:
+                st = tracker.update(frame.image_bgr, frame.index, frame.t_s)
+            sel = st.confirmed if not include_tentative else np.ones(len(st), dtype=bool)
+            names = st.class_names
+            yield observation_batch(
+                frame.index, frame.t_s,
+                track_ids=st.track_id[sel],
+                box_xyxy=st.box_xyxy[sel],
+                class_names=[names.get(int(c), "vehicle") for c in st.class_id[sel]],
+                image_size=(frame.image_bgr.shape[1], frame.image_bgr.shape[0]),
+                ended_track_ids=st.ended_track_ids,
+                image_bgr=frame.image_bgr if keep_images else None,
+                sources=[str(s) for s in st.source[sel]],
+                bottom_margin_px=bottom_margin_px,
+            )  # fmt: skip
+    finally:
+        feed.close()  # a detector thread ahead ends with it
+
+
+def tracked_box_observations(
+    tracks: TrackedBoxes,
+    *,
+    t_s: ArrayLike,
+    image_size: tuple[int, int],
+    frames: Iterable[Frame] | None = None,
+    bottom_margin_px: float = BOTTOM_MARGIN_PX,
+) -> Iterator[ObservationBatch]:
+    """Observation batches from 2-D tracks made elsewhere (a user's tracker, or label boxes).
+
+    Parameters
+    ----------
+    tracks : TrackedBoxes
+        One row per (frame, track); a track ends after its last row.
+    t_s : array_like, shape (n_frames,), keyword-only
+        Time of every frame of the source (s); one batch per frame, also for frames without boxes.
+    image_size : (int, int), keyword-only
+        ``(width, height)`` of the frames (px).
+    frames : iterable of Frame, optional, keyword-only
+        The decoded frames, when the batches should carry their images (the annotated video);
+        ``frame.index`` must follow ``0, 1, ...`` (an undecodable frame may be skipped).
+    bottom_margin_px : float, keyword-only
+        The border rule (:func:`contact_visible`).
+
+    Yields
+    ------
+    ObservationBatch
+        One per frame, ``sources`` the boxes' ``tracks.source``.
+
+    Raises
+    ------
+    InputDataError
+        Boxes for a frame beyond the source's last one.
+    """
+    times = np.asarray(t_s, dtype=np.float64).reshape(-1)
+    if len(tracks) and int(tracks.frame.max()) >= times.size:
+        raise InputDataError(
+            f"tracked boxes: rows for frame {int(tracks.frame.max())} but the source has {times.size} frames"
+        )
+    rows = tracks.rows_by_frame()
+    ends = tracks.ends_by_frame()
+    none = np.zeros(0, dtype=np.int64)
+    images: Iterator[Any] = iter(frames) if frames is not None else iter(())
+    pending: Frame | None = None
+    for k in range(times.size):
+        image = None
+        if frames is not None:
+            if pending is None:
+                pending = next(images, None)
+            if pending is not None and pending.index == k:
+                image, pending = pending.image_bgr, None
+        r = rows.get(k, none)
+        yield observation_batch(
+            k, float(times[k]),
+            track_ids=tracks.track_id[r], box_xyxy=tracks.box_xyxy[r],
+            class_names=[tracks.class_name[i] for i in r], image_size=image_size,
+            ended_track_ids=ends.get(k, none), image_bgr=image, sources=[tracks.source] * r.size,
+            bottom_margin_px=bottom_margin_px,
+        )  # fmt: skip

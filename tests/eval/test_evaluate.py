@@ -1,0 +1,332 @@
+"""``evaluate`` is the ``run`` pipeline plus scoring: units, the one-path tests, a golden on KITTI 0000."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from frontal3d.cli import app
+from frontal3d.errors import DependencyError, InputDataError
+from frontal3d.eval.evaluate import CUE_SETS, cue_set_name, observation_table
+from frontal3d.eval.metrics import METRIC_KEYS, RANGE_BINS_M, REFERENCES
+from frontal3d.pipeline import observation_batch
+from frontal3d.pipeline.estimation import FILTERS
+
+GOLDEN = json.loads((Path(__file__).parent / "golden_kitti_0000_truth_boxes.json").read_text())
+RESULT_KEYS = ("results", "results_near", "results_center", "results_low_corner")
+
+
+def test_cue_set_names():
+    assert cue_set_name(["height", "contact"]) == "contact+height"
+    assert list(CUE_SETS) == ["contact", "height", "contact+height"]
+    for bad in ([], ["depth"], ["contact", "contact"]):
+        with pytest.raises(InputDataError, match="cues"):
+            cue_set_name(bad)
+
+
+def test_observation_table_holds_the_fed_rows():
+    b0 = observation_batch(
+        0,
+        0.0,
+        track_ids=[4, 5],
+        box_xyxy=[[10, 10, 30, 40], [50, 20, 80, 99.5]],
+        class_names=["Car", "van"],
+        image_size=(100, 100),
+    )
+    b1 = observation_batch(
+        1, 0.1, track_ids=[], box_xyxy=np.zeros((0, 4)), class_names=[], image_size=(100, 100)
+    )
+    t = observation_table([b0, b1])
+    assert t[["frame", "track_id", "class"]].values.tolist() == [[0, 4, "car"]]  # 5 touches the bottom
+    assert t[["box_x1_px", "box_y2_px"]].values.tolist() == [[10.0, 40.0]]
+    assert len(observation_table([b1])) == 0
+
+
+# ---------------------------------------------------------------------------------- KITTI
+def _check_schema(doc: dict, filters: tuple[str, ...]) -> None:
+    assert isinstance(doc["sequence"], str) and doc["boxes"] in ("truth", "detector")
+    assert "Car" in doc["selection"] and "occluded <= 1" in doc["selection"]
+    assert doc["references"] == list(REFERENCES) and "nearest footprint point" in doc["truth_reference"]
+    assert set(doc["results"]) == set(filters)
+    for key in RESULT_KEYS:
+        for f in filters:
+            bins = doc[key][f]["bins"]
+            assert [b["range_m"] for b in bins] == [list(map(float, r)) for r in RANGE_BINS_M]
+            for rec in [*bins, doc[key][f]["overall"]]:
+                assert set(METRIC_KEYS) <= set(rec)
+                assert isinstance(rec["n"], int)
+                for k in METRIC_KEYS[1:]:
+                    assert rec[k] is None or isinstance(rec[k], float)
+
+
+def _within(measured: dict, golden: dict, where: str) -> None:
+    """Fail when a metric is worse than its golden value beyond the tolerance."""
+    tol = {"long_abs_rel": 0.003, "lat_mae_m": 0.02, "long_mae_m": 0.05, "long_rmse_m": 0.06}
+    assert measured["n"] == golden["n"], where
+    for k, t in tol.items():
+        if k in golden:
+            assert measured[k] <= golden[k] + t, f"{where} {k}: {measured[k]:.4f} > {golden[k]} + {t}"
+    if "delta_1_25" in golden:
+        assert measured["delta_1_25"] >= golden["delta_1_25"] - 0.01, where
+
+
+@pytest.fixture(scope="module")
+def truth_box_run(kitti_dir, tmp_path_factory) -> tuple[dict, Path]:
+    out = tmp_path_factory.mktemp("eval_truth_boxes")
+    # --kitti DIR and --boxes oracle: the older spelling of SOURCE and --boxes truth
+    r = CliRunner().invoke(
+        app,
+        [
+            "evaluate",
+            "--kitti",
+            str(kitti_dir),
+            "--boxes",
+            "oracle",
+            "--all-filters",
+            "--out",
+            str(out),
+            "--no-plots",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    return json.loads((out / "metrics.json").read_text()), out
+
+
+def test_truth_box_metrics_json_is_valid(truth_box_run):
+    doc, out = truth_box_run
+    _check_schema(doc, FILTERS)
+    assert doc["boxes"] == "truth" and doc["cues"] == "contact+height"
+    # 262 scored labels; one has its bottom within 2 px of the lower border: the border rule drops it
+    assert doc["matching"]["n_scored_labels"] == 262 and doc["matching"]["n_scored_labels_missed"] == 1
+    assert set(doc["ablation"]) == set(FILTERS)
+    assert set(doc["ablation"]["ekf"]) == set(CUE_SETS)
+    assert doc["ego_motion"].startswith("poses:")
+    md = (out / "metrics.md").read_text()
+    for f in FILTERS:  # the Markdown tables carry the same numbers as metrics.json
+        o = doc["results"][f]["overall"]
+        assert f"| {f} | " in md and f"{100 * o['long_abs_rel']:.1f} / {o['lat_mae_m']:.2f} |" in md
+    assert md.count("\n| ") == len(REFERENCES) * (1 + len(FILTERS)) + 1 + len(FILTERS) * len(CUE_SETS)
+    est = pd.read_csv(out / "estimates.csv")
+    assert set(est["filter"]) == set(FILTERS) and len(est) == 261 * len(FILTERS) * len(CUE_SETS)
+    # the run's own outputs are there too
+    assert (out / "tracks.csv").is_file() and (out / "tracks.parquet").is_file()
+
+
+def test_truth_box_metrics_do_not_regress(truth_box_run):
+    doc, _ = truth_box_run
+    for f in FILTERS:
+        for key in ("results", "results_near"):
+            g = GOLDEN[key][f]
+            _within(doc[key][f]["overall"], g["overall"], f"{key} {f} overall")
+            for b in doc[key][f]["bins"]:
+                name = f"{int(b['range_m'][0])}-{int(b['range_m'][1])}"
+                if name in g["bins"]:
+                    _within(b, g["bins"][name], f"{key} {f} {name} m")
+                else:
+                    assert b["n"] == 0, name
+        for key in ("results_center", "results_low_corner"):
+            assert doc[key][f]["overall"]["long_abs_rel"] <= GOLDEN[key][f]["long_abs_rel"] + 0.003, key
+        for cue, ga in GOLDEN["ablation"][f].items():
+            m = doc["ablation"][f][cue]["overall"]
+            assert m["long_abs_rel"] <= ga["long_abs_rel"] + 0.005, (f, cue)
+            assert m["lat_mae_m"] <= ga["lat_mae_m"] + 0.03, (f, cue)
+
+
+def test_evaluate_estimates_equal_run_on_the_same_boxes(kitti_dir, tmp_path, truth_box_run):
+    """The one path: `run --boxes FILE` with the truth boxes writes exactly the tracks.csv that
+    `evaluate --boxes truth` writes for its first filter (switched SDRE), and those are the estimates
+    evaluate scores."""
+    from frontal3d.eval.truth import kitti_truth
+    from frontal3d.io.kitti import KittiSequence
+
+    boxes = kitti_truth(KittiSequence.open(kitti_dir)).tracked_boxes().write_csv(tmp_path / "boxes.csv")
+    out = tmp_path / "run"
+    r = CliRunner().invoke(
+        app, ["run", str(kitti_dir), "--boxes", str(boxes), "--out", str(out), "--no-video", "--no-plots"]
+    )
+    assert r.exit_code == 0, r.output
+    _, ev_out = truth_box_run
+    assert (out / "tracks.csv").read_bytes() == (ev_out / "tracks.csv").read_bytes()
+    run = pd.read_csv(out / "tracks.csv")
+    est = pd.read_csv(ev_out / "estimates.csv")
+    est = est[(est["filter"] == "switched_sdre") & (est["cues"] == "contact+height")]
+    j = est.merge(run, on=["frame", "track_id"], suffixes=("", "_run"))
+    assert len(j) == len(est) > 250
+    np.testing.assert_allclose(j["z_long_m"], j["z_long_m_run"], atol=5e-5)  # the CSV's 4 decimals
+    np.testing.assert_allclose(j["x_lat_m"], j["x_lat_m_run"], atol=5e-5)
+
+
+@pytest.mark.slow
+def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
+    from frontal3d.perception.detectors.ssd_mobilenet import find_ssd_model_files
+
+    try:
+        find_ssd_model_files()
+    except DependencyError as exc:
+        pytest.skip(f"detector model files not installed: {exc}")
+    runner = CliRunner()
+    out = tmp_path / "det"
+    r = runner.invoke(
+        app,
+        [
+            "evaluate",
+            str(kitti_dir),
+            "--boxes",
+            "detector",
+            "--filter",
+            "switched_sdre",
+            "--no-ablation",
+            "--no-plots",
+            "--out",
+            str(out),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "metrics.json").read_text())
+    _check_schema(doc, ("switched_sdre",))
+    m = doc["matching"]
+    # measured: 180 of the 262 scored labels matched (IoU >= 0.5); depth abs-rel vs the nearest
+    # footprint point 12.4 %, lateral 0.86 m (vs the near-edge midpoint 13.1 %, 0.65 m)
+    assert m["n_matched_scored"] >= 170
+    assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.135
+    assert doc["results_near"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.14
+    assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.70
+    run = tmp_path / "run"
+    r = runner.invoke(app, ["run", str(kitti_dir), "--out", str(run), "--no-video", "--no-plots"])
+    assert r.exit_code == 0, r.output
+    assert (run / "tracks.csv").read_bytes() == (out / "tracks.csv").read_bytes()
+
+
+def test_evaluate_a_users_drive_with_a_truth_csv(kitti_dir, tmp_path, truth_box_run):
+    """A drive of one's own: KITTI's images as a plain image folder, a camera JSON, the pose file and
+    a truth CSV (the nearest footprint points, with boxes). Scores as the KITTI-folder run does."""
+    from frontal3d.eval.truth import kitti_truth
+    from frontal3d.io.kitti import KittiSequence
+
+    seq = KittiSequence.open(kitti_dir)
+    gt = kitti_truth(seq)
+    t = gt.scored_rows()
+    csv = tmp_path / "truth.csv"
+    pd.DataFrame(
+        {
+            "frame": t["frame"],
+            "object_id": t["track_id"],
+            "class": t["class"],
+            "z_m": t["z_nearest_m"],
+            "x_m": t["x_nearest_m"],
+            "x1_px": t["box_x1_px"],
+            "y1_px": t["box_y1_px"],
+            "x2_px": t["box_x2_px"],
+            "y2_px": t["box_y2_px"],
+        }
+    ).to_csv(csv, index=False)
+    i = seq.intrinsics
+    cam = tmp_path / "cam.json"
+    cam.write_text(json.dumps({"fx": i.fx, "fy": i.fy, "cx": i.cx, "cy": i.cy, "camera_height_m": 1.65}))
+    out = tmp_path / "own"
+    fps = 1.0 / float(np.median(np.diff(seq.timestamps_s)))
+    r = CliRunner().invoke(
+        app,
+        [
+            "evaluate",
+            str(kitti_dir / "image_03"),
+            "--calib",
+            str(cam),
+            "--fps",
+            str(fps),
+            "--truth",
+            str(csv),
+            "--boxes",
+            "detector",
+            "--filter",
+            "sdre",
+            "--no-ablation",
+            "--ego-kitti-poses",
+            str(seq.pose_path),
+            "--no-plots",
+            "--out",
+            str(out),
+        ],
+    )
+    if r.exit_code != 0 and "DependencyError" in str(r.exception):
+        pytest.skip(f"detector model files not installed: {r.exception}")
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["references"] == ["given"] and doc["matching"]["n_scored_labels"] == 262
+    # measured: 180 matched, depth abs-rel 12.3 % vs the KITTI folder's 12.3 % (SDRE, nearest point)
+    assert doc["matching"]["n_matched_scored"] >= 170
+    assert doc["results"]["sdre"]["overall"]["long_abs_rel"] < 0.135
+
+
+def test_evaluate_with_calibration_plots_and_no_ego(kitti_dir, tmp_path):
+    runner = CliRunner()
+    calib = tmp_path / "calib.json"
+    assert runner.invoke(app, ["calibrate", "--kitti", str(kitti_dir), "--out", str(calib)]).exit_code == 0
+    out = tmp_path / "ev"
+    r = runner.invoke(
+        app,
+        [
+            "evaluate",
+            str(kitti_dir),
+            "--boxes",
+            "truth",
+            "--filter",
+            "switched_sdre",
+            "--filter",
+            "geometry",
+            "--calib",
+            str(calib),
+            "--no-ego",
+            "--no-ablation",
+            "--out",
+            str(out),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    doc = json.loads((out / "metrics.json").read_text())
+    _check_schema(doc, ("switched_sdre", "geometry"))
+    assert "ablation" not in doc
+    assert doc["vertical_model"]["kind"] == "double_exponential"
+    assert doc["ego_motion"].startswith("none")
+    # measured: switched SDRE 6.5 %, geometry 6.3 % vs the nearest point (in-sample fit, no ego)
+    assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.075
+    assert (out / "error_vs_range.png").stat().st_size > 10_000
+    assert len(list((out / "tracks").glob("track_*.png"))) == 10
+
+
+def test_evaluate_cli_errors(kitti_dir, tmp_path):
+    runner = CliRunner()
+    base = ["evaluate", str(kitti_dir), "--out", str(tmp_path / "x"), "--no-plots", "--boxes", "truth"]
+    cases = [
+        ([*base, "--filter", "kalman"], "--filter"),
+        ([*base, "--filter", "ekf", "--all-filters"], "not both"),
+        ([*base, "--vertical", "fitted"], "needs --calib"),
+        ([*base, "--cues", "depth"], "cues"),
+        ([*base, "--boxes", "lidar"], "--boxes"),
+        ([*base, "--kitti", str(kitti_dir)], "give the source once"),
+        (["evaluate", str(kitti_dir / "image_03"), "--out", str(tmp_path / "y")], "--calib"),
+    ]
+    for args, match in cases:
+        r = runner.invoke(app, args)
+        assert r.exit_code != 0 and match in str(r.exception), (args, r.exception)
+    cam = tmp_path / "cam.json"
+    cam.write_text(json.dumps({"fx": 360.0, "fy": 360.0, "cx": 310.0, "cy": 93.0}))
+    r = runner.invoke(
+        app,
+        [
+            "evaluate",
+            str(kitti_dir / "image_03"),
+            "--calib",
+            str(cam),
+            "--fps",
+            "10",
+            "--out",
+            str(tmp_path / "z"),
+        ],
+    )
+    assert r.exit_code != 0 and "--truth FILE" in str(r.exception)
