@@ -25,3 +25,23 @@ def test_filters_export_every_filter():
     expected = {"sdre_step", "SDREFilter", "switched_sdre_step", "SwitchedSDREFilter", "ekf_step",
                 "ExtendedKalmanFilter", "FilterStep", "uio_step", "UnknownInputObserver"}
     assert expected <= set(frontal3d.filters.__all__)
+
+
+def test_top_level_api_is_curated_and_lazy():
+    import subprocess
+    import sys
+
+    import frontal3d as f3d
+
+    assert f3d.__version__ and f3d.__version__ != "0+unknown"
+    assert set(f3d.__all__) == {"__version__", *f3d._EXPORTS}
+    for name in f3d._EXPORTS:
+        obj = getattr(f3d, name)
+        assert getattr(importlib.import_module(f3d._EXPORTS[name]), name) is obj
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        f3d.nope  # noqa: B018
+    # importing the package loads none of the heavy layers (the command line stays fast)
+    heavy = "('frontal3d.pipeline', 'cv2')"
+    code = f"import sys, frontal3d; print(any(m.startswith({heavy}) for m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

@@ -81,22 +81,7 @@ _STR_COLUMNS = ("class", "filter")
 
 def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
     """The rows of one frame as columns :data:`TRACK_COLUMNS` (NaN marks a missing value)."""
-    k = len(result)
-    return {
-        "frame": np.full(k, result.frame_index, dtype=np.int64),
-        "t_s": np.full(k, result.t_s, dtype=np.float64),
-        "track_id": result.track_ids.astype(np.int64),
-        "class": np.array(result.class_names, dtype=object),
-        "u_px": result.u_px,
-        "v_px": result.v_px,
-        "z_long_m": result.z_long_m,
-        "x_lat_m": result.x_lat_m,
-        "vz_mps": result.vz_mps,
-        "vx_mps": result.vx_mps,
-        "std_z_m": result.std_z_m,
-        "std_x_m": result.std_x_m,
-        "filter": np.full(k, result.filter, dtype=object),
-    }
+    return result.columns()
 
 
 #: Columns of :meth:`ResultRecorder.table`: :data:`TRACK_COLUMNS`, the box (px) and ``reinit``.

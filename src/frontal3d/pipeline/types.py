@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Literal, Protocol
 
 import numpy as np
+import pandas as pd
 from numpy.typing import NDArray
 
 from frontal3d.errors import Frontal3dError, InputDataError
@@ -240,6 +241,33 @@ class FrameResult:
 
     def __len__(self) -> int:
         return int(self.track_ids.size)
+
+    def columns(self) -> dict[str, NDArray]:
+        """The rows as columns, those of ``tracks.csv`` (NaN marks a missing value).
+
+        ``frame, t_s, track_id, class, u_px, v_px, z_long_m, x_lat_m, vz_mps, vx_mps, std_z_m,
+        std_x_m, filter``.
+        """
+        k = len(self)
+        return {
+            "frame": np.full(k, self.frame_index, dtype=np.int64),
+            "t_s": np.full(k, self.t_s, dtype=np.float64),
+            "track_id": self.track_ids.astype(np.int64),
+            "class": np.array(self.class_names, dtype=object),
+            "u_px": self.u_px,
+            "v_px": self.v_px,
+            "z_long_m": self.z_long_m,
+            "x_lat_m": self.x_lat_m,
+            "vz_mps": self.vz_mps,
+            "vx_mps": self.vx_mps,
+            "std_z_m": self.std_z_m,
+            "std_x_m": self.std_x_m,
+            "filter": np.full(k, self.filter, dtype=object),
+        }
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """The rows as a :class:`pandas.DataFrame` (:meth:`columns`)."""
+        return pd.DataFrame(self.columns())
 
     @classmethod
     def from_estimates(cls, batch: ObservationBatch, est: TrackEstimates, filter_name: str) -> FrameResult:
