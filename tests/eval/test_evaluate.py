@@ -161,7 +161,7 @@ def test_evaluate_estimates_equal_run_on_the_same_boxes(kitti_dir, tmp_path, tru
     np.testing.assert_allclose(j["x_lat_m"], j["x_lat_m_run"], atol=5e-5)
 
 
-@pytest.mark.slow
+@pytest.mark.slow  # about 15 s: the detector, twice
 def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
     from frontal3d.perception.detectors.ssd_mobilenet import find_ssd_model_files
 
@@ -202,6 +202,7 @@ def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
     assert (run / "tracks.csv").read_bytes() == (out / "tracks.csv").read_bytes()
 
 
+@pytest.mark.slow  # about 9 s: the detector over the sequence
 def test_evaluate_a_users_drive_with_a_truth_csv(kitti_dir, tmp_path, truth_box_run):
     """A drive of one's own: KITTI's images as a plain image folder, a camera JSON, the pose file and
     a truth CSV (the nearest footprint points, with boxes). Scores as the KITTI-folder run does."""
@@ -263,6 +264,7 @@ def test_evaluate_a_users_drive_with_a_truth_csv(kitti_dir, tmp_path, truth_box_
     assert doc["results"]["sdre"]["overall"]["long_abs_rel"] < 0.135
 
 
+@pytest.mark.slow  # about 9 s: calibrate, evaluate, plots
 def test_evaluate_with_calibration_plots_and_no_ego(kitti_dir, tmp_path):
     runner = CliRunner()
     calib = tmp_path / "calib.json"
