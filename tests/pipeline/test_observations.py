@@ -1,14 +1,25 @@
-"""The one observation builder and border rule, and the tracked-box source."""
+"""The one observation builder and border rule, the tracked-box source and the perception front end."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from pipeline_helpers import DT
 
 from frontal3d.errors import InputDataError
 from frontal3d.io.video import Frame
 from frontal3d.perception.tracked_boxes import TrackedBoxes
-from frontal3d.pipeline import BOTTOM_MARGIN_PX, contact_visible, observation_batch, tracked_box_observations
+from frontal3d.perception.tracking import TrackStates
+from frontal3d.pipeline import (
+    BOTTOM_MARGIN_PX,
+    contact_visible,
+    make_bank,
+    observation_batch,
+    perception_observations,
+    run_pipeline,
+    tracked_box_observations,
+)
+from frontal3d.pipeline.outputs import make_output_sinks, read_tracks_csv
 
 
 def test_observation_batch_applies_the_border_rule_and_the_contact_point():
@@ -49,3 +60,111 @@ def test_tracked_box_observations_yield_every_frame_with_ends_and_images():
     assert out[0].sources == ("external",)
     with pytest.raises(InputDataError, match="rows for frame 3 but the source has 2 frames"):
         list(tracked_box_observations(tb, t_s=[0.0, 0.1], image_size=(10, 10)))
+
+
+class StubTracker:
+    """Replays TrackStates; stands in for MultiObjectTracker."""
+
+    detect_every, max_misses = 2, 2
+
+    def __init__(self, states):
+        self.states = states
+
+    def update(self, frame_bgr, frame_index, t_s):
+        return self.states[frame_index]
+
+
+def _states(k, ids, confirmed, y2, ended=()):
+    n = len(ids)
+    box = np.array([[100.0, y - 30.0, 140.0, y] for y in y2]).reshape(-1, 4)
+    return TrackStates(
+        frame_index=k, t_s=k * DT, track_id=np.array(ids, np.int64), class_id=np.full(n, 3),
+        box_xyxy=box, contact_uv_px=np.stack([0.5 * (box[:, 0] + box[:, 2]), box[:, 3]], 1),
+        score=np.ones(n), truncated=np.zeros(n, bool), source=np.array(["detector"] * n),
+        confirmed=np.array(confirmed, bool), class_names={3: "car"}, ended_track_ids=list(ended),
+    )  # fmt: skip
+
+
+def test_perception_front_end_filters_and_passes_the_trackers_ended_tracks():
+    states = [_states(0, [0, 1], [True, False], [150, 150]),
+              _states(1, [0, 1, 2], [True, True, True], [150, 150, 187.5])]  # fmt: skip
+    states += [_states(k, [1], [True], [150], ended=[0, 2] if k == 3 else ()) for k in range(2, 8)]
+    frames = [Frame(k, k * DT, np.zeros((188, 620, 3), np.uint8)) for k in range(8)]
+    out = list(perception_observations(frames, StubTracker(states), keep_images=True))
+    assert out[0].track_ids.tolist() == [0]  # tentative track 1 left out
+    assert out[1].track_ids.tolist() == [0, 1]  # track 2 touches the bottom border: no contact
+    assert out[1].class_names == ("car", "car") and out[1].sources == ("detector", "detector")
+    np.testing.assert_allclose(out[1].box_height_px, [30.0, 30.0])
+    assert out[0].image_bgr is frames[0].image_bgr
+    ended = {k: b.ended_track_ids.tolist() for k, b in enumerate(out) if b.ended_track_ids.size}
+    assert ended == {3: [0, 2]}  # exactly when the tracker says so (no timeout of its own)
+    incl = list(perception_observations(frames[:1], StubTracker(states), include_tentative=True))
+    assert incl[0].track_ids.tolist() == [0, 1] and incl[0].image_bgr is None
+
+
+def _marked_frames(n: int) -> list[Frame]:
+    rng = np.random.default_rng(9)
+    tex = rng.integers(0, 256, (30, 40, 3), dtype=np.uint8)
+    out = []
+    for k in range(n):
+        img = np.full((188, 620, 3), 70, np.uint8)
+        x = 100 + 3 * k
+        img[120:150, x : x + 40] = tex
+        img[0, 0, 0] = k
+        out.append(Frame(k, k * DT, img))
+    return out
+
+
+class MarkDetector:
+    class_names = {3: "car"}
+
+    def detect(self, frame_bgr):
+        from frontal3d.perception.detections import Detections
+
+        x = 100 + 3 * int(frame_bgr[0, 0, 0])
+        return Detections([[x, 120, x + 40, 150]], [0.9], [3], self.class_names)
+
+
+def test_detection_ahead_gives_the_batches_of_the_synchronous_front_end():
+    from frontal3d.perception.tracking import MultiObjectTracker
+
+    frames = _marked_frames(17)
+    runs = []
+    for ahead in (False, True):
+        tracker = MultiObjectTracker(MarkDetector(), detect_every=4, flow="klt")
+        runs.append(list(perception_observations(frames, tracker, detect_ahead=ahead)))
+    assert sum(len(b) for b in runs[0]) > 10
+    for a, b in zip(*runs, strict=True):
+        assert a.track_ids.tolist() == b.track_ids.tolist() and a.sources == b.sources
+        np.testing.assert_array_equal(a.contact_uv_px, b.contact_uv_px)
+    used = MultiObjectTracker(MarkDetector(), detect_every=4, flow="klt")
+    used.update(frames[0].image_bgr, 0, 0.0)
+    with pytest.raises(InputDataError, match="detect_ahead: frame 1 is a detector frame ahead"):
+        list(perception_observations(frames[1:], used, detect_ahead=True))
+    with pytest.raises(InputDataError, match="no detector"):
+        list(perception_observations(frames, MultiObjectTracker(flow="klt"), detect_ahead=True))
+
+
+def test_kitti_truth_boxes_run_through_the_framework(kitti_dir, tmp_path):
+    from frontal3d.egomotion import from_kitti_sequence
+    from frontal3d.eval.truth import kitti_truth
+    from frontal3d.io.kitti import KittiSequence
+
+    seq = KittiSequence.open(kitti_dir)
+    tracks = kitti_truth(seq).tracked_boxes()
+    size = seq.image_size
+    batches = list(tracked_box_observations(tracks, t_s=seq.timestamps_s, image_size=size))
+    assert [b.frame_index for b in batches] == list(range(seq.n_frames))
+    assert all(b.sources == ("truth",) * len(b) for b in batches)
+    # label track 3 ends at frame 114 and track 4 at 120 (sequence 0000)
+    assert 3 in batches[115].ended_track_ids.tolist() and 4 in batches[121].ended_track_ids.tolist()
+    # the border rule: no box whose bottom is within 2 px of the lower border
+    assert all((b.box_xyxy[:, 3] < size[1] - 2.0).all() for b in batches if len(b))
+    assert sum(len(b) for b in batches) == int((tracks.box_xyxy[:, 3] < size[1] - 2.0).sum())
+    sinks, paths = make_output_sinks(tmp_path, video_fps=None, plots=False, parquet=False)
+    b = make_bank(seq.intrinsics, dt_s=0.1036, camera_height_m=1.65)
+    s = run_pipeline(batches, bank=b, ego=from_kitti_sequence(seq), sinks=sinks)
+    assert s.n_frames == seq.n_frames and s.n_rows == sum(len(x) for x in batches)
+    assert len(b) < s.max_live_tracks  # ended tracks were removed
+    df = read_tracks_csv(paths.csv)
+    assert df.notna().all().all() and (df.z_long_m > 0).all()
