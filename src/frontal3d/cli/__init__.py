@@ -13,6 +13,7 @@ import sys
 import typer
 from rich.console import Console
 
+from frontal3d.cli._text import lit
 from frontal3d.errors import Frontal3dError
 
 __all__ = ["app", "main"]
@@ -20,7 +21,7 @@ __all__ = ["app", "main"]
 app = typer.Typer(
     name="frontal3d",
     help="3-D tracking of frontal dynamic objects from one camera (switched SDRE filter).",
-    no_args_is_help=True,
+    no_args_is_help=False,  # a bare `frontal3d` is a one-line usage error, not a page of help
     add_completion=False,
     pretty_exceptions_enable=False,
 )
@@ -49,18 +50,13 @@ for _name in _COMMAND_MODULES:
     _mod.register(app)
 
 
-def _click_exceptions() -> tuple[type, ...]:
-    """ClickException classes: click's own and the copy typer >= 0.29 vendors."""
-    import click
-
-    classes: list[type] = [click.ClickException]
-    try:
-        from typer._click.exceptions import ClickException as VendoredClickException
-    except ImportError:  # older typer uses click itself
-        pass
-    else:
-        classes.append(VendoredClickException)
-    return tuple(classes)
+def _usage_line(exc: Exception) -> str:
+    """One line for a usage error: what was wrong and where to look."""
+    ctx = getattr(exc, "ctx", None)
+    path = getattr(ctx, "command_path", None) or "frontal3d"
+    fmt = getattr(exc, "format_message", None)
+    msg = fmt() if callable(fmt) else str(exc)
+    return f"{msg} (try '{path} --help')"
 
 
 def main() -> None:
@@ -74,7 +70,7 @@ def main() -> None:
     except Frontal3dError as exc:
         if _state["debug"]:
             raise
-        err.print(f"[bold red]error:[/] {type(exc).__name__}: {exc}", highlight=False)
+        err.print(f"[bold red]error:[/] {type(exc).__name__}: {lit(exc)}", highlight=False)
         sys.exit(2)
     except KeyboardInterrupt:
         err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
@@ -84,14 +80,14 @@ def main() -> None:
     except typer.Abort:
         err.print("[yellow]aborted[/]")
         sys.exit(1)
-    except Exception as exc:  # click usage errors and the like
-        if isinstance(exc, _click_exceptions()):
-            exc.show()
-            sys.exit(exc.exit_code)
+    except typer.TyperException as exc:  # usage errors (typer's own click: no click package needed)
+        err.print(f"[bold red]error:[/] {lit(_usage_line(exc))}", highlight=False)
+        sys.exit(2)
+    except Exception as exc:
         if _state["debug"]:
             raise
         err.print(
-            f"[bold red]internal error:[/] {type(exc).__name__}: {exc} "
+            f"[bold red]internal error:[/] {type(exc).__name__}: {lit(exc)} "
             "(re-run with --debug for the traceback and please report it)",
             highlight=False,
         )

@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from frontal3d.camera import DEFAULT_CAMERA_HEIGHT_M
+from frontal3d.cli._text import lit
 
 # DEFAULT_CAMERA_HEIGHT_M stays importable from here; its home is frontal3d.camera.
 __all__ = ["register", "DEFAULT_CAMERA_HEIGHT_M"]
@@ -84,7 +85,7 @@ def calibrate(
                       ("ground plane, level", "level")):  # fmt: skip
         console.print(metrics_table([(name, res.depth_metrics[key])],
                                     title=f"depth error implied by the {name} (frame by frame)"))
-    console.print(f"wrote {out} and {png}")
+    console.print(f"wrote {lit(out)} and {lit(png)}")
 
 
 def register(app: typer.Typer) -> None:

@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
 
 __all__ = ["register", "demo"]
@@ -90,7 +91,7 @@ def demo(
                   f"boxes; ego-motion exact; horizon "
                   f"{'estimated online' if doc['vertical_model']['horizon_estimated_online'] else 'fixed'}",
                   highlight=False)
-    console.print(f"scored: {doc['selection']}; matching: {doc['matching']}", highlight=False)
+    console.print(f"scored: {lit(doc['selection'])}; matching: {lit(doc['matching'])}", highlight=False)
     ev = res.evaluation
     head, *others = ev.references
     console.print(demo_table({f: ev.main(f).headline for f in ev.filters},
@@ -120,7 +121,7 @@ def demo(
     t.add_row("wall time", f"{time.perf_counter() - t0:.1f} s")
     for key in ("metrics", "csv", "parquet", "video", "plots_dir", "truth", "estimates", "error_vs_range"):
         if key in res.paths:
-            t.add_row(key, str(res.paths[key]))
+            t.add_row(key, lit(res.paths[key]))
     console.print(t)
     if s.status == "interrupted":
         err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
 
 __all__ = ["register", "evaluate"]
@@ -111,7 +112,7 @@ def evaluate(
         and cam.calibration.double_exponential is not None else "ground_plane")  # fmt: skip
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
     if note:
-        err.print(f"[yellow]warning:[/] {note}", highlight=False)
+        err.print(f"[yellow]warning:[/] {lit(note)}", highlight=False)
     config = replace(EstimatorConfig(), estimate_horizon=not no_horizon_state)
     model = src.vertical_model(kind, camera_height_m=camera_height)  # type: ignore[arg-type]
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
@@ -123,9 +124,10 @@ def evaluate(
             progress=progress,
         )  # fmt: skip
     written = write_outputs(ev, out, plots=plots)
-    console.print(f"[bold]{ev.name}[/], {ev.boxes} boxes, cues {ev.cues}; truth: {gt.source}; "
-                  f"contact row: {describe_vertical(model)}; ego-motion: {ev.ego_source}", highlight=False)
-    console.print(f"scored objects: {gt.selection}; matching: {ev.matching}", highlight=False)
+    console.print(f"[bold]{lit(ev.name)}[/], {ev.boxes} boxes, cues {ev.cues}; truth: {lit(gt.source)}; "
+                  f"contact row: {lit(describe_vertical(model))}; ego-motion: {lit(ev.ego_source)}",
+                  highlight=False)
+    console.print(f"scored objects: {lit(gt.selection)}; matching: {lit(ev.matching)}", highlight=False)
     head, *others = ev.references
     for f in ev.filters:
         r = ev.main(f)
@@ -138,7 +140,8 @@ def evaluate(
         for f in ev.filters:
             console.print(metrics_table([(c, ev.runs[(f, c)].headline) for c in ev.ablation_cues()],
                                         by="label", title=f"cue ablation: {f} (overall)"))
-    console.print(f"wrote {written['metrics']} and {len(written) - 1} more files in {out}", highlight=False)
+    console.print(f"wrote {lit(written['metrics'])} and {len(written) - 1} more files in {lit(out)}",
+                  highlight=False)
 
 
 def register(app: typer.Typer) -> None:

@@ -11,6 +11,7 @@ from rich.console import Console
 from rich.table import Table
 
 from frontal3d.cli._progress import frame_progress
+from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
 
 __all__ = ["register", "run"]
@@ -33,14 +34,14 @@ def _summary_table(
     t.add_row("estimator / object-step", "-" if not math.isfinite(us) else f"{us:.0f} µs")
     t.add_row("wall time", f"{s.wall_s:.2f} s (+ {s.close_s:.2f} s writing)")  # type: ignore[attr-defined]
     lat = getattr(summary, "detection_latency_frames", None)
-    t.add_row("detector", detector + ("" if lat is None else f" ({lat:g} frames late, median)"))
-    t.add_row("filter", filter_name)
-    t.add_row("contact row", vertical)
-    t.add_row("ego-motion", ego_source)
+    t.add_row("detector", lit(detector) + ("" if lat is None else f" ({lat:g} frames late, median)"))
+    t.add_row("filter", lit(filter_name))
+    t.add_row("contact row", lit(vertical))
+    t.add_row("ego-motion", lit(ego_source))
     for name in ("csv", "parquet", "video", "plots_dir"):
         p = getattr(paths, name, None)
         if p is not None:
-            t.add_row(name, str(p))
+            t.add_row(name, lit(p))
     return t
 
 
@@ -142,7 +143,7 @@ def run(
     vertical_text = describe_vertical(model) + (f" ({calib.name})" if calib is not None else "")
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
     if note:
-        err.print(f"[yellow]warning:[/] {note}", highlight=False)
+        err.print(f"[yellow]warning:[/] {lit(note)}", highlight=False)
     config = EstimatorConfig(filter=filter_name)
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
     summary = paths = None

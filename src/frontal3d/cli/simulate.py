@@ -12,6 +12,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from frontal3d.cli._text import lit
 from frontal3d.errors import InputDataError
 from frontal3d.sim.montecarlo import BACKENDS, DEFAULT_CHUNK_SIZE
 from frontal3d.sim.reports import montecarlo_report, simulation_report, summary_table
@@ -78,7 +79,7 @@ def simulate(
     rep = simulation_report(sc, out, plots=plots, console=console, duration_s=duration, transient_s=transient)
     console.print(summary_table(rep.summary))
     for role, path in rep.files.items():
-        console.print(f"  [dim]{role:>12}[/] {path}")
+        console.print(f"  [dim]{role:>12}[/] {lit(path)}")
 
 
 def montecarlo(
@@ -149,7 +150,7 @@ def montecarlo(
         )
         console.print(f"[bold]paper claims:[/] {verdicts}  (details in claims.md)")
     for role, path in rep.files.items():
-        console.print(f"  [dim]{role:>16}[/] {path}")
+        console.print(f"  [dim]{role:>16}[/] {lit(path)}")
 
 
 def register(app: typer.Typer) -> None:

@@ -12,6 +12,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from frontal3d.cli._text import lit
 from frontal3d.errors import InputDataError
 
 __all__ = ["register", "track"]
@@ -89,7 +90,8 @@ def track(
         f"{result.n_frames} frames ({result.n_skipped} skipped), {result.n_tracks} tracks, "
         f"{result.n_rows} rows, {result.fps:.1f} FPS"
     )
-    console.print(f"wrote {result.csv_path}" + (f" and {result.video_path}" if result.video_path else ""))
+    also = f" and {lit(result.video_path)}" if result.video_path else ""
+    console.print(f"wrote {lit(result.csv_path)}{also}")
 
 
 def register(app: typer.Typer) -> None:
