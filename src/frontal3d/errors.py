@@ -15,6 +15,7 @@ __all__ = [
     "DesignError",
     "NumericalError",
     "DependencyError",
+    "OutputError",
 ]
 
 
@@ -44,3 +45,7 @@ class NumericalError(Frontal3dError, RuntimeError):
 
 class DependencyError(Frontal3dError, RuntimeError):
     """An optional dependency (an extra, a model file) is not installed."""
+
+
+class OutputError(Frontal3dError, OSError):
+    """An output cannot be written: the folder is taken, read-only or full, a name is too long."""

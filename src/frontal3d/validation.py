@@ -7,6 +7,7 @@ parsers, turning undecodable bytes and OS errors into the project's own error.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from frontal3d.errors import Frontal3dError, InputDataError, ShapeError
 
-__all__ = ["as_array", "readonly_copy", "read_text"]
+__all__ = ["as_array", "readonly_copy", "read_text", "opencv_path"]
 
 
 def _describe(arr: NDArray) -> str:
@@ -131,3 +132,22 @@ def read_text(path: str | Path, *, what: str, error: type[Frontal3dError] = Inpu
         ) from exc
     except OSError as exc:
         raise error(f"{what}: cannot read {str(p)!r} ({exc.strerror or exc})") from exc
+
+
+def opencv_path(path: str | os.PathLike[str], *, what: str = "file") -> str:
+    """``path`` as the ``str`` OpenCV takes, or an :class:`InputDataError` when it cannot take it.
+
+    OpenCV converts a path to UTF-8; a name holding bytes that are not UTF-8 (Python keeps them as
+    surrogate escapes) makes ``cv2.VideoCapture`` and ``cv2.imread`` crash the interpreter
+    (segmentation fault). Such a name is refused here with a message instead.
+    """
+    s = os.fspath(path)
+    try:
+        s.encode("utf-8")
+    except UnicodeEncodeError:
+        shown = os.fsencode(s).decode("utf-8", "backslashreplace")  # the raw bytes as \\xNN
+        raise InputDataError(
+            f"{what} '{shown}': its name holds bytes that are not UTF-8, which OpenCV cannot open; "
+            "rename it"
+        ) from None
+    return s

@@ -101,9 +101,10 @@ def test_ctrl_c_leaves_complete_outputs(kitti_dir, tmp_path):
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )  # fmt: skip
     csv = out / "tracks.csv"
+    partial = out / "tracks.csv.partial"  # its name while the run lasts
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
-        if csv.is_file() and len(csv.read_text().splitlines()) > 6:
+        if partial.is_file() and len(partial.read_text().splitlines()) > 6:
             break
         time.sleep(0.05)
     assert proc.poll() is None, "the run ended before it could be interrupted"
@@ -115,7 +116,7 @@ def test_ctrl_c_leaves_complete_outputs(kitti_dir, tmp_path):
     assert 0 < n_frames < 154
     df = read_tracks_csv(csv)
     assert df.notna().all().all() and df.frame.max() <= n_frames - 1
-    assert csv.read_text().endswith("\n")
+    assert csv.read_text().endswith("\n") and not partial.exists()
     video = cv2.VideoCapture(str(out / "annotated.mp4"))
     assert video.isOpened()
     n = 0

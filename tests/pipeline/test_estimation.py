@@ -225,3 +225,11 @@ def test_bad_inputs_are_input_data_errors():
         EstimatorConfig(filter="kalman")
     with pytest.raises(InputDataError, match="switch_period_frames"):
         replace(EstimatorConfig(), switch_period_frames=0)
+
+
+def test_observations_of_the_wrong_width_name_the_expected_shape():
+    bank = _bank("sdre")
+    with pytest.raises(InputDataError, match=r"y: expected shape \(N, 3\), one row \[u_px, v_px, h_px\]"):
+        bank.update(0, [1], [[600.0, 200.0]], ["car"], U)
+    with pytest.raises(InputDataError, match=r"u: expected shape \(7,\)"):
+        bank.update(0, [1], _obs(20.0, 1.0, 1.5)[None], ["car"], U[:6])

@@ -50,15 +50,17 @@ def test_result_columns_match_the_schema():
 
 def test_csv_is_flushed_per_frame_and_never_holds_nan(tmp_path):
     p = tmp_path / "tracks.csv"
+    partial = tmp_path / "tracks.csv.partial"  # the file's name until it is closed
     w = TracksCsvWriter(p)
-    assert p.read_text().strip() == ",".join(TRACK_COLUMNS)
+    assert partial.read_text().strip() == ",".join(TRACK_COLUMNS) and not p.exists()
     w.write(result(0))
-    # readable before close: flushed
-    assert len(read_tracks_csv(p)) == 2
+    # readable before close: written through
+    assert len(read_tracks_csv(partial)) == 2
     w.write(result(1, ids=()))  # a frame without tracks adds nothing
     w.write(result(2, vel=False, std_nan=True))
-    assert len(p.read_text().splitlines()) == 5
+    assert len(partial.read_text().splitlines()) == 5
     w.close()
+    assert p.is_file() and not partial.exists()
     w.close()  # idempotent
     text = p.read_text()
     assert "nan" not in text.lower()

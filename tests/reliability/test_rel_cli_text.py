@@ -29,7 +29,7 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize(("args", "fragment"), [
-    (["--bogus"], "No such option: --bogus (try 'frontal3d --help')"),
+    (["--nonsense-option"], "No such option: --nonsense-option"),
     ([], "Missing command. (try 'frontal3d --help')"),
     (["run", "--detect-every", "0", "x", "--out", "o"], "Invalid value for '--detect-every'"),
     (["demo", "--frames", "1"], "Invalid value for '--frames'"),
@@ -41,6 +41,7 @@ def test_usage_errors_are_one_line_exit_2_without_click(tmp_path, args, fragment
     assert "Traceback" not in r.stderr and "click" not in r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and fragment in lines[0], r.stderr
+    assert lines[0].endswith("--help')"), r.stderr  # where to look
 
 
 def test_error_text_is_printed_literally(tmp_path):

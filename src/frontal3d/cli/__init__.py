@@ -8,13 +8,18 @@ Each sub-module defines ``register(app)``, adding its commands to the one :data:
 from __future__ import annotations
 
 import importlib
+import logging
 import sys
 
-import typer
-from rich.console import Console
+from frontal3d.cli._logging import configure_logging, quiet_native_logs
 
-from frontal3d.cli._text import lit
-from frontal3d.errors import Frontal3dError
+quiet_native_logs()  # before any command module imports OpenCV
+
+import typer  # noqa: E402
+from rich.console import Console  # noqa: E402
+
+from frontal3d.cli._text import lit  # noqa: E402
+from frontal3d.errors import Frontal3dError  # noqa: E402
 
 __all__ = ["app", "main"]
 
@@ -35,9 +40,17 @@ _COMMAND_MODULES = ("simulate", "track", "calibrate", "run", "evaluate", "demo")
 @app.callback()
 def _root(
     debug: bool = typer.Option(False, "--debug", help="Show full tracebacks on errors."),
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Also show information (tracks "
+                                 "re-initialised, ended or dropped by the estimator, skipped frames)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Show errors only, no warnings."),
 ) -> None:
     """3-D tracking of frontal dynamic objects from one camera (switched SDRE filter)."""
+    from frontal3d.errors import InputDataError
+
+    if verbose and quiet:
+        raise InputDataError("give at most one of --verbose and --quiet")
     _state["debug"] = debug
+    configure_logging(logging.INFO if verbose else logging.ERROR if quiet else logging.WARNING)
 
 
 for _name in _COMMAND_MODULES:
@@ -71,6 +84,13 @@ def main() -> None:
         if _state["debug"]:
             raise
         err.print(f"[bold red]error:[/] {type(exc).__name__}: {lit(exc)}", highlight=False)
+        sys.exit(2)
+    except OSError as exc:  # a file system error nothing above turned into a project error
+        if _state["debug"]:
+            raise
+        where = f": {lit(exc.filename)}" if getattr(exc, "filename", None) else ""
+        err.print(f"[bold red]error:[/] {type(exc).__name__}: {lit(exc.strerror or exc)}{where}; check the "
+                  "path, its permissions and the free disk space", highlight=False)
         sys.exit(2)
     except KeyboardInterrupt:
         err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")

@@ -10,8 +10,10 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from frontal3d.cli._options import Overwrite
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
+from frontal3d.pipeline.folder import claim_output_folder
 
 __all__ = ["register", "demo"]
 
@@ -36,6 +38,7 @@ def demo(
         "instead of estimating it; not the default.")] = False,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write annotated.mp4.")] = True,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
+    overwrite: Overwrite = False,
 ) -> None:
     """Simulate a drive with exact ground truth and run the whole framework on it.
 
@@ -71,61 +74,63 @@ def demo(
     opts = DemoOptions(out_dir=out, n_frames=frames, seed=seed, filters=filters, detector=detector,
                        detect_every=detect_every, video=video, plots=plots,
                        config=replace(EstimatorConfig(), estimate_horizon=not no_horizon_state))  # fmt: skip
-    with Progress(
-        TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
-        TimeElapsedColumn(), console=err, transient=True,
-    ) as bar:  # fmt: skip
-        task = bar.add_task("demo", total=frames or total, info=f"{filters[0]}: render, track, estimate")
+    with claim_output_folder(out, overwrite=overwrite):
+        with Progress(
+            TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(), console=err, transient=True,
+        ) as bar:  # fmt: skip
+            task = bar.add_task("demo", total=frames or total, info=f"{filters[0]}: render, track, estimate")
 
-        def progress(result: object) -> None:
-            bar.update(task, advance=1, info=f"{filters[0]}  frame {result.frame_index}  "  # type: ignore[attr-defined]
-                       f"tracks {len(result)}")  # type: ignore[arg-type]
+            def progress(result: object) -> None:
+                bar.update(task, advance=1, info=f"{filters[0]}  frame {result.frame_index}  "  # type: ignore[attr-defined]
+                           f"tracks {len(result)}")  # type: ignore[arg-type]
 
-        res = run_demo(opts, progress=progress)
-    console = Console()
-    doc = res.doc
-    d = doc["demo"]
-    console.print(f"[bold]synthetic drive[/], seed {seed}: {d['n_frames']} frames at {d['fps']:g} Hz, "
-                  f"{d['camera']['width_px']}x{d['camera']['height_px']} px, camera "
-                  f"{d['camera']['height_m']} m high, pitch {d['camera']['pitch_rad']} rad; {doc['boxes']} "
-                  f"boxes; ego-motion exact; horizon "
-                  f"{'estimated online' if doc['vertical_model']['horizon_estimated_online'] else 'fixed'}",
-                  highlight=False)
-    console.print(f"scored: {lit(doc['selection'])}; matching: {lit(doc['matching'])}", highlight=False)
-    ev = res.evaluation
-    head, *others = ev.references
-    console.print(demo_table({f: ev.main(f).headline for f in ev.filters},
-                             title=f"errors by range bin (truth: {REFERENCE_LABELS[head]})"))
-    console.print(metrics_table([(f, ev.main(f).headline) for f in ev.filters], by="label",
-                                title="overall, every filter"))
-    for ref in others:
-        console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
-                                    title=f"overall vs the {REFERENCE_LABELS[ref]}"))
-    curly = d["curly_vehicle_id"]
-    rows = []
-    for f in ev.filters:
-        pv = per_vehicle(ev.main(f)).get(curly)
-        if pv is not None:
-            rows.append((f, pv))
-    if rows:
-        console.print(metrics_table(rows, by="label",
-                                    title=f"the paper's case: vehicle {curly}, the swerving oncoming car"))
-    main = filters[0]
-    s = ev.summary
-    t = Table(title="frontal3d demo", show_header=False, title_justify="left")
-    t.add_column("item", style="bold")
-    t.add_column("value")
-    t.add_row("status", s.status)
-    t.add_row("framework", f"{main}: {s.n_frames} frames, {s.n_tracks} tracks, {s.n_rows} rows, "
-              f"{s.fps:.1f} FPS, estimator {s.estimator_us_per_object_step:.0f} µs per object-step")
-    t.add_row("wall time", f"{time.perf_counter() - t0:.1f} s")
-    for key in ("metrics", "csv", "parquet", "video", "plots_dir", "truth", "estimates", "error_vs_range"):
-        if key in res.paths:
-            t.add_row(key, lit(res.paths[key]))
-    console.print(t)
-    if s.status == "interrupted":
-        err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
-        raise SystemExit(130)
+            res = run_demo(opts, progress=progress)
+        console = Console()
+        doc = res.doc
+        d = doc["demo"]
+        cam = d["camera"]
+        horizon = "estimated online" if doc["vertical_model"]["horizon_estimated_online"] else "fixed"
+        console.print(f"[bold]synthetic drive[/], seed {seed}: {d['n_frames']} frames at {d['fps']:g} Hz, "
+                      f"{cam['width_px']}x{cam['height_px']} px, camera {cam['height_m']} m high, pitch "
+                      f"{cam['pitch_rad']} rad; {doc['boxes']} boxes; ego-motion exact; horizon {horizon}",
+                      highlight=False)
+        console.print(f"scored: {lit(doc['selection'])}; matching: {lit(doc['matching'])}", highlight=False)
+        ev = res.evaluation
+        head, *others = ev.references
+        console.print(demo_table({f: ev.main(f).headline for f in ev.filters},
+                                 title=f"errors by range bin (truth: {REFERENCE_LABELS[head]})"))
+        console.print(metrics_table([(f, ev.main(f).headline) for f in ev.filters], by="label",
+                                    title="overall, every filter"))
+        for ref in others:
+            console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
+                                        title=f"overall vs the {REFERENCE_LABELS[ref]}"))
+        curly = d["curly_vehicle_id"]
+        rows = []
+        for f in ev.filters:
+            pv = per_vehicle(ev.main(f)).get(curly)
+            if pv is not None:
+                rows.append((f, pv))
+        if rows:
+            title = f"the paper's case: vehicle {curly}, the swerving oncoming car"
+            console.print(metrics_table(rows, by="label", title=title))
+        main = filters[0]
+        s = ev.summary
+        t = Table(title="frontal3d demo", show_header=False, title_justify="left")
+        t.add_column("item", style="bold")
+        t.add_column("value")
+        t.add_row("status", s.status)
+        t.add_row("framework", f"{main}: {s.n_frames} frames, {s.n_tracks} tracks, {s.n_rows} rows, "
+                  f"{s.fps:.1f} FPS, estimator {s.estimator_us_per_object_step:.0f} µs per object-step")
+        t.add_row("wall time", f"{time.perf_counter() - t0:.1f} s")
+        keys = ("metrics", "csv", "parquet", "video", "plots_dir", "truth", "estimates", "error_vs_range")
+        for key in keys:
+            if key in res.paths:
+                t.add_row(key, lit(res.paths[key]))
+        console.print(t)
+        if s.status == "interrupted":
+            err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
+            raise SystemExit(130)
 
 
 def register(app: typer.Typer) -> None:

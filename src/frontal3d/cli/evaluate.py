@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.console import Console
 
+from frontal3d.cli._options import Overwrite
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
+from frontal3d.pipeline.folder import claim_output_folder
 
 __all__ = ["register", "evaluate"]
 
@@ -63,6 +66,7 @@ def evaluate(
         None,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the run's annotated.mp4.")] = False,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
+    overwrite: Overwrite = False,
 ) -> None:
     """Score every filter per range bin: the `run` pipeline with the truth attached.
 
@@ -111,37 +115,38 @@ def evaluate(
         "fitted" if cam is not None and cam.calibration is not None
         and cam.calibration.double_exponential is not None else "ground_plane")  # fmt: skip
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
-    if note:
-        err.print(f"[yellow]warning:[/] {lit(note)}", highlight=False)
     config = replace(EstimatorConfig(), estimate_horizon=not no_horizon_state)
     model = src.vertical_model(kind, camera_height_m=camera_height)  # type: ignore[arg-type]
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
-    with frame_progress("evaluate", total, err) as progress:
-        ev = run_evaluation(
-            src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
-            ablation=ablation, config=config, vertical=kind, camera_height_m=camera_height,  # type: ignore[arg-type]
-            out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
-            progress=progress,
-        )  # fmt: skip
-    written = write_outputs(ev, out, plots=plots)
-    console.print(f"[bold]{lit(ev.name)}[/], {ev.boxes} boxes, cues {ev.cues}; truth: {lit(gt.source)}; "
-                  f"contact row: {lit(describe_vertical(model))}; ego-motion: {lit(ev.ego_source)}",
-                  highlight=False)
-    console.print(f"scored objects: {lit(gt.selection)}; matching: {lit(ev.matching)}", highlight=False)
-    head, *others = ev.references
-    for f in ev.filters:
-        r = ev.main(f)
-        console.print(metrics_table([(f, r.headline)], title=f"{f} vs {REFERENCE_LABELS.get(head, head)} "
-                                    f"({r.n_reinit} re-initialisations, {r.n_dropped} dropped)"))
-    for ref in others:
-        console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
-                                    title=f"overall vs {REFERENCE_LABELS.get(ref, ref)}"))
-    if len(ev.ablation_cues()) > 1:
+    with claim_output_folder(out, overwrite=overwrite):
+        if note:  # after the folder is claimed: a refused --out is the only line
+            logging.getLogger("frontal3d.cli").warning("%s", note)  # -q hides it
+        with frame_progress("evaluate", total, err) as progress:
+            ev = run_evaluation(
+                src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
+                ablation=ablation, config=config, vertical=kind, camera_height_m=camera_height,  # type: ignore[arg-type]
+                out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
+                progress=progress,
+            )  # fmt: skip
+        written = write_outputs(ev, out, plots=plots)
+        console.print(f"[bold]{lit(ev.name)}[/], {ev.boxes} boxes, cues {ev.cues}; truth: {lit(gt.source)}; "
+                      f"contact row: {lit(describe_vertical(model))}; ego-motion: {lit(ev.ego_source)}",
+                      highlight=False)
+        console.print(f"scored objects: {lit(gt.selection)}; matching: {lit(ev.matching)}", highlight=False)
+        head, *others = ev.references
         for f in ev.filters:
-            console.print(metrics_table([(c, ev.runs[(f, c)].headline) for c in ev.ablation_cues()],
-                                        by="label", title=f"cue ablation: {f} (overall)"))
-    console.print(f"wrote {lit(written['metrics'])} and {len(written) - 1} more files in {lit(out)}",
-                  highlight=False)
+            r = ev.main(f)
+            console.print(metrics_table([(f, r.headline)], title=f"{f} vs {REFERENCE_LABELS.get(head, head)} "
+                                        f"({r.n_reinit} re-initialisations, {r.n_dropped} dropped)"))
+        for ref in others:
+            console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
+                                        title=f"overall vs {REFERENCE_LABELS.get(ref, ref)}"))
+        if len(ev.ablation_cues()) > 1:
+            for f in ev.filters:
+                console.print(metrics_table([(c, ev.runs[(f, c)].headline) for c in ev.ablation_cues()],
+                                            by="label", title=f"cue ablation: {f} (overall)"))
+        console.print(f"wrote {lit(written['metrics'])} and {len(written) - 1} more files in {lit(out)}",
+                      highlight=False)
 
 
 def register(app: typer.Typer) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import Annotated
@@ -10,9 +11,11 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from frontal3d.cli._options import Overwrite
 from frontal3d.cli._progress import frame_progress
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
+from frontal3d.pipeline.folder import claim_output_folder
 
 __all__ = ["register", "run"]
 
@@ -109,6 +112,7 @@ def run(
         typer.Option("--threads", min=1, help="OpenCV threads (the detector's inference); default all CPUs."),
     ] = None,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write per-track plots.")] = True,
+    overwrite: Overwrite = False,
 ) -> None:
     """Estimate the longitudinal and lateral distance of the vehicles ahead.
 
@@ -142,32 +146,34 @@ def run(
     detector_text = f"every {detect_every} frames, {mode}" if tracks is None else f"none (tracks: {boxes})"
     vertical_text = describe_vertical(model) + (f" ({calib.name})" if calib is not None else "")
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
-    if note:
-        err.print(f"[yellow]warning:[/] {lit(note)}", highlight=False)
     config = EstimatorConfig(filter=filter_name)
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
     summary = paths = None
-    with frame_progress("run", total, err) as progress:
-        try:
-            summary, paths = run_source(
-                src, ego=ego_motion, out_dir=out, config=config, detect_every=detect_every,
-                camera_height_m=camera_height, vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
-                video=video, plots=plots, progress=progress, detect_mode=mode,  # type: ignore[arg-type]
-                detect_latency_frames=detect_latency, tracks=tracks,
-            )  # fmt: skip
-        except PipelineError as exc:
-            table = _summary_table(exc.summary, None, ego_source=ego_motion.source, filter_name=filter_name,
-                                   vertical=vertical_text, detector=detector_text)  # fmt: skip
-            err.print(table)
-            raise
-    console = Console()
-    console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name,
-                                 vertical=vertical_text, detector=detector_text))  # fmt: skip
-    if summary is not None and summary.status == "interrupted":
-        err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
-        # not typer.Exit / KeyboardInterrupt: with standalone_mode=False typer returns their exit
-        # code from app() instead of exiting, and frontal3d.cli.main drops it
-        raise SystemExit(130)
+    with claim_output_folder(out, overwrite=overwrite):
+        if note:  # after the folder is claimed: a refused --out is the only line
+            logging.getLogger("frontal3d.cli").warning("%s", note)  # -q hides it
+        with frame_progress("run", total, err) as progress:
+            try:
+                summary, paths = run_source(
+                    src, ego=ego_motion, out_dir=out, config=config, detect_every=detect_every,
+                    camera_height_m=camera_height, vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
+                    video=video, plots=plots, progress=progress, detect_mode=mode,  # type: ignore[arg-type]
+                    detect_latency_frames=detect_latency, tracks=tracks,
+                )  # fmt: skip
+            except PipelineError as exc:
+                table = _summary_table(exc.summary, None, ego_source=ego_motion.source,
+                                       filter_name=filter_name, vertical=vertical_text,
+                                       detector=detector_text)  # fmt: skip
+                err.print(table)
+                raise
+        console = Console()
+        console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name,
+                                     vertical=vertical_text, detector=detector_text))  # fmt: skip
+        if summary is not None and summary.status == "interrupted":
+            err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
+            # not typer.Exit / KeyboardInterrupt: with standalone_mode=False typer returns their exit
+            # code from app() instead of exiting, and frontal3d.cli.main drops it
+            raise SystemExit(130)
 
 
 def register(app: typer.Typer) -> None:

@@ -12,8 +12,10 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from frontal3d.cli._options import Overwrite
 from frontal3d.cli._text import lit
 from frontal3d.errors import InputDataError
+from frontal3d.pipeline.folder import claim_output_folder
 from frontal3d.sim.montecarlo import BACKENDS, DEFAULT_CHUNK_SIZE
 from frontal3d.sim.reports import montecarlo_report, simulation_report, summary_table
 from frontal3d.sim.scenario import load_study
@@ -66,6 +68,7 @@ def simulate(
         float | None, typer.Option("--transient", help="Override the metric transient (s).")
     ] = None,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the PNG plots.")] = True,
+    overwrite: Overwrite = False,
 ) -> None:
     """Run one scenario with the UIO, SDRE, switched SDRE and EKF; write summary.json and plots (Figs 4-5)."""
     study = load_study(scenario_file)
@@ -76,10 +79,12 @@ def simulate(
             "use frontal3d montecarlo"
         )
     console = _console()
-    rep = simulation_report(sc, out, plots=plots, console=console, duration_s=duration, transient_s=transient)
-    console.print(summary_table(rep.summary))
-    for role, path in rep.files.items():
-        console.print(f"  [dim]{role:>12}[/] {lit(path)}")
+    with claim_output_folder(out, overwrite=overwrite):
+        rep = simulation_report(sc, out, plots=plots, console=console, duration_s=duration,
+                                transient_s=transient)
+        console.print(summary_table(rep.summary))
+        for role, path in rep.files.items():
+            console.print(f"  [dim]{role:>12}[/] {lit(path)}")
 
 
 def montecarlo(
@@ -117,6 +122,7 @@ def montecarlo(
         float | None, typer.Option("--transient", help="Override the metric transient (s).")
     ] = None,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the PNG plots.")] = True,
+    overwrite: Overwrite = False,
 ) -> None:
     """Monte Carlo study (Figs 6-7): summary.json, plots of error mean and variance, claims.md."""
     if backend not in BACKENDS:
@@ -124,33 +130,34 @@ def montecarlo(
     periods = parse_periods(sweep_switching)
     study = load_study(scenario_file)
     console = _console()
-    rep = montecarlo_report(
-        study,
-        out,
-        scenario=scenario,
-        runs=runs,
-        seed=seed,
-        workers=workers,
-        backend=backend,
-        ray_address=ray_address,
-        sweep_periods=periods,
-        chunk_size=chunk_size,
-        plots=plots,
-        console=console,
-        duration_s=duration,
-        transient_s=transient,
-    )
-    console.print(summary_table(rep.summary))
-    for name in ("nominal", "uncertain"):
-        if name in rep.others:
-            console.print(summary_table(rep.others[name]))
-    if rep.claims:
-        verdicts = "  ".join(
-            f"{c.key} [{_VERDICT_COLOUR.get(c.verdict, 'yellow')}]{c.verdict}[/]" for c in rep.claims
+    with claim_output_folder(out, overwrite=overwrite):
+        rep = montecarlo_report(
+            study,
+            out,
+            scenario=scenario,
+            runs=runs,
+            seed=seed,
+            workers=workers,
+            backend=backend,
+            ray_address=ray_address,
+            sweep_periods=periods,
+            chunk_size=chunk_size,
+            plots=plots,
+            console=console,
+            duration_s=duration,
+            transient_s=transient,
         )
-        console.print(f"[bold]paper claims:[/] {verdicts}  (details in claims.md)")
-    for role, path in rep.files.items():
-        console.print(f"  [dim]{role:>16}[/] {lit(path)}")
+        console.print(summary_table(rep.summary))
+        for name in ("nominal", "uncertain"):
+            if name in rep.others:
+                console.print(summary_table(rep.others[name]))
+        if rep.claims:
+            verdicts = "  ".join(
+                f"{c.key} [{_VERDICT_COLOUR.get(c.verdict, 'yellow')}]{c.verdict}[/]" for c in rep.claims
+            )
+            console.print(f"[bold]paper claims:[/] {verdicts}  (details in claims.md)")
+        for role, path in rep.files.items():
+            console.print(f"  [dim]{role:>16}[/] {lit(path)}")
 
 
 def register(app: typer.Typer) -> None:

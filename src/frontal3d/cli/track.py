@@ -12,8 +12,10 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from frontal3d.cli._options import Overwrite
 from frontal3d.cli._text import lit
 from frontal3d.errors import InputDataError
+from frontal3d.pipeline.folder import claim_output_folder
 
 __all__ = ["register", "track"]
 
@@ -54,6 +56,7 @@ def track(
         int | None,
         typer.Option("--threads", min=1, help="OpenCV threads (the detector's inference); default all CPUs."),
     ] = None,
+    overwrite: Overwrite = False,
 ) -> None:
     """Detect and track vehicles; write tracks_2d.csv and an annotated tracks_2d.mp4."""
     from frontal3d.perception.detectors import make_detector
@@ -75,23 +78,24 @@ def track(
     det = make_detector(detector, weights=weights, config=config, score_threshold=score_threshold)  # type: ignore[arg-type]
     console = Console()
     columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with Progress(*columns, console=console, transient=False) as bar:
-        task = bar.add_task("frames", total=None)
+    with claim_output_folder(out, overwrite=overwrite):
+        with Progress(*columns, console=console, transient=False) as bar:
+            task = bar.add_task("frames", total=None)
 
-        def progress(done: int, total: int | None) -> None:
-            bar.update(task, completed=done, total=total)
+            def progress(done: int, total: int | None) -> None:
+                bar.update(task, completed=done, total=total)
 
-        result = run_tracking(
-            source, out, detector=det, detect_every=detect_every, max_frames=max_frames, fps=fps,
-            flow=flow, write_video=video, progress=progress,  # type: ignore[arg-type]
-            detect_mode="sync" if sync_detect else detect_mode,  # type: ignore[arg-type]
-        )  # fmt: skip
-    console.print(
-        f"{result.n_frames} frames ({result.n_skipped} skipped), {result.n_tracks} tracks, "
-        f"{result.n_rows} rows, {result.fps:.1f} FPS"
-    )
-    also = f" and {lit(result.video_path)}" if result.video_path else ""
-    console.print(f"wrote {lit(result.csv_path)}{also}")
+            result = run_tracking(
+                source, out, detector=det, detect_every=detect_every, max_frames=max_frames, fps=fps,
+                flow=flow, write_video=video, progress=progress,  # type: ignore[arg-type]
+                detect_mode="sync" if sync_detect else detect_mode,  # type: ignore[arg-type]
+            )  # fmt: skip
+        console.print(
+            f"{result.n_frames} frames ({result.n_skipped} skipped), {result.n_tracks} tracks, "
+            f"{result.n_rows} rows, {result.fps:.1f} FPS"
+        )
+        also = f" and {lit(result.video_path)}" if result.video_path else ""
+        console.print(f"wrote {lit(result.csv_path)}{also}")
 
 
 def register(app: typer.Typer) -> None:

@@ -12,6 +12,7 @@ import pandas as pd
 
 from frontal3d.eval.evaluate import Evaluation
 from frontal3d.eval.metrics import REFERENCE_LABELS, BinnedMetrics
+from frontal3d.io.files import write_atomic
 
 __all__ = ["markdown_tables", "write_outputs"]
 
@@ -93,15 +94,16 @@ def write_outputs(
     out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
     p = out / "metrics.json"
-    p.write_text(json.dumps(dict(doc) if doc is not None else ev.to_json(), indent=2, allow_nan=False) + "\n")
+    document = dict(doc) if doc is not None else ev.to_json()
+    write_atomic(p, json.dumps(document, indent=2, allow_nan=False) + "\n")
     written["metrics"] = p
     table = pd.concat([r.scored.assign(filter=r.filter, cues=r.cues) for r in ev.runs.values()],
                       ignore_index=True)
     p = out / "estimates.csv"
-    table.to_csv(p, index=False, float_format="%.6g")
+    write_atomic(p, table.to_csv(index=False, float_format="%.6g"))
     written["estimates"] = p
     p = out / "metrics.md"
-    p.write_text(markdown_tables(ev))
+    write_atomic(p, markdown_tables(ev))
     written["markdown"] = p
     if not plots:
         return written

@@ -44,6 +44,7 @@ from typing import Any, Literal
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.io.files import write_atomic
 from frontal3d.models.observation import DoubleExponential, GroundPlane, VerticalModel
 
 __all__ = [
@@ -330,7 +331,7 @@ def save_calibration(
     """Write ``cal`` (and an optional free-form ``report``) as JSON; returns the path."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(calibration_to_dict(cal, report=report), indent=2, allow_nan=False) + "\n")
+    write_atomic(p, json.dumps(calibration_to_dict(cal, report=report), indent=2, allow_nan=False) + "\n")
     return p
 
 

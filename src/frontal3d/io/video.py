@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
-from frontal3d.validation import read_text
+from frontal3d.validation import opencv_path, read_text
 
 __all__ = [
     "IMAGE_SUFFIXES",
@@ -164,13 +164,22 @@ class _ImageListReader:
 
     def __iter__(self) -> Iterator[Frame]:
         self.n_skipped = 0
+        size: tuple[int, int] | None = None
         for i, (p, t) in enumerate(zip(self.paths, self.times_s, strict=True)):
-            img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
+            img = cv2.imread(opencv_path(p, what="image"), cv2.IMREAD_UNCHANGED)
             if img is None or img.size == 0:
                 self.n_skipped += 1
                 if self.n_skipped == 1:
                     log.warning("frame %d (%s) cannot be decoded: skipped (further ones silently)", i, p)
                 continue
+            hw = (int(img.shape[1]), int(img.shape[0]))
+            if size is None:
+                size = hw
+            elif hw != size:  # the optical flow and the camera model need one image size
+                raise InputDataError(
+                    f"{p}: frame {i} is {hw[0]}x{hw[1]} px but the frames before it are {size[0]}x{size[1]} "
+                    "px; every image of a source must have one size (resize them, or split the folder)"
+                )
             yield Frame(index=i, t_s=float(t), image_bgr=_to_bgr(img))
 
 
@@ -289,7 +298,7 @@ class VideoFileReader:
             raise InputDataError(f"max_frames: expected >= 1, got {max_frames!r}")
         self.max_frames = max_frames
         self.max_consecutive_failures = int(max_consecutive_failures)
-        cap = cv2.VideoCapture(str(self.path))
+        cap = cv2.VideoCapture(opencv_path(self.path, what="video"))
         try:
             if not cap.isOpened():
                 raise InputDataError(f"cannot open video {str(self.path)!r} (unknown format or codec)")
@@ -317,7 +326,7 @@ class VideoFileReader:
         return self._fps
 
     def _open(self) -> cv2.VideoCapture:
-        return cv2.VideoCapture(str(self.path))
+        return cv2.VideoCapture(opencv_path(self.path, what="video"))
 
     def __iter__(self) -> Iterator[Frame]:
         self.n_skipped = 0

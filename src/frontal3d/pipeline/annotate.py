@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from frontal3d.errors import DependencyError, InputDataError
+from frontal3d.validation import opencv_path
 
 if TYPE_CHECKING:
     from frontal3d.perception.tracking import TrackStates
@@ -118,7 +119,8 @@ class AnnotatedVideoWriter:
 
     def _open(self, w: int, h: int) -> cv2.VideoWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*self.fourcc), self.fps, (w, h))
+        fourcc = cv2.VideoWriter_fourcc(*self.fourcc)
+        writer = cv2.VideoWriter(opencv_path(self.path, what="output video"), fourcc, self.fps, (w, h))
         if not writer.isOpened():
             raise DependencyError(
                 f"cannot open a {self.fourcc!r} video writer for {str(self.path)!r} "

@@ -84,9 +84,12 @@ def resolve_ego(
         if source.kitti is not None:
             ego = ego.to_camera(-source.kitti.calib.translation_m(source.kitti.camera))
         note = None
-        if T.shape[0] != source.n_frames:
+        if T.shape[0] < source.n_frames:
             note = (f"{kitti_poses}: {T.shape[0]} poses for {source.n_frames} frames; the last twist is "
                     "held after the last pose")  # fmt: skip
+        elif T.shape[0] > source.n_frames:
+            note = (f"{kitti_poses}: {T.shape[0]} poses for {source.n_frames} frames; the poses after frame "
+                    f"{source.n_frames - 1} are not used")  # fmt: skip
         return ego, note
     if source.kitti is not None and source.kitti.pose_path is not None:
         return from_kitti_sequence(source.kitti), None

@@ -31,10 +31,12 @@ interruption it is complete up to the last frame estimated; the Parquet file is 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import logging
 import math
+import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -44,6 +46,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from frontal3d.errors import InputDataError
+from frontal3d.io.files import output_error
 from frontal3d.pipeline.annotate import AnnotatedVideoWriter, track_colour_bgr
 from frontal3d.pipeline.birdseye import BirdseyeView, TrailBuffer
 from frontal3d.pipeline.types import FrameResult, ObservationBatch, ResultSink
@@ -135,7 +138,12 @@ def _fmt(value: float, decimals: int) -> str:
 
 
 class TracksCsvWriter:
-    """``tracks.csv``, written incrementally: one flushed write per frame.
+    """``tracks.csv``, written incrementally: one write of whole rows per frame, straight to disk.
+
+    The rows go to ``tracks.csv.partial`` while the run lasts (after a crash that file holds every
+    whole row written); :meth:`close` renames it to ``tracks.csv``. When the disk fills up (or any
+    write fails) the file is cut back to its last whole row, renamed into place, and
+    :class:`~frontal3d.errors.OutputError` says where and how many rows it holds.
 
     Parameters
     ----------
@@ -145,13 +153,31 @@ class TracksCsvWriter:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self._f = self.path.open("w", newline="", encoding="utf-8")
-        self._f.write(",".join(TRACK_COLUMNS) + "\n")
-        self._f.flush()
+        self.partial = self.path.with_name(self.path.name + ".partial")
         self.n_rows = 0
+        try:
+            self._f = open(self.partial, "wb", buffering=0)  # noqa: SIM115 - closed in close()
+        except OSError as exc:
+            raise output_error(exc, self.path) from None
+        self._append((",".join(TRACK_COLUMNS) + "\n").encode())
+
+    def _append(self, data: bytes) -> None:
+        f = self._f
+        start = f.tell()
+        try:
+            view = memoryview(data)
+            while view:
+                n = f.write(view)
+                view = view[n or 0:]
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                f.truncate(start)
+            self.close()
+            kept = f"the file keeps its {self.n_rows} whole rows written before"
+            raise output_error(exc, self.path, detail=kept) from None
 
     def write(self, result: FrameResult) -> None:
-        """Append the rows of one frame (all of them in one write, then flush)."""
+        """Append the rows of one frame (all of them in one write)."""
         if len(result) == 0:
             return
         cols = result_columns(result)
@@ -168,14 +194,18 @@ class TracksCsvWriter:
                 else:
                     row.append(_fmt(float(v), _FLOAT_DECIMALS[c]))
             w.writerow(row)
-        self._f.write(buf.getvalue())
-        self._f.flush()
+        self._append(buf.getvalue().encode("utf-8"))
         self.n_rows += len(result)
 
     def close(self) -> None:
-        """Close the file."""
-        if not self._f.closed:
-            self._f.close()
+        """Close the file and give it its name."""
+        if self._f.closed:
+            return
+        self._f.close()
+        try:
+            os.replace(self.partial, self.path)
+        except OSError as exc:
+            raise output_error(exc, self.path, "cannot rename the finished") from None
 
 
 @dataclass
@@ -238,7 +268,14 @@ class TracksParquetWriter:
         meta = {b"frontal3d.units": b"t_s s; u_px,v_px px; z_long_m,x_lat_m,std_z_m,std_x_m m; "
                                     b"vz_mps,vx_mps m/s; camera frame x right, z forward"}  # fmt: skip
         table = pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
-        pq.write_table(table, self.path)
+        tmp = self.path.with_name(self.path.name + ".partial")
+        try:
+            pq.write_table(table, tmp)
+            os.replace(tmp, self.path)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise output_error(exc, self.path) from None
 
 
 def plot_track(df: pd.DataFrame, path: str | Path, *, title: str) -> None:

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from frontal3d.errors import InputDataError
+from frontal3d.io.files import write_atomic
 from frontal3d.sim.scenario import Scenario
 from frontal3d.sim.study import FILTER_NAMES, RunningStats, sweep_column
 
@@ -287,5 +288,5 @@ def write_summary(path: str | Path, doc: Mapping[str, Any]) -> Path:
     validate_summary(doc)
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    write_atomic(p, json.dumps(doc, indent=2, allow_nan=False) + "\n")
     return p

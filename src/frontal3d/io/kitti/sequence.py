@@ -33,6 +33,7 @@ from frontal3d.io.kitti.calib import FULL_RES_SIZE_PX, TrackingCalib, read_track
 from frontal3d.io.kitti.labels import VEHICLE_CLASSES, read_labels
 from frontal3d.io.kitti.timestamps import read_timestamps
 from frontal3d.io.kitti.truth import ground_truth
+from frontal3d.validation import opencv_path
 
 __all__ = ["KittiSequence"]
 
@@ -275,7 +276,7 @@ class KittiSequence:
             raise InputDataError(f"frame: expected 0..{self.n_frames - 1}, got {frame!r}")
         import cv2
 
-        img = cv2.imread(str(self.image_paths[frame]), cv2.IMREAD_COLOR)
+        img = cv2.imread(opencv_path(self.image_paths[frame], what="image"), cv2.IMREAD_COLOR)
         if img is None:
             raise InputDataError(f"cannot decode image {str(self.image_paths[frame])!r}")
         return img

@@ -231,17 +231,24 @@ def set_opencv_threads(n_threads: int | None = None) -> int:
     Parameters
     ----------
     n_threads : int, optional
-        Threads, >= 1 (default ``os.cpu_count()``).
+        Threads, >= 1 (default ``os.cpu_count()``); more than the CPU count is cut to it with a
+        warning (more threads than cores only add switching; tens of thousands exhaust the process).
 
     Returns
     -------
     int
         ``cv2.getNumThreads()`` afterwards.
     """
+    import logging
     import os
 
-    n = (os.cpu_count() or 1) if n_threads is None else n_threads
-    if int(n) != n or n < 1:
+    cpus = os.cpu_count() or 1
+    n = cpus if n_threads is None else n_threads
+    if isinstance(n, bool) or int(n) != n or n < 1:
         raise InputDataError(f"n_threads: expected an integer >= 1, got {n_threads!r}")
+    if n > cpus:
+        logging.getLogger(__name__).warning("--threads %d is more than the %d CPUs of this machine: using %d",
+                                            n, cpus, cpus)  # fmt: skip
+        n = cpus
     cv2.setNumThreads(int(n))
     return int(cv2.getNumThreads())
