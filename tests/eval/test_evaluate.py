@@ -332,3 +332,14 @@ def test_evaluate_cli_errors(kitti_dir, tmp_path):
         ],
     )
     assert r.exit_code != 0 and "--truth FILE" in str(r.exception)
+
+
+def test_config_doc_is_json_also_with_an_infinite_coasting_limit():
+    import math
+
+    from frontal3d.eval.evaluate import config_doc
+    from frontal3d.pipeline.estimation import EstimatorConfig
+
+    doc = config_doc(EstimatorConfig(max_coast_s=math.inf))
+    assert doc["max_coast_s"] == "inf" and "filter" not in doc
+    json.dumps(doc, allow_nan=False)

@@ -225,7 +225,8 @@ def run_demo(
     ev = score_recorded(
         recorder, summary, drive_truth(truth, source=f"exact truth of the {label}"), bank_for=bank_for,
         ego=drive.ego, boxes="detector", filters=opt.filters, cues=base.cues, ablation=False, config=base,
-        name=label, vertical=vertical, dt_s=drive.dt_s, t_s=drive.t_s, handle_sigint=handle_sigint,
+        name=label, vertical=vertical, dt_s=drive.dt_s, t_s=drive.t_s, boxes_label=boxes,
+        handle_sigint=handle_sigint,
     )  # fmt: skip
     timings["estimation_others"] = time.perf_counter() - t4
     names = {v.vehicle_id: v.name for v in drive.vehicles}
@@ -245,7 +246,6 @@ def run_demo(
                      "estimator_us_per_object_step": summary.estimator_us_per_object_step,
                      "thread_joined": summary.thread_joined},
     })  # fmt: skip
-    doc["boxes"] = boxes
     truth_path = out / "truth.csv"
     truth.to_csv(truth_path, index=False, float_format="%.6f")
     written = write_outputs(ev, out, plots=opt.plots, doc=doc, track_plots="vs_truth/vehicle_{id:02d}.png",

@@ -22,6 +22,7 @@ Matching
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
@@ -141,7 +142,9 @@ class Evaluation:
     ----------
     name : str
         The drive (source and truth).
-    boxes : {"detector", "truth"}
+    boxes : str
+        What made the boxes: ``"detector"``, ``"truth"`` (or a label such as the demo's
+        ``"simulated"``).
     cues : str
         The main cue set.
     filters : tuple of str
@@ -241,6 +244,8 @@ def config_doc(config: EstimatorConfig) -> dict[str, Any]:
             val = {k: list(v) if isinstance(v, tuple) else v for k, v in val.items()}
         elif isinstance(val, tuple):
             val = list(val)
+        elif isinstance(val, float) and not math.isfinite(val):
+            val = str(val)  # e.g. max_coast_s = inf ("never dropped"): JSON has no infinity
         cfg[fld.name] = val
     return cfg
 
@@ -390,6 +395,7 @@ def score_recorded(
     t_s: ArrayLike,
     paths: OutputPaths | None = None,
     project: Callable[[NDArray, NDArray], NDArray] | None = None,
+    boxes_label: str | None = None,
     handle_sigint: bool = True,
 ) -> Evaluation:
     """Score a recorded run and every other filter and cue set on its very observations.
@@ -415,6 +421,8 @@ def score_recorded(
     project : callable, optional, keyword-only
         ``(z_m, x_m) -> (N, 2) px``: the image point of a truth position, to match truth without
         boxes (:func:`~frontal3d.eval.matching.match_by_contact`).
+    boxes_label : str, optional, keyword-only
+        What made the boxes, for the reports (default ``boxes``; the demo's ``"simulated"``).
     handle_sigint : bool, keyword-only
 
     Returns
@@ -447,7 +455,7 @@ def score_recorded(
             joined["t_s"] = joined["t_s"] - t0
             runs[(filt, cname)] = RunResult(filt, cname, joined, metrics, est, n_reinit, n_dropped)
     return Evaluation(
-        name=name, boxes=boxes, cues=main_cues, filters=tuple(filters), runs=runs, truth=truth,
+        name=name, boxes=boxes_label or boxes, cues=main_cues, filters=tuple(filters), runs=runs, truth=truth,
         matching=counts, ego_source=ego.source, vertical=vertical, config=config, dt_s=float(dt_s),
         t_s=times, summary=summary, paths=paths,
     )  # fmt: skip
