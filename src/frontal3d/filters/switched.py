@@ -30,6 +30,10 @@ __all__ = [
 def _check_period(period: int | ArrayLike | None) -> None:
     if period is None:
         return
+    if type(period) is int:  # the hot path of the bank: one period for every track
+        if period < 1:
+            raise ShapeError(f"period: expected a positive integer number of steps, got {period!r}")
+        return
     p = np.asarray(period)
     if (p.dtype == object or p.size == 0 or not np.all(np.isfinite(p)) or np.any(p != np.round(p))
             or np.any(p < 1)):  # fmt: skip
