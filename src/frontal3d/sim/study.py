@@ -361,8 +361,8 @@ def simulate_batch(
         record(k, x_u)
         r_s = sdre_f(model, X_r[0], P_r[0], y, u, Q=Q, R=R)
         r_w = switched_f(model, X_r[1:], P_r[1:], y, u, Q=Q, R=R, k=k, P0=P0, period=sw_periods)
-        X_r, P_r = np.concatenate([r_s.x[None], r_w.x]), np.concatenate([r_s.P[None], r_w.P])
-        ok_r = np.concatenate([np.asarray(r_s.ok)[None], np.asarray(r_w.ok)])
+        X_r[0], X_r[1:], P_r[0], P_r[1:] = r_s.x, r_w.x, r_s.P, r_w.P  # new arrays: no aliasing
+        ok_r[0], ok_r[1:] = r_s.ok, r_w.ok
         r_e = ekf_f(model, X_e, P_e, y, u, Q=Q, R=R)
         X_e, P_e, ok_e = r_e.x, r_e.P, np.asarray(r_e.ok)
         # truth: k -> k + 1
