@@ -34,6 +34,11 @@ def _check_period(period: int | ArrayLike | None) -> None:
         if period < 1:
             raise ShapeError(f"period: expected a positive integer number of steps, got {period!r}")
         return
+    if isinstance(period, np.ndarray) and period.dtype.kind in "iu" and period.size:  # the study's slab
+        if period.min() < 1:
+            bad = period.tolist()
+            raise ShapeError(f"period: expected positive integer numbers of steps, got {bad!r:.80}")
+        return
     p = np.asarray(period)
     if (p.dtype == object or p.size == 0 or not np.all(np.isfinite(p)) or np.any(p != np.round(p))
             or np.any(p < 1)):  # fmt: skip
