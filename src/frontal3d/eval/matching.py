@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -45,29 +45,15 @@ def match_by_iou(
     """
     from frontal3d.perception.association import associate_iou
 
-    scored = np.asarray(scored, dtype=bool)
-    tb, gb, cols = list(track_box_columns), list(truth_box_columns), list(truth_columns)
+    tb, gb = list(track_box_columns), list(truth_box_columns)
     finite = np.isfinite(truth[gb].to_numpy(float)).all(axis=1)
-    t_in = truth[finite].assign(_scored=scored[finite])
-    by_frame = {int(f): g for f, g in t_in.groupby("frame")}
-    rows: list[dict[str, Any]] = []
-    n_unscored = n_unmatched = 0
-    for f, o in tracks.groupby("frame"):
-        g = by_frame.get(int(f))
-        if g is None:
-            n_unmatched += len(o)
-            continue
+
+    def pairs(o: pd.DataFrame, g: pd.DataFrame) -> list[tuple[int, int]]:
         a = associate_iou(o[tb].to_numpy(float), g[gb].to_numpy(float), iou_gate=iou_gate)
-        n_unmatched += a.unmatched_tracks.size
-        for oi, gi in a.matches:
-            gr = g.iloc[gi]
-            if not gr["_scored"]:
-                n_unscored += 1
-                continue
-            rows.append({"frame": int(f), "track_id": int(o["track_id"].iloc[oi]),
-                         "gt_track_id": int(gr["track_id"]), **{c: float(gr[c]) for c in cols}})
-    m = pd.DataFrame(rows, columns=["frame", "track_id", "gt_track_id", *cols])
-    return m, _counts(len(tracks), len(m), n_unscored, n_unmatched, scored)
+        return [(int(oi), int(gi)) for oi, gi in a.matches]
+
+    return _match_frames(tracks, truth[finite], np.asarray(scored, dtype=bool)[finite], scored, pairs,
+                         list(truth_columns))  # fmt: skip
 
 
 def match_by_id(
@@ -134,36 +120,51 @@ def match_by_contact(
     """
     from scipy.optimize import linear_sum_assignment
 
-    scored = np.asarray(scored, dtype=bool)
-    tb, cols = list(track_box_columns), list(truth_columns)
+    tb = list(track_box_columns)
     uv = np.asarray(truth_uv_px, dtype=float).reshape(-1, 2)
     ok = np.isfinite(uv).all(axis=1)
-    t_in = truth[ok].assign(_scored=scored[ok], _u=uv[ok, 0], _v=uv[ok, 1])
-    by_frame = {int(f): g for f, g in t_in.groupby("frame")}
-    rows: list[dict[str, Any]] = []
-    n_unscored = n_unmatched = 0
-    for f, o in tracks.groupby("frame"):
-        g = by_frame.get(int(f))
-        if g is None:
-            n_unmatched += len(o)
-            continue
+
+    def pairs(o: pd.DataFrame, g: pd.DataFrame) -> list[tuple[int, int]]:
         b = o[tb].to_numpy(float)
         w, h = b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]
         u, v = g["_u"].to_numpy()[None, :], g["_v"].to_numpy()[None, :]
         inside = (u >= b[:, 0, None]) & (u <= b[:, 2, None]) & (np.abs(v - b[:, 3, None]) <= 0.5 * h[:, None])
         du = (u - 0.5 * (b[:, 0, None] + b[:, 2, None])) / w[:, None]
-        cost = du**2 + ((v - b[:, 3, None]) / h[:, None]) ** 2
-        cost = np.where(inside, cost, 1e6)
+        cost = np.where(inside, du**2 + ((v - b[:, 3, None]) / h[:, None]) ** 2, 1e6)
         ri, ci = linear_sum_assignment(cost)
         good = inside[ri, ci]
-        n_unmatched += len(o) - int(good.sum())
-        for oi, gi in zip(ri[good], ci[good], strict=True):
-            gr = g.iloc[gi]
+        return [(int(oi), int(gi)) for oi, gi in zip(ri[good], ci[good], strict=True)]
+
+    t_in = truth[ok].assign(_u=uv[ok, 0], _v=uv[ok, 1])
+    return _match_frames(tracks, t_in, np.asarray(scored, dtype=bool)[ok], scored, pairs, list(truth_columns))
+
+
+def _match_frames(
+    tracks: pd.DataFrame,
+    truth: pd.DataFrame,
+    truth_scored: NDArray[np.bool_],
+    scored: NDArray[np.bool_],
+    pairs: Callable[[pd.DataFrame, pd.DataFrame], list[tuple[int, int]]],
+    cols: list[str],
+) -> tuple[pd.DataFrame, dict[str, int]]:
+    """The matching loop of every rule: per frame, ``pairs(tracks, truth)`` gives the row pairs.
+
+    A match to a scored object becomes a row; one to an unscored object is counted and dropped.
+    """
+    by_frame = {int(f): g for f, g in truth.assign(_scored=truth_scored).groupby("frame")}
+    rows: list[dict[str, Any]] = []
+    n_unscored = n_unmatched = 0
+    for f, o in tracks.groupby("frame"):
+        g = by_frame.get(int(f))
+        matched = pairs(o, g) if g is not None else []
+        n_unmatched += len(o) - len(matched)
+        for oi, gi in matched:
+            gr = g.iloc[gi]  # type: ignore[union-attr]
             if not gr["_scored"]:
                 n_unscored += 1
                 continue
             rows.append({"frame": int(f), "track_id": int(o["track_id"].iloc[oi]),
-                         "gt_track_id": int(gr["track_id"]), **{c: float(gr[c]) for c in cols}})
+                         "gt_track_id": int(gr["track_id"]), **{c: float(gr[c]) for c in cols}})  # fmt: skip
     m = pd.DataFrame(rows, columns=["frame", "track_id", "gt_track_id", *cols])
     return m, _counts(len(tracks), len(m), n_unscored, n_unmatched, scored)
 

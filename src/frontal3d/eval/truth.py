@@ -42,6 +42,7 @@ import pandas as pd
 
 from frontal3d.errors import InputDataError
 from frontal3d.eval.metrics import REFERENCES
+from frontal3d.io.files import read_csv_table
 from frontal3d.perception.tracked_boxes import TrackedBoxes
 
 __all__ = [
@@ -191,12 +192,7 @@ def read_truth_csv(path: str | Path, *, classes: Sequence[str] | None = None) ->
         object twice in a frame, boxes given for some rows only.
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputDataError(f"truth file not found: {str(p)!r}")
-    try:
-        df = pd.read_csv(p)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as exc:
-        raise InputDataError(f"{p}: not a readable truth CSV ({exc})") from None
+    df = read_csv_table(p, what="truth CSV")
     missing = [c for c in TRUTH_CSV_COLUMNS if c not in df.columns]
     if missing:
         raise InputDataError(

@@ -12,10 +12,14 @@ import contextlib
 import errno
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from frontal3d.errors import OutputError
+if TYPE_CHECKING:
+    import pandas as pd
 
-__all__ = ["write_atomic", "output_error"]
+from frontal3d.errors import InputDataError, OutputError
+
+__all__ = ["write_atomic", "output_error", "read_csv_table"]
 
 
 def output_error(
@@ -52,3 +56,23 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
             tmp.unlink()
         raise output_error(exc, p) from None
     return p
+
+
+def read_csv_table(path: str | Path, *, what: str) -> pd.DataFrame:
+    """A CSV file with a header as a table, or an :class:`~frontal3d.errors.InputDataError`.
+
+    Parameters
+    ----------
+    path : path
+    what : str, keyword-only
+        What the file holds, for the messages (``"truth CSV"``, ``"tracked boxes"``).
+    """
+    import pandas as pd
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputDataError(f"{what}: file not found: {str(p)!r}")
+    try:
+        return pd.read_csv(p)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as exc:
+        raise InputDataError(f"{p}: not a readable {what} ({exc})") from None

@@ -25,6 +25,7 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
+from frontal3d.io.files import read_csv_table
 from frontal3d.validation import readonly_copy
 
 __all__ = ["TrackedBoxes", "TRACKED_BOX_COLUMNS"]
@@ -157,14 +158,8 @@ class TrackedBoxes:
     @classmethod
     def read_csv(cls, path: str | Path, *, source: str = "external") -> TrackedBoxes:
         """Read the CSV form (see the module docstring)."""
-        p = Path(path)
-        if not p.is_file():
-            raise InputDataError(f"tracked boxes: file not found: {str(p)!r}")
-        try:
-            df = pd.read_csv(p)
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as exc:
-            raise InputDataError(f"{p}: not a readable CSV of tracked boxes ({exc})") from None
-        return cls.from_dataframe(df, source=source, where=str(p))
+        df = read_csv_table(path, what="CSV of tracked boxes")
+        return cls.from_dataframe(df, source=source, where=str(path))
 
     def to_dataframe(self) -> pd.DataFrame:
         """The CSV form as a table (columns :data:`TRACKED_BOX_COLUMNS` and ``score``)."""
