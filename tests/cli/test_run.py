@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from frontal3d.cli import main
-from frontal3d.pipeline.outputs import TRACK_COLUMNS, read_tracks_csv
+from frontal3d.pipeline.outputs import TRACK_COLUMNS, TTC_COLUMNS, read_tracks_csv
 
 
 def cli(monkeypatch, *args: str) -> int:
@@ -30,7 +30,7 @@ def test_run_on_kitti_writes_every_output(kitti_dir, tmp_path, monkeypatch, caps
     assert "frames" in cap.out and "FPS" in cap.out and "completed" in cap.out
     df = read_tracks_csv(out / "tracks.csv")
     assert tuple(df.columns) == TRACK_COLUMNS and len(df) > 0
-    assert df.frame.max() <= 29 and df.notna().all().all()
+    assert df.frame.max() <= 29 and df.drop(columns=list(TTC_COLUMNS)).notna().all().all()
     assert (df.z_long_m > 0).all() and set(df["filter"]) == {"switched_sdre"}
     pq = __import__("pandas").read_parquet(out / "tracks.parquet")
     assert len(pq) == len(df)
@@ -115,7 +115,7 @@ def test_ctrl_c_leaves_complete_outputs(kitti_dir, tmp_path):
     n_frames = int(re.search(r"frames\s*\S\s*(\d+)", stdout).group(1))
     assert 0 < n_frames < 154
     df = read_tracks_csv(csv)
-    assert df.notna().all().all() and df.frame.max() <= n_frames - 1
+    assert df.drop(columns=list(TTC_COLUMNS)).notna().all().all() and df.frame.max() <= n_frames - 1
     assert csv.read_text().endswith("\n") and not partial.exists()
     video = cv2.VideoCapture(str(out / "annotated.mp4"))
     assert video.isOpened()
@@ -145,7 +145,7 @@ def test_calibrate_then_run_with_that_file(kitti_dir, tmp_path, monkeypatch, cap
         cap = capsys.readouterr()
         assert code == 0, cap.err
         runs[vertical] = read_tracks_csv(out / "tracks.csv")
-        assert len(runs[vertical]) > 0 and runs[vertical].notna().all().all()
+        assert len(runs[vertical]) > 0 and runs[vertical].drop(columns=list(TTC_COLUMNS)).notna().all().all()
         text = " ".join(cap.out.split())
         if vertical == "ground_plane":
             assert f"pitch {math.degrees(c.pitch_rad):+.3f}°" in text and "calib.json" in text

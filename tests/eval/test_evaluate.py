@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from frontal3d.cli import app
 from frontal3d.errors import DependencyError, InputDataError
+from frontal3d.eval.consistency import CONSISTENCY_KEYS
 from frontal3d.eval.evaluate import CUE_SETS, cue_set_name, observation_table
 from frontal3d.eval.metrics import METRIC_KEYS, RANGE_BINS_M, REFERENCES
 from frontal3d.pipeline import observation_batch
@@ -62,6 +63,18 @@ def _check_schema(doc: dict, filters: tuple[str, ...]) -> None:
                 assert isinstance(rec["n"], int)
                 for k in METRIC_KEYS[1:]:
                     assert rec[k] is None or isinstance(rec[k], float)
+    assert set(doc["consistency"]) == set(filters)
+    for f in filters:
+        c = doc["consistency"][f]
+        assert [b["range_m"] for b in c["bins"]] == [list(map(float, r)) for r in RANGE_BINS_M]
+        assert set(c["overall"]) == set(CONSISTENCY_KEYS)
+        for rec in [*c["bins"], c["overall"]]:
+            assert set(rec) - {"range_m"} == set(CONSISTENCY_KEYS)
+            assert rec["n"] == 0 or 0.0 <= rec["coverage_z"] <= 1.0 and rec["nees"] >= 0.0
+    assert set(doc["ttc"]) == set(filters)
+    for f in filters:
+        t = doc["ttc"][f]
+        assert 0 <= t["n_estimated"] <= t["n_truth"] and t["horizon_s"] == 6.0
 
 
 def _within(measured: dict, golden: dict, where: str) -> None:
@@ -110,7 +123,16 @@ def test_truth_box_metrics_json_is_valid(truth_box_run):
     for f in FILTERS:  # the Markdown tables carry the same numbers as metrics.json
         o = doc["results"][f]["overall"]
         assert f"| {f} | " in md and f"{100 * o['long_abs_rel']:.1f} / {o['lat_mae_m']:.2f} |" in md
-    assert md.count("\n| ") == len(REFERENCES) * (1 + len(FILTERS)) + 1 + len(FILTERS) * len(CUE_SETS)
+    # one table per reference, the intervals' and the TTC tables, the ablation
+    n_rows = (len(REFERENCES) + 2) * (1 + len(FILTERS)) + 1 + len(FILTERS) * len(CUE_SETS)
+    assert md.count("\n| ") == n_rows
+    for f in FILTERS:
+        t = doc["ttc"][f]
+        assert f"| {f} | {t['n_truth']} | {t['n_estimated']} | " in md.split("Time to collision")[1]
+    for f in FILTERS:  # the intervals' table too
+        c = doc["consistency"][f]["overall"]
+        cell = f"{100 * c['coverage_z']:.0f} / {100 * c['coverage_x']:.0f} / {c['nees']:.3g} |"
+        assert cell in md.split("95 % intervals")[1].split(f"| {f} |")[1].splitlines()[0]
     est = pd.read_csv(out / "estimates.csv")
     assert set(est["filter"]) == set(FILTERS) and len(est) == 261 * len(FILTERS) * len(CUE_SETS)
     # the run's own outputs are there too

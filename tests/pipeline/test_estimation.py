@@ -233,3 +233,51 @@ def test_observations_of_the_wrong_width_name_the_expected_shape():
         bank.update(0, [1], [[600.0, 200.0]], ["car"], U)
     with pytest.raises(InputDataError, match=r"u: expected shape \(7,\)"):
         bank.update(0, [1], _obs(20.0, 1.0, 1.5)[None], ["car"], U[:6])
+
+
+# ------------------------------------------------------------------ intervals, time to collision
+def _closing(filt: str, seed: int, *, x0: float = 0.3, q3: float = 12.0, n: int = 80, **cfg) -> np.ndarray:  # noqa: ANN003
+    """A car 30 m ahead, host at 15 m/s, the car at ``q3``: per frame (z*, estimates...)."""
+    rng = np.random.default_rng(seed)
+    bank = _bank(filt, **cfg)
+    v3, z0 = 15.0, 30.0
+    u = np.array([0.0, 0.0, v3, 0.0, 0.0, 0.0, 1.0])
+    rows = []
+    for k in range(n):
+        z = z0 - (v3 - q3) * k * DT
+        e = bank.update(k, [7], (_obs(z, x0, 1.5) + rng.normal(0.0, 1.5, 3))[None], ["car"], u)
+        rows.append((z, e.z_long_m[0], e.z_lo_m[0], e.z_hi_m[0], e.x_lo_m[0], e.x_hi_m[0],
+                     e.ttc_s[0], e.ttc_lo_s[0], e.ttc_hi_s[0]))  # fmt: skip
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("filt", ["switched_sdre", "sdre", "ekf"])
+def test_time_to_collision_of_a_closing_lead_car(filt):
+    # closing at 3 m/s from 30 m to 6 m: the true TTC z/3 runs from 10 s to 2 s
+    errs, cover, n_ttc = [], [], 0
+    for seed in range(5):
+        a = _closing(filt, seed)[20:]  # after the 2 s transient
+        z_true, ttc, lo, hi = a[:, 0], a[:, 6], a[:, 7], a[:, 8]
+        assert ((a[:, 2] <= a[:, 1]) & (a[:, 1] <= a[:, 3])).all() and (a[:, 4] <= a[:, 5]).all()
+        has = np.isfinite(ttc)
+        assert np.isfinite(lo[has]).all() and (lo[has] <= ttc[has]).all() and (ttc[has] <= hi[has]).all()
+        t_true = z_true[has] / 3.0
+        errs += list(np.abs(ttc[has] - t_true) / t_true)
+        cover += list((t_true >= lo[has]) & (t_true <= hi[has]))
+        n_ttc += int(has.sum())
+    # measured: 13-15 % mean abs-rel, coverage 0.97-1.0, a TTC in 48-74 % of the 300 rows
+    assert n_ttc >= 0.4 * 300
+    assert np.mean(errs) < 0.2 and np.mean(cover) >= 0.9
+
+
+def test_no_time_to_collision_when_receding_out_of_the_lane_or_without_velocity():
+    assert not np.isfinite(_closing("sdre", 0, q3=16.0)[:, 6]).any()  # receding at 1 m/s
+    assert not np.isfinite(_closing("sdre", 0, x0=6.0)[:, 6]).any()  # closing, 6 m to the right
+    assert np.isfinite(_closing("sdre", 0, x0=6.0, lane_half_width_m=8.0)[:, 6]).any()  # in a wider lane
+    assert not np.isfinite(_closing("geometry", 0)[:, 6]).any()  # no velocity: no TTC
+
+
+def test_lane_half_width_is_validated():
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(InputDataError, match="lane_half_width_m"):
+            EstimatorConfig(lane_half_width_m=bad)

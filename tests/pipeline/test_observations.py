@@ -19,7 +19,7 @@ from frontal3d.pipeline import (
     run_pipeline,
     tracked_box_observations,
 )
-from frontal3d.pipeline.outputs import make_output_sinks, read_tracks_csv
+from frontal3d.pipeline.outputs import TTC_COLUMNS, make_output_sinks, read_tracks_csv
 
 
 def test_observation_batch_applies_the_border_rule_and_the_contact_point():
@@ -167,4 +167,4 @@ def test_kitti_truth_boxes_run_through_the_framework(kitti_dir, tmp_path):
     assert s.n_frames == seq.n_frames and s.n_rows == sum(len(x) for x in batches)
     assert len(b) < s.max_live_tracks  # ended tracks were removed
     df = read_tracks_csv(paths.csv)
-    assert df.notna().all().all() and (df.z_long_m > 0).all()
+    assert df.drop(columns=list(TTC_COLUMNS)).notna().all().all() and (df.z_long_m > 0).all()

@@ -202,6 +202,22 @@ def test_birdseye_render_draws_tracks_and_trails():
     assert tr.trails() == {}
 
 
+def test_birdseye_draws_the_depth_interval_the_note_and_the_lane():
+    v = BirdseyeView()
+    bg = v.background()
+    lane = v.draw_lane(bg.copy(), 1.75)
+    c_lane = round(v.to_px(1.75, 0.0)[0])
+    assert (lane[:, c_lane] != bg[:, c_lane]).any(axis=1).sum() > 20  # dashes along the lane's edge
+    img = v.render({}, current={3: (-8.0, 30.0)}, background=bg, z_intervals={3: (22.0, 40.0)})
+    c = round(v.to_px(-8.0, 0.0)[0])
+    for z in (24.0, 38.0):  # on the bar, away from the dot
+        assert tuple(img[round(v.to_px(-8.0, z)[1]), c]) == track_colour_bgr(3)
+    assert tuple(img[round(v.to_px(-8.0, 45.0)[1]), c]) == tuple(bg[round(v.to_px(-8.0, 45.0)[1]), c])
+    plain = v.render({}, current={3: (-8.0, 30.0)}, background=bg)
+    noted = v.render({}, current={3: (-8.0, 30.0)}, background=bg, notes={3: "2.4 s"})
+    assert (noted != plain).any(axis=2).sum() > (plain != bg).any(axis=2).sum() / 4  # the text is longer
+
+
 @pytest.mark.parametrize("kwargs", [dict(width_px=10), dict(x_range_m=(5, -5)), dict(z_max_m=0)])
 def test_birdseye_errors(kwargs):
     with pytest.raises(InputDataError, match="BirdseyeView"):

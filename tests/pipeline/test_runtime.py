@@ -23,7 +23,7 @@ from frontal3d.pipeline import (
     run_pipeline,
 )
 from frontal3d.pipeline.estimation import EstimatorConfig
-from frontal3d.pipeline.outputs import TRACK_COLUMNS, make_output_sinks, read_tracks_csv
+from frontal3d.pipeline.outputs import TRACK_COLUMNS, TTC_COLUMNS, make_output_sinks, read_tracks_csv
 
 
 def _no_producer_thread() -> bool:
@@ -96,9 +96,14 @@ def test_synthetic_run_writes_every_row_without_nan(tmp_path):
     assert rec.closed == 1
     text = paths.csv.read_text()
     assert text.splitlines()[0] == ",".join(TRACK_COLUMNS)
-    assert "nan" not in text.lower() and "inf" not in text.lower()
+    assert "nan" not in text.lower()
     df = read_tracks_csv(paths.csv)
-    assert len(df) == expected_rows(20) and not df.isna().any().any()
+    # "inf" only as the unbounded end of an interval; empty only in the time to collision
+    finite = df.drop(columns=["z_hi_m", *TTC_COLUMNS]).select_dtypes("number")
+    assert np.isfinite(finite.to_numpy()).all()
+    assert len(df) == expected_rows(20) and not df.drop(columns=list(TTC_COLUMNS)).isna().any().any()
+    assert (df.z_lo_m <= df.z_long_m).all() and (df.z_long_m <= df.z_hi_m).all()
+    assert (df.x_lo_m <= df.x_lat_m).all() and (df.x_lat_m <= df.x_hi_m).all()
     for k in range(20):
         want = sorted(t[0] for t in TRACKS if t[1] <= k <= t[2])
         assert sorted(df.loc[df.frame == k, "track_id"]) == want
@@ -135,7 +140,7 @@ def test_every_filter_runs_in_the_framework(tmp_path, filter_name):
         assert table.column("vz_mps").null_count == len(df)
         assert table.column("z_long_m").null_count == 0
     else:
-        assert df.notna().all().all()
+        assert df.drop(columns=list(TTC_COLUMNS)).notna().all().all()
 
 
 def test_hundred_objects_in_one_batched_call(tmp_path):

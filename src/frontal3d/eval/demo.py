@@ -208,7 +208,8 @@ def run_demo(
 
     t2 = time.perf_counter()
     sinks, out_paths = make_output_sinks(out, video_fps=scenario.fps if opt.video else None,
-                                         parquet=True, plots=opt.plots)  # fmt: skip
+                                         parquet=True, plots=opt.plots,
+                                         lane_half_width_m=base.lane_half_width_m)  # fmt: skip
     recorder = ResultRecorder(keep_batches=bool(others))
     summary = run_pipeline(source, bank=bank_for(replace(base, filter=main)), ego=drive.ego,
                            sinks=[*sinks, recorder], progress=progress, stop_event=stop_event,

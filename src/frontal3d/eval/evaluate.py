@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -35,9 +35,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.egomotion import EgoMotion
 from frontal3d.errors import InputDataError
+from frontal3d.eval.consistency import BinnedConsistency, binned_consistency
 from frontal3d.eval.matching import match_by_contact, match_by_id, match_by_iou
 from frontal3d.eval.metrics import REFERENCE_LABELS, BinnedMetrics, score_references
 from frontal3d.eval.truth import BOX_COLUMNS, GroundTruth
+from frontal3d.eval.ttc import TtcScores, truth_ttc, ttc_scores
 from frontal3d.models.observation import DoubleExponential, GroundPlane, VerticalModel
 from frontal3d.models.planar import CUES
 from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig, TrackEstimatorBank
@@ -181,6 +183,7 @@ class Evaluation:
     t_s: NDArray[np.float64]
     summary: RunSummary
     paths: OutputPaths | None
+    _truth_ttc: pd.DataFrame | None = field(default=None, repr=False, compare=False)
 
     @property
     def references(self) -> tuple[str, ...]:
@@ -190,6 +193,25 @@ class Evaluation:
     def main(self, filt: str) -> RunResult:
         """The run of ``filt`` with the main cue set."""
         return self.runs[(filt, self.cues)]
+
+    def consistency(self, filt: str, reference: str | None = None) -> BinnedConsistency:
+        """Coverage of the 95 % intervals and NEES of ``filt`` (main cue set) against a reference.
+
+        ``reference`` defaults to the headline one (:mod:`frontal3d.eval.consistency`).
+        """
+        return binned_consistency(self.main(filt).scored, reference=reference or self.references[0])
+
+    def ttc(self, filt: str) -> TtcScores:
+        """Time-to-collision scores of ``filt`` (main cue set) against the headline reference.
+
+        The truth's TTC: :func:`~frontal3d.eval.ttc.truth_ttc`, the host's lane of
+        :attr:`config`.
+        """
+        if self._truth_ttc is None:
+            tt = truth_ttc(self.truth.table, self.t_s, reference=self.references[0],
+                           lane_half_width_m=self.config.lane_half_width_m)  # fmt: skip
+            object.__setattr__(self, "_truth_ttc", tt)
+        return ttc_scores(self.main(filt).scored, self._truth_ttc)
 
     def ablation_cues(self) -> list[str]:
         """Cue sets evaluated, in :data:`CUE_SETS` order."""
@@ -217,6 +239,8 @@ class Evaluation:
         for ref in others:
             key = "results_low_corner" if ref == "low" else f"results_{ref}"
             doc[key] = {f: self.main(f).metrics[ref].to_dict() for f in self.filters}
+        doc["consistency"] = {f: self.consistency(f).to_dict() for f in self.filters}
+        doc["ttc"] = {f: self.ttc(f).to_dict() for f in self.filters}
         doc["counts"] = {f: {"n_estimates": self.main(f).n_estimates, "n_scored": len(self.main(f).scored),
                              "n_reinit": self.main(f).n_reinit, "n_dropped": self.main(f).n_dropped}
                          for f in self.filters}  # fmt: skip

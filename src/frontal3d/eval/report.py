@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from frontal3d.eval.consistency import Consistency
 from frontal3d.eval.evaluate import Evaluation
 from frontal3d.eval.metrics import REFERENCE_LABELS, BinnedMetrics
 from frontal3d.io.files import write_atomic
@@ -47,11 +48,57 @@ def markdown_tables(ev: Evaluation) -> str:
 
     for ref in ev.references:
         table(f"vs {REFERENCE_LABELS.get(ref, ref)}", [(f, ev.main(f).metrics[ref]) for f in ev.filters])
+    _consistency_table(ev, lines)
+    _ttc_table(ev, lines)
     if len(ev.ablation_cues()) > 1:
         head = REFERENCE_LABELS.get(ev.references[0], ev.references[0])
         table(f"cue ablation, vs {head}",
               [(f"{f}, {c}", ev.runs[(f, c)].headline) for f in ev.filters for c in ev.ablation_cues()])
     return "\n".join(lines)
+
+
+def _consistency_table(ev: Evaluation, lines: list[str]) -> None:
+    """Coverage of the 95 % intervals of z and x and the mean NEES, per filter and range bin."""
+    head = REFERENCE_LABELS.get(ev.references[0], ev.references[0])
+    cons = {f: ev.consistency(f) for f in ev.filters}
+    first = next(iter(cons.values()))
+    keep = [i for i, (_, c) in enumerate(first.bins) if c.n > 0]
+    if not keep:
+        return
+    heads = [f"{first.bins[i][0][0]:g}-{first.bins[i][0][1]:g} m" for i in keep]
+    lines.extend([f"**95 % intervals, vs {head}** — coverage of z (%) / of x (%) / mean NEES of (z, x) "
+                  "(honest: 95 / 95 / 2)", "",
+                  "| | " + " | ".join(heads) + " | overall |",
+                  "|---|" + "---|" * (len(heads) + 1)])  # fmt: skip
+
+    def cell(c: Consistency) -> str:
+        if c.n == 0:
+            return "–"
+        return f"{100 * c.coverage_z:.0f} / {100 * c.coverage_x:.0f} / {c.nees:.3g}"
+
+    for f, bc in cons.items():
+        cells = [cell(bc.bins[i][1]) for i in keep] + [cell(bc.overall)]
+        lines.append(f"| {f} | " + " | ".join(cells) + " |")
+    lines.append("")
+
+
+def _ttc_table(ev: Evaluation, lines: list[str]) -> None:
+    """Time-to-collision scores per filter (:mod:`frontal3d.eval.ttc`)."""
+    scores = {f: ev.ttc(f) for f in ev.filters}
+    h = next(iter(scores.values())).horizon_s
+    lines.extend([f"**Time to collision**, truth TTC < {h:g} s in the host's lane "
+                  f"(±{ev.config.lane_half_width_m:g} m)", "",
+                  "| | truth rows | with a TTC | abs-rel mean (%) | median (%) | 95 % coverage (%) "
+                  "| false alarms |",
+                  "|---|---|---|---|---|---|---|"])  # fmt: skip
+
+    def pct(v: float) -> str:
+        return "–" if not np.isfinite(v) else f"{100 * v:.1f}"
+
+    for f, t in scores.items():
+        lines.append(f"| {f} | {t.n_truth} | {t.n_estimated} | {pct(t.abs_rel_mean)} "
+                     f"| {pct(t.abs_rel_median)} | {pct(t.coverage)} | {t.n_false_alarms} |")  # fmt: skip
+    lines.append("")
 
 
 def write_outputs(

@@ -2,7 +2,9 @@
 
 The view shows the road plane from above in the camera frame: lateral ``x`` (m, positive to the
 right) across, longitudinal ``z`` (m, forward) up, the ego camera at the bottom centre. Tracks are
-dots with the trail of their last few seconds, over a metric grid.
+dots with the trail of their last few seconds, over a metric grid; optionally the 95 % depth
+interval of each as a bar along ``z``, a note beside its id (the MP4 gives its time to collision),
+and the host's lane as two dashed lines.
 """
 
 from __future__ import annotations
@@ -147,12 +149,22 @@ class BirdseyeView:
         cv2.fillPoly(img, [tri], (255, 255, 255), cv2.LINE_AA)
         return img
 
+    def draw_lane(self, img: NDArray[np.uint8], half_width_m: float) -> NDArray[np.uint8]:
+        """Dashed lines at ``x = ±half_width_m`` (m): the host's lane, in place on ``img``."""
+        for x in (-half_width_m, half_width_m):
+            for z0 in np.arange(0.0, self.z_max_m, 4.0):
+                a, b = self.to_px(x, z0), self.to_px(x, min(z0 + 2.0, self.z_max_m))
+                cv2.line(img, (round(a[0]), round(a[1])), (round(b[0]), round(b[1])), (110, 110, 110), 1)
+        return img
+
     def render(
         self,
         trails: Mapping[int, NDArray[np.float64]],
         *,
         current: Mapping[int, tuple[float, float]] | None = None,
         background: NDArray[np.uint8] | None = None,
+        z_intervals: Mapping[int, tuple[float, float]] | None = None,
+        notes: Mapping[int, str] | None = None,
     ) -> NDArray[np.uint8]:
         """Draw trails and current positions on a copy of the background.
 
@@ -165,6 +177,11 @@ class BirdseyeView:
             their id); default the last trail point of every track.
         background : numpy.ndarray, optional, keyword-only
             A cached :meth:`background`.
+        z_intervals : mapping of int to (float, float), optional, keyword-only
+            ``(z_lo_m, z_hi_m)`` per current track: drawn as a bar along ``z`` through its dot
+            (clipped to the panel; an infinite upper end runs to the top).
+        notes : mapping of int to str, optional, keyword-only
+            Text drawn after a current track's id (e.g. ``"3.1 s"``).
 
         Returns
         -------
@@ -183,7 +200,14 @@ class BirdseyeView:
                 continue
             if 0 <= c < self.width_px and 0 <= r < self.height_px:
                 p = (round(c), round(r))
+                if z_intervals is not None and tid in z_intervals:
+                    lo, hi = z_intervals[tid]
+                    if np.isfinite(lo) and not np.isnan(hi):
+                        r_lo = self.to_px(x, max(lo, 0.0))[1]
+                        r_hi = self.to_px(x, min(hi, self.z_max_m))[1]
+                        cv2.line(img, (p[0], round(r_lo)), (p[0], round(r_hi)), track_colour_bgr(tid), 1)
                 cv2.circle(img, p, 3, track_colour_bgr(tid), -1, cv2.LINE_AA)
-                cv2.putText(img, str(tid), (p[0] + 4, p[1] - 3), cv2.FONT_HERSHEY_SIMPLEX, 0.3,
+                text = f"{tid} {notes[tid]}" if notes is not None and tid in notes else str(tid)
+                cv2.putText(img, text, (p[0] + 4, p[1] - 3), cv2.FONT_HERSHEY_SIMPLEX, 0.3,
                             (230, 230, 230), 1, cv2.LINE_AA)  # fmt: skip
         return img

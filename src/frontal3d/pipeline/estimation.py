@@ -38,11 +38,14 @@ from frontal3d.filters.step import StepResult
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.models.planar import PlanarCarModel
 
-__all__ = ["FILTERS", "EstimatorConfig", "TrackEstimates", "TrackEstimatorBank", "HEIGHT_PRIORS_M"]
+__all__ = ["FILTERS", "Z95", "EstimatorConfig", "TrackEstimates", "TrackEstimatorBank", "HEIGHT_PRIORS_M"]
 
 log = logging.getLogger(__name__)
 
 FILTERS = ("switched_sdre", "sdre", "ekf", "geometry")
+
+#: The two-sided 95 % quantile of the normal distribution (the intervals of :class:`TrackEstimates`).
+Z95 = 1.959963984540054
 
 #: Class priors of object height (mean, std) in metres, for the box-height cue.
 HEIGHT_PRIORS_M = MappingProxyType(
@@ -95,6 +98,10 @@ class EstimatorConfig:
         5 % at 20 m). ``inf``: never dropped.
     height_priors_m : mapping of str to (float, float)
         Class -> (mean, std) of the object height (m), for the box-height cue.
+    lane_half_width_m : float
+        Half the width of the host's lane (m): a time to collision is reported for closing objects
+        whose lateral 95 % interval overlaps ``[−w, w]``. Default 1.75 m: half of the 3.5 m lane of
+        the European and US road design guides (3.5-3.7 m).
     """
 
     filter: str = "switched_sdre"
@@ -110,6 +117,7 @@ class EstimatorConfig:
     min_depth_m: float = 0.5
     max_depth_m: float = 200.0
     max_coast_s: float = 0.5
+    lane_half_width_m: float = 1.75
     height_priors_m: MappingProxyType = field(default_factory=lambda: HEIGHT_PRIORS_M)
 
     def __post_init__(self) -> None:
@@ -125,6 +133,10 @@ class EstimatorConfig:
             raise InputDataError(
                 f"switch_period_frames: expected a positive number of frames, got {self.switch_period_frames}"
             )
+        if not (self.lane_half_width_m > 0 and np.isfinite(self.lane_half_width_m)):
+            raise InputDataError(
+                f"lane_half_width_m: expected a positive width in m, got {self.lane_half_width_m!r}"
+            )
         if not self.max_coast_s >= 0:  # also refuses NaN; inf: never dropped
             raise InputDataError(f"max_coast_s: expected a number of s >= 0, got {self.max_coast_s!r}")
 
@@ -136,7 +148,18 @@ class TrackEstimates:
     ``z_long_m``/``x_lat_m``: contact point depth and lateral offset (camera frame, m);
     ``vz_mps``/``vx_mps``: the object's velocity relative to the camera (m/s, camera frame);
     ``std_z_m``/``std_x_m``: one-sigma uncertainties (m); ``reinit``: the track was (re)initialised
-    in this frame.
+    in this frame; ``height_m``: the object-height state (m; NaN without one).
+
+    ``z_lo_m``/``z_hi_m``, ``x_lo_m``/``x_hi_m``: 95 % intervals, the filter's covariance of the
+    inverse depth ``s3`` and the ratio ``s1`` carried through the observation model: ``z = 1/s3`` is
+    monotonic, so ``[1/(s3 + 1.96σ), 1/(s3 − 1.96σ)]`` (``inf`` when the lower end of ``s3`` reaches 0:
+    the depth is not bounded above), ``x = s1/s3`` by the delta method ``x ± 1.96 σ_x``.
+    ``cov_zx_m2``: covariance of ``z`` and ``x`` (delta method; with the variances, the 2x2 covariance
+    for a NEES). ``ttc_s``: time to collision ``z / −vz`` (s) of a closing object (the 95 % interval
+    of ``vz`` below 0: a speed that may be 0 gives an unbounded TTC, none is reported) whose lateral
+    interval overlaps the host's lane ``[−w, w]`` (``EstimatorConfig.lane_half_width_m``), NaN
+    otherwise; ``ttc_lo_s``/``ttc_hi_s`` its 95 % interval (delta method on ``z`` and ``vz``, the
+    lower end at least 0). Distances are from the camera.
     """
 
     track_ids: NDArray
@@ -148,6 +171,14 @@ class TrackEstimates:
     std_x_m: NDArray
     reinit: NDArray
     height_m: NDArray
+    z_lo_m: NDArray
+    z_hi_m: NDArray
+    x_lo_m: NDArray
+    x_hi_m: NDArray
+    cov_zx_m2: NDArray
+    ttc_s: NDArray
+    ttc_lo_s: NDArray
+    ttc_hi_s: NDArray
 
 
 def _positive_definite(P: NDArray) -> NDArray[np.bool_]:
@@ -542,16 +573,39 @@ class TrackEstimatorBank:
         s1, s3 = x[:, 0], x[:, 1]
         z = 1.0 / s3
         xl = s1 * z
-        # Delta method: z = 1/s3, x = s1/s3.
-        var_z = P[:, 1, 1] / s3**4
+        # Delta method: z = 1/s3, x = s1/s3; the Jacobians of (z, x) with respect to (s1, s3).
+        jz = np.stack([np.zeros_like(s3), -1.0 / s3**2], axis=1)
         jx = np.stack([1.0 / s3, -s1 / s3**2], axis=1)
         Pxs = P[:, :2, :2]
+        var_z = P[:, 1, 1] / s3**4
         var_x = np.einsum("ni,nij,nj->n", jx, Pxs, jx)
-        vz = x[:, m.index["q3"]] - u[2]
+        cov_zx = np.einsum("ni,nij,nj->n", jz, Pxs, jx)
+        std_x = np.sqrt(np.maximum(var_x, 0))
+        # 95 % intervals: z through the monotonic 1/s3, x by the delta method
+        sd3 = np.sqrt(np.maximum(P[:, 1, 1], 0))
+        lo3, hi3 = s3 - Z95 * sd3, s3 + Z95 * sd3
+        with np.errstate(divide="ignore"):
+            z_lo, z_hi = 1.0 / hi3, np.where(lo3 > 0, 1.0 / np.where(lo3 > 0, lo3, 1.0), np.inf)
+        iq3 = m.index["q3"]
+        vz = x[:, iq3] - u[2]
         vx = x[:, m.index["q1"]] - u[0]
+        # time to collision of a closing object in the host's lane
+        var_vz = P[:, iq3, iq3]
+        cov_z_vz = -P[:, 1, iq3] / s3**2
+        w = self.config.lane_half_width_m
+        in_lane = (xl - Z95 * std_x <= w) & (xl + Z95 * std_x >= -w)
+        # closing: the 95 % interval of the closing speed excludes 0 (else z / -vz is unbounded)
+        closing = (vz + Z95 * np.sqrt(np.maximum(var_vz, 0)) < 0) & in_lane
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ttc = np.where(closing, z / -vz, np.nan)
+            var_ttc = var_z / vz**2 + z**2 * var_vz / vz**4 - 2.0 * z * cov_z_vz / vz**3
+            sd_ttc = np.sqrt(np.maximum(var_ttc, 0))
+            ttc_lo = np.where(closing, np.maximum(ttc - Z95 * sd_ttc, 0.0), np.nan)
+            ttc_hi = np.where(closing, ttc + Z95 * sd_ttc, np.nan)
         hgt = x[:, m.index["h_obj"]] if "h_obj" in m.index else np.full(ids.size, np.nan)
-        return TrackEstimates(ids, z, xl, vz, vx, np.sqrt(np.maximum(var_z, 0)),
-                              np.sqrt(np.maximum(var_x, 0)), reinit, hgt)
+        return TrackEstimates(ids, z, xl, vz, vx, np.sqrt(np.maximum(var_z, 0)), std_x, reinit, hgt,
+                              z_lo, z_hi, xl - Z95 * std_x, xl + Z95 * std_x, cov_zx,
+                              ttc, ttc_lo, ttc_hi)  # fmt: skip
 
     def _geometry(self, ids: NDArray, y: NDArray, names: list[str], u: NDArray) -> TrackEstimates:
         s1, s3, s3_var, h0, _ = self.invert(y, names)

@@ -20,11 +20,21 @@ column         unit    meaning
 ``vx_mps``     m/s     object velocity relative to the camera along ``x`` (empty: none)
 ``std_z_m``    m       one-sigma uncertainty of ``z_long_m`` (empty: unknown)
 ``std_x_m``    m       one-sigma uncertainty of ``x_lat_m`` (empty: unknown)
+``z_lo_m``     m       95 % interval of ``z_long_m``, lower end (empty: unknown)
+``z_hi_m``     m       its upper end; ``inf`` when the depth is not bounded above
+``x_lo_m``     m       95 % interval of ``x_lat_m``, lower end (empty: unknown)
+``x_hi_m``     m       its upper end
+``ttc_s``      s       time to collision ``z / −vz`` of an object closing (95 % sure) in the
+                       host's lane (empty for the others: not surely closing, not in the lane,
+                       no velocity)
+``ttc_lo_s``   s       95 % interval of ``ttc_s``, lower end
+``ttc_hi_s``   s       its upper end
 ``filter``     --      estimator (``switched_sdre``, ``sdre``, ``ekf``, ``geometry``)
 =============  ======  ==============================================================
 
 No file ever holds a NaN: a value that does not exist (the velocity of the ``geometry``
-estimator, which has none) is an empty CSV field and a Parquet null; ``pandas.read_csv`` reads
+estimator, which has none) is an empty CSV field and a Parquet null (an unbounded interval end is
+``inf``, a number); ``pandas.read_csv`` reads
 both back as NaN. The CSV is written incrementally, one flushed write per frame, so after an
 interruption it is complete up to the last frame estimated; the Parquet file is written at the end.
 """
@@ -53,6 +63,7 @@ from frontal3d.pipeline.types import FrameResult, ObservationBatch, ResultSink
 
 __all__ = [
     "TRACK_COLUMNS",
+    "TTC_COLUMNS",
     "TracksCsvWriter",
     "TracksParquetWriter",
     "TrackPlotWriter",
@@ -71,12 +82,14 @@ log = logging.getLogger(__name__)
 #: Columns of ``tracks.csv`` and ``tracks.parquet``, in this order (units in the module docstring).
 TRACK_COLUMNS: tuple[str, ...] = (
     "frame", "t_s", "track_id", "class", "u_px", "v_px", "z_long_m", "x_lat_m", "vz_mps",
-    "vx_mps", "std_z_m", "std_x_m", "filter",
+    "vx_mps", "std_z_m", "std_x_m", "z_lo_m", "z_hi_m", "x_lo_m", "x_hi_m", "ttc_s", "ttc_lo_s",
+    "ttc_hi_s", "filter",
 )  # fmt: skip
 
 _FLOAT_DECIMALS = {
     "t_s": 6, "u_px": 2, "v_px": 2, "z_long_m": 4, "x_lat_m": 4, "vz_mps": 4, "vx_mps": 4,
-    "std_z_m": 4, "std_x_m": 4,
+    "std_z_m": 4, "std_x_m": 4, "z_lo_m": 4, "z_hi_m": 4, "x_lo_m": 4, "x_hi_m": 4, "ttc_s": 3,
+    "ttc_lo_s": 3, "ttc_hi_s": 3,
 }  # fmt: skip
 _INT_COLUMNS = ("frame", "track_id")
 _STR_COLUMNS = ("class", "filter")
@@ -87,9 +100,12 @@ def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
     return result.columns()
 
 
+#: The time-to-collision columns: empty (NaN) for an object that is not closing in the host's lane.
+TTC_COLUMNS: tuple[str, ...] = ("ttc_s", "ttc_lo_s", "ttc_hi_s")
+
 #: Columns of :meth:`ResultRecorder.table`: :data:`TRACK_COLUMNS`, the box (px) and ``reinit``.
 RECORD_COLUMNS: tuple[str, ...] = (
-    *TRACK_COLUMNS, "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "reinit",
+    *TRACK_COLUMNS, "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "reinit", "cov_zx_m2",
 )  # fmt: skip
 
 
@@ -119,7 +135,8 @@ class ResultRecorder:
         box = b.box_xyxy[result.rows] if b.box_xyxy is not None else np.full((k, 4), np.nan)
         cols = result_columns(result)
         cols.update({"box_x1_px": box[:, 0], "box_y1_px": box[:, 1], "box_x2_px": box[:, 2],
-                     "box_y2_px": box[:, 3], "reinit": result.reinit})  # fmt: skip
+                     "box_y2_px": box[:, 3], "reinit": result.reinit,
+                     "cov_zx_m2": result.cov_zx_m2})  # fmt: skip
         self._parts.append(cols)
 
     def close(self) -> None:
@@ -134,7 +151,9 @@ class ResultRecorder:
 
 
 def _fmt(value: float, decimals: int) -> str:
-    return f"{value:.{decimals}f}" if math.isfinite(value) else ""
+    if math.isfinite(value):
+        return f"{value:.{decimals}f}"
+    return "inf" if value == math.inf else ""  # an unbounded interval end; NaN: no value
 
 
 class TracksCsvWriter:
@@ -263,10 +282,11 @@ class TracksParquetWriter:
                 arrays.append(pa.array([str(s) for s in v], type=pa.string()))
             else:
                 f = v.astype(np.float64)
-                arrays.append(pa.array(f, type=pa.float64(), mask=~np.isfinite(f)))
+                arrays.append(pa.array(f, type=pa.float64(), mask=np.isnan(f)))
             fields.append(pa.field(c, arrays[-1].type, nullable=c not in _INT_COLUMNS + _STR_COLUMNS))
-        meta = {b"frontal3d.units": b"t_s s; u_px,v_px px; z_long_m,x_lat_m,std_z_m,std_x_m m; "
-                                    b"vz_mps,vx_mps m/s; camera frame x right, z forward"}  # fmt: skip
+        meta = {b"frontal3d.units": b"t_s s; u_px,v_px px; z_long_m,x_lat_m,std_z_m,std_x_m,z_lo_m..x_hi_m "
+                                    b"m; vz_mps,vx_mps m/s; ttc_s..ttc_hi_s s; camera frame x right, "
+                                    b"z forward"}  # fmt: skip
         table = pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
         tmp = self.path.with_name(self.path.name + ".partial")
         try:
@@ -362,10 +382,12 @@ class DistanceVideoWriter:
     Drawing is done here; the frames go to :class:`frontal3d.pipeline.annotate.AnnotatedVideoWriter`
     (``mp4v``), which finalises the container on :meth:`close`.
 
-    Each estimated track gets its box, a label ``"id 3  z 23.4 m  x -1.2 m"`` and a dot at its
-    contact point; observed tracks without an estimate are drawn in grey. The inset (top right)
-    shows the road from above, ego at the bottom, tracks as dots with their last ``trail_s``
-    seconds of trail over a metric grid.
+    Each estimated track gets its box, a label ``"id 3  z 23.4 m  x -1.2 m"`` (``"  TTC 3.1 s"``
+    appended when it has a time to collision) and a dot at its contact point; observed tracks
+    without an estimate are drawn in grey. The inset (top right) shows the road from above, ego
+    at the bottom, the host's lane dashed, tracks as dots with their 95 % depth interval as a bar,
+    their time to collision beside the id, and their last ``trail_s`` seconds of trail over a
+    metric grid.
 
     Parameters
     ----------
@@ -382,6 +404,9 @@ class DistanceVideoWriter:
         Range of the inset (m).
     codec : str, default "mp4v", keyword-only
         FourCC.
+    lane_half_width_m : float, default 1.75, keyword-only
+        The host's lane drawn in the inset (m; :attr:`EstimatorConfig.lane_half_width_m
+        <frontal3d.pipeline.estimation.EstimatorConfig>`, which decides what gets a TTC).
     """
 
     def __init__(
@@ -394,9 +419,13 @@ class DistanceVideoWriter:
         trail_s: float = 3.0,
         z_max_m: float = 60.0,
         codec: str = "mp4v",
+        lane_half_width_m: float = 1.75,
     ) -> None:
         if not (math.isfinite(fps) and fps > 0):
             raise InputDataError(f"fps: expected a positive frame rate, got {fps!r}")
+        if not (math.isfinite(lane_half_width_m) and lane_half_width_m > 0):
+            raise InputDataError(f"lane_half_width_m: expected a positive width, got {lane_half_width_m!r}")
+        self.lane_half_width_m = float(lane_half_width_m)
         self.path = Path(path)
         self.fps = float(fps)
         self.scale = scale
@@ -425,7 +454,7 @@ class DistanceVideoWriter:
             pw = min(max(60, round(0.8 * ph)), W // 2)
             self._view = BirdseyeView(width_px=pw, height_px=ph, z_max_m=self.z_max_m,
                                       x_range_m=(-0.4 * self.z_max_m, 0.4 * self.z_max_m))  # fmt: skip
-            self._bg = self._view.background()
+            self._bg = self._view.draw_lane(self._view.background(), self.lane_half_width_m)
 
     def write(self, result: FrameResult) -> None:
         """Draw and encode one frame."""
@@ -474,6 +503,9 @@ class DistanceVideoWriter:
                 anchor = (round(u) - 30, round(v) - 20)
             cv2.circle(out, (round(u), round(v)), 3, col, -1, cv2.LINE_AA)
             label = f"id {tid}  z {result.z_long_m[k]:.1f} m  x {result.x_lat_m[k]:+.1f} m"
+            ttc = float(result.ttc_s[k])
+            if math.isfinite(ttc):
+                label += f"  TTC {ttc:.1f} s"
             (tw, th), base = cv2.getTextSize(label, font, fs, 1)
             x0 = int(np.clip(anchor[0], 0, max(0, W - tw - 4)))
             y0 = int(anchor[1] - 4) if anchor[1] - th - 8 >= 0 else int(anchor[1] + th + 6)
@@ -488,7 +520,12 @@ class DistanceVideoWriter:
         if self._view is not None:
             current = {int(t): (float(x), float(z))
                        for t, x, z in zip(result.track_ids, result.x_lat_m, result.z_long_m, strict=True)}
-            panel = self._view.render(self._trails.trails(), current=current, background=self._bg)
+            ids = [int(t) for t in result.track_ids]
+            zi = dict(zip(ids, zip(result.z_lo_m.tolist(), result.z_hi_m.tolist(), strict=True), strict=True))
+            ttcs = zip(ids, result.ttc_s.tolist(), strict=True)
+            notes = {t: f"{v:.1f} s" for t, v in ttcs if math.isfinite(v)}
+            panel = self._view.render(self._trails.trails(), current=current, background=self._bg,
+                                      z_intervals=zi, notes=notes)  # fmt: skip
             ph, pw = panel.shape[:2]
             x1, y1 = W - pw - 4, 4
             roi = out[y1 : y1 + ph, x1 : x1 + pw]
@@ -523,6 +560,7 @@ def make_output_sinks(
     parquet: bool = True,
     plots: bool = True,
     video_scale: float | None = None,
+    lane_half_width_m: float = 1.75,
 ) -> tuple[list[ResultSink], OutputPaths]:
     """The standard writers of a run's output folder.
 
@@ -535,7 +573,7 @@ def make_output_sinks(
     video_fps : float or None, keyword-only
         Frame rate of the annotated MP4; None writes no video (then the batches need no images).
     parquet, plots : bool, keyword-only
-    video_scale : float, optional, keyword-only
+    video_scale, lane_half_width_m : float, optional, keyword-only
         See :class:`DistanceVideoWriter`.
 
     Returns
@@ -550,7 +588,8 @@ def make_output_sinks(
         sinks.append(TracksParquetWriter(pq_path))
     vid = d / "annotated.mp4" if video_fps is not None else None
     if vid is not None:
-        sinks.append(DistanceVideoWriter(vid, float(video_fps), scale=video_scale))  # type: ignore[arg-type]
+        sinks.append(DistanceVideoWriter(vid, float(video_fps), scale=video_scale,  # type: ignore[arg-type]
+                                         lane_half_width_m=lane_half_width_m))  # fmt: skip
     plots_dir = d / "plots" if plots else None
     if plots_dir is not None:
         sinks.append(TrackPlotWriter(plots_dir))

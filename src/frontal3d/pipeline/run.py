@@ -204,7 +204,8 @@ def run_source(
     paths: OutputPaths | None = None
     if out_dir is not None:
         std_sinks, paths = make_output_sinks(out_dir, video_fps=1.0 / source.dt_s if video else None,
-                                             parquet=parquet, plots=plots)  # fmt: skip
+                                             parquet=parquet, plots=plots,
+                                             lane_half_width_m=bank.config.lane_half_width_m)  # fmt: skip
     all_sinks = [*std_sinks, *sinks]
     try:
         obs = _observations(source, tracker, tracks, max_frames=max_frames,

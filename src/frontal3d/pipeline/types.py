@@ -28,6 +28,9 @@ __all__ = ["Status", "PipelineError", "ObservationBatch", "FrameResult", "Result
 
 log = logging.getLogger(__name__)
 
+#: The intervals, covariance and time to collision of a :class:`FrameResult` (NaN when not given).
+_OPTIONAL_COLUMNS = ("z_lo_m", "z_hi_m", "x_lo_m", "x_hi_m", "cov_zx_m2", "ttc_s", "ttc_lo_s", "ttc_hi_s")
+
 Status = Literal["completed", "stopped", "interrupted", "failed"]
 
 
@@ -212,6 +215,14 @@ class FrameResult:
         One-sigma uncertainties (m); NaN when unknown.
     reinit : numpy.ndarray of bool, shape (K,)
         The track's estimator was (re)initialised in this frame.
+    z_lo_m, z_hi_m, x_lo_m, x_hi_m : numpy.ndarray, shape (K,)
+        95 % intervals of ``z_long_m`` and ``x_lat_m`` (m; ``z_hi_m`` may be ``inf``: not bounded
+        above); NaN when unknown. See :class:`~frontal3d.pipeline.estimation.TrackEstimates`.
+    cov_zx_m2 : numpy.ndarray, shape (K,)
+        Covariance of ``z`` and ``x`` (m²); NaN when unknown.
+    ttc_s, ttc_lo_s, ttc_hi_s : numpy.ndarray, shape (K,)
+        Time to collision of a closing object in the host's lane and its 95 % interval (s); NaN
+        for the others.
     """
 
     batch: ObservationBatch
@@ -228,6 +239,20 @@ class FrameResult:
     std_z_m: NDArray[np.float64]
     std_x_m: NDArray[np.float64]
     reinit: NDArray[np.bool_]
+    z_lo_m: NDArray[np.float64] | None = None
+    z_hi_m: NDArray[np.float64] | None = None
+    x_lo_m: NDArray[np.float64] | None = None
+    x_hi_m: NDArray[np.float64] | None = None
+    cov_zx_m2: NDArray[np.float64] | None = None
+    ttc_s: NDArray[np.float64] | None = None
+    ttc_lo_s: NDArray[np.float64] | None = None
+    ttc_hi_s: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        k = int(np.asarray(self.track_ids).size)
+        for name in _OPTIONAL_COLUMNS:
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full(k, np.nan))
 
     @property
     def frame_index(self) -> int:
@@ -246,7 +271,7 @@ class FrameResult:
         """The rows as columns, those of ``tracks.csv`` (NaN marks a missing value).
 
         ``frame, t_s, track_id, class, u_px, v_px, z_long_m, x_lat_m, vz_mps, vx_mps, std_z_m,
-        std_x_m, filter``.
+        std_x_m, z_lo_m, z_hi_m, x_lo_m, x_hi_m, ttc_s, ttc_lo_s, ttc_hi_s, filter``.
         """
         k = len(self)
         return {
@@ -262,6 +287,13 @@ class FrameResult:
             "vx_mps": self.vx_mps,
             "std_z_m": self.std_z_m,
             "std_x_m": self.std_x_m,
+            "z_lo_m": self.z_lo_m,
+            "z_hi_m": self.z_hi_m,
+            "x_lo_m": self.x_lo_m,
+            "x_hi_m": self.x_hi_m,
+            "ttc_s": self.ttc_s,
+            "ttc_lo_s": self.ttc_lo_s,
+            "ttc_hi_s": self.ttc_hi_s,
             "filter": np.full(k, self.filter, dtype=object),
         }
 
@@ -297,6 +329,7 @@ class FrameResult:
             std_z_m=np.asarray(est.std_z_m, dtype=np.float64)[ok],
             std_x_m=np.asarray(est.std_x_m, dtype=np.float64)[ok],
             reinit=np.asarray(est.reinit, dtype=bool)[ok],
+            **{name: np.asarray(getattr(est, name), dtype=np.float64)[ok] for name in _OPTIONAL_COLUMNS},
         )
 
 
