@@ -158,7 +158,8 @@ def test_non_finite_observations_are_skipped():
 
 
 def test_diverged_estimates_are_reinitialised_from_the_observation():
-    bank = _bank("switched_sdre")
+    # the fixed velocity prior: a wide one lets the update pull an inverse depth of -0.05 back
+    bank = _bank("switched_sdre", oncoming_prior_fraction=0.0)
     y = _obs(20.0, 1.0, CAR_PRIOR_M)[None]
     bank.update(0, [1], y, ["car"], U)
     bank.update(1, [1], y, ["car"], U)
@@ -281,3 +282,27 @@ def test_lane_half_width_is_validated():
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(InputDataError, match="lane_half_width_m"):
             EstimatorConfig(lane_half_width_m=bad)
+
+
+def test_forward_velocity_prior_admits_oncoming_traffic():
+    iq3 = _bank("sdre").model.index["q3"]
+    for frac, want in ((1.0, 10.0), (0.5, 5.0), (0.0, 4.0)):  # U: host at 10 m/s; fixed prior 4 m/s
+        bank = _bank("sdre", oncoming_prior_fraction=frac)
+        bank.update(0, [1], _obs(20.0, 1.0, 1.5)[None], ["car"], U)
+        assert bank.P0[0, iq3, iq3] == pytest.approx(want**2)
+    # an oncoming car, host at 15 m/s, the car at 12.5 m/s towards it: closing at 27.5 m/s from 70 m
+    u = np.array([0.0, 0.0, 15.0, 0.0, 0.0, 0.0, 1.0])
+    err = {}
+    for frac in (0.0, 1.0):
+        rng = np.random.default_rng(0)
+        bank, e = _bank("sdre", oncoming_prior_fraction=frac), []
+        for k in range(20):
+            z = 70.0 - 27.5 * k * DT
+            est = bank.update(k, [4], (_obs(z, -3.5, 1.5) + rng.normal(0.0, 1.5, 3))[None], ["car"], u)
+            if k >= 5:
+                e.append(abs(est.z_long_m[0] - z) / z)
+        err[frac] = float(np.mean(e))
+    # measured: 20.4 % with the fixed 4 m/s prior, 6.7 % with the prior scaled by the host's speed
+    assert err[1.0] < 0.5 * err[0.0]
+    with pytest.raises(InputDataError, match="oncoming_prior_fraction"):
+        EstimatorConfig(oncoming_prior_fraction=-1.0)

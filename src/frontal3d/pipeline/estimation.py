@@ -88,7 +88,13 @@ class EstimatorConfig:
         Prior std of the pitch around the calibrated value (rad); the horizon row's prior std is
         ``fy · pitch_prior_std_rad`` px. Default 0.0175 rad (1°: an uncalibrated mounting).
     velocity_prior_std_mps : tuple of 2 float
-        Prior std of the object's lateral and forward velocity (relative velocity assumed 0).
+        Prior std of the object's lateral and forward velocity at a track's start (relative
+        velocity assumed 0: moving with the traffic).
+    oncoming_prior_fraction : float
+        The forward prior std is at least this fraction of the camera's measured forward speed
+        (``|v3|`` of ``u`` at the start). Default 1: an oncoming car at the host's speed, which
+        closes at twice it, lies at 2σ instead of being ruled out (at 15 m/s, 15 m/s instead of
+        4). 0: the fixed prior only. Without ego-motion ``v3 = 0`` and the fixed prior applies.
     min_depth_m, max_depth_m : float
         Physical range; an estimate outside it re-initialises the track.
     max_coast_s : float
@@ -114,6 +120,7 @@ class EstimatorConfig:
     pitch_walk_std_radps: float = 0.008
     pitch_prior_std_rad: float = 0.0175
     velocity_prior_std_mps: tuple[float, float] = (1.0, 4.0)
+    oncoming_prior_fraction: float = 1.0
     min_depth_m: float = 0.5
     max_depth_m: float = 200.0
     max_coast_s: float = 0.5
@@ -136,6 +143,10 @@ class EstimatorConfig:
         if not (self.lane_half_width_m > 0 and np.isfinite(self.lane_half_width_m)):
             raise InputDataError(
                 f"lane_half_width_m: expected a positive width in m, got {self.lane_half_width_m!r}"
+            )
+        if not (np.isfinite(self.oncoming_prior_fraction) and self.oncoming_prior_fraction >= 0):
+            raise InputDataError(
+                f"oncoming_prior_fraction: expected a number >= 0, got {self.oncoming_prior_fraction!r}"
             )
         if not self.max_coast_s >= 0:  # also refuses NaN; inf: never dropped
             raise InputDataError(f"max_coast_s: expected a number of s >= 0, got {self.max_coast_s!r}")
@@ -307,7 +318,7 @@ class TrackEstimatorBank:
         P[:, 0, 0] = (c.pixel_std_px[0] / m.fx_px) ** 2 + 1e-6
         P[:, 1, 1] = np.maximum(s3_var, (0.02 * s3) ** 2)
         P[:, 2, 2] = c.velocity_prior_std_mps[0] ** 2
-        P[:, 3, 3] = c.velocity_prior_std_mps[1] ** 2
+        P[:, 3, 3] = max(c.velocity_prior_std_mps[1], c.oncoming_prior_fraction * abs(float(u[2]))) ** 2
         if "h_obj" in m.index:
             i = m.index["h_obj"]
             x[:, i], P[:, i, i] = h0, h_std**2
