@@ -25,8 +25,8 @@ step since the track's (re)initialisation.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -37,25 +37,13 @@ from frontal3d.filters.riccati import FilterStep
 from frontal3d.filters.step import StepResult
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.models.planar import PlanarCarModel
+from frontal3d.models.priors import FALLBACK_CLASS, HEIGHT_PRIORS_M
 
 __all__ = ["FILTERS", "EstimatorConfig", "TrackEstimates", "TrackEstimatorBank", "HEIGHT_PRIORS_M"]
 
 log = logging.getLogger(__name__)
 
 FILTERS = ("switched_sdre", "sdre", "ekf", "geometry")
-
-#: Class priors of object height (mean, std) in metres, for the box-height cue.
-HEIGHT_PRIORS_M = MappingProxyType(
-    {
-        "car": (1.52, 0.12),
-        "van": (2.1, 0.25),
-        "truck": (3.0, 0.6),
-        "bus": (3.1, 0.3),
-        "motorcycle": (1.4, 0.2),
-        "vehicle": (1.6, 0.3),
-    }
-)
-
 
 @dataclass(frozen=True)
 class EstimatorConfig:
@@ -94,7 +82,9 @@ class EstimatorConfig:
         error it accumulates stays small (2 m/s of unmodelled relative speed move a car 1 m, i.e.
         5 % at 20 m). ``inf``: never dropped.
     height_priors_m : mapping of str to (float, float)
-        Class -> (mean, std) of the object height (m), for the box-height cue.
+        Class -> (mean, std) of the object height (m), for the box-height cue; default
+        :data:`frontal3d.models.priors.HEIGHT_PRIORS_M` (with its sources). A class not in it takes
+        the ``"vehicle"`` entry.
     """
 
     filter: str = "switched_sdre"
@@ -110,7 +100,7 @@ class EstimatorConfig:
     min_depth_m: float = 0.5
     max_depth_m: float = 200.0
     max_coast_s: float = 0.5
-    height_priors_m: MappingProxyType = field(default_factory=lambda: HEIGHT_PRIORS_M)
+    height_priors_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: HEIGHT_PRIORS_M)
 
     def __post_init__(self) -> None:
         if self.filter == "uio":
@@ -127,6 +117,11 @@ class EstimatorConfig:
             )
         if not self.max_coast_s >= 0:  # also refuses NaN; inf: never dropped
             raise InputDataError(f"max_coast_s: expected a number of s >= 0, got {self.max_coast_s!r}")
+        if FALLBACK_CLASS not in self.height_priors_m:
+            raise InputDataError(
+                f"height_priors_m: expected an entry {FALLBACK_CLASS!r} (the prior of any other class), got "
+                f"the classes {sorted(self.height_priors_m)}"
+            )
 
 
 @dataclass(frozen=True)
@@ -230,7 +225,7 @@ class TrackEstimatorBank:
         m, c = self.model, self.config
         y = np.asarray(y, dtype=float)
         s1 = (y[:, 0] - m.cx_px) / m.fx_px
-        prior = np.array([c.height_priors_m.get(name.lower(), c.height_priors_m["vehicle"])
+        prior = np.array([c.height_priors_m.get(name.lower(), c.height_priors_m[FALLBACK_CLASS])
                           for name in class_names]).reshape(-1, 2)
         est, var = [], []
         col = 1
