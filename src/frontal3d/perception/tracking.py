@@ -6,6 +6,7 @@ Lifecycle of a track (all counts at *detector frames*):
   detector hits; a tentative track that misses a detection is dropped;
 * a detector hit (IoU association, :func:`~frontal3d.perception.association.associate_iou`)
   snaps the box to the detection and re-initialises the box tracker on it (corrects drift);
+  the track's class is the one with the largest sum of detection scores over its hits;
 * a confirmed track ends after ``max_misses`` consecutive misses, or at the first detector frame
   that does not confirm it after its box tracker reported a failure (failed tracks are not output
   in between: their box is unknown);
@@ -72,6 +73,8 @@ class _Track:
     appearance: NDArray[np.float32] | None = None
     last_seen_frame: int = 0
     last_detection_xyxy: NDArray[np.float64] | None = None
+    # summed detection score per class id: the track's class is the one with the largest sum
+    class_votes: dict[int, float] = field(default_factory=dict)
     # asynchronous mode: box and lost flag at each frame whose detections are in flight
     history: dict[int, tuple[NDArray[np.float64], bool]] = field(default_factory=dict)
 
@@ -111,6 +114,17 @@ def transfer_box(
     c = c_b + scale * (c_d - c_a)
     half = 0.5 * (d[2:] - d[:2]) * scale
     return np.concatenate([c - half, c + half])
+
+
+def _vote(votes: dict[int, float], class_id: int, score: float) -> int:
+    """Add a detection's score to its class's sum and return the class of the largest sum.
+
+    A track's class is the score-weighted majority of its detections, not the last one's: one
+    frame where the detector calls a truck cab ``bus`` (or a van ``car``) does not relabel the track
+    and swap its size prior. Ties go to the class seen first.
+    """
+    votes[class_id] = votes.get(class_id, 0.0) + score
+    return max(votes, key=votes.__getitem__)
 
 
 class MultiObjectTracker:
@@ -212,6 +226,10 @@ class MultiObjectTracker:
         #: Frames between each asynchronous detector frame and the frame its detections were applied
         #: to (one entry per applied call; empty in "sync" mode).
         self.detection_latencies_frames: list[int] = []
+        #: Detector frames whose detections were applied, and those of them with at least one
+        #: detection (the numbers of a run's "nothing detected" warning).
+        self.n_detector_frames = 0
+        self.n_frames_with_detections = 0
         if box_tracker_factory is None:
             make_box_tracker(flow)  # fail now on a bad option or a missing cv2.legacy
 
@@ -441,6 +459,8 @@ class MultiObjectTracker:
         """
         img_k, img_now = frames[0], frames[-1]
         late = len(frames) > 1
+        self.n_detector_frames += 1
+        self.n_frames_with_detections += int(len(dets) > 0)
         cand = [t for t in self._tracks if now_of is None or now_of(t)]
         then = [t.history[frame_index][0] if late else t.box_xyxy for t in cand]
         was_lost = [t.history[frame_index][1] if late else t.lost for t in cand]
@@ -451,7 +471,8 @@ class MultiObjectTracker:
             if not tr.confirmed:
                 young.append(tr)
             det = dets.boxes_xyxy[di].copy()
-            tr.class_id, tr.score = int(dets.class_ids[di]), float(dets.scores[di])
+            tr.score = float(dets.scores[di])
+            tr.class_id = _vote(tr.class_votes, int(dets.class_ids[di]), tr.score)
             tr.hits += 1
             tr.misses = 0
             tr.confirmed = tr.confirmed or tr.hits >= self.confirm_hits
@@ -508,6 +529,7 @@ class MultiObjectTracker:
                     box_tracker=bt, confirmed=self.confirm_hits <= 1, last_seen_frame=frame_index,
                     last_detection_xyxy=det.copy(),
                     appearance=appearance_hsv(img_k, det) if self._reid is not None else None,
+                    class_votes={int(dets.class_ids[di]): float(dets.scores[di])},
                 )  # fmt: skip
             )
         young += births
