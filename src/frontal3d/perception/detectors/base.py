@@ -26,6 +26,7 @@ __all__ = [
     "check_frame",
     "class_ids_for",
     "letterbox",
+    "parse_classes",
     "set_opencv_threads",
     "tile_windows",
 ]
@@ -50,6 +51,34 @@ COCO_TF_IDS: tuple[int, ...] = tuple(i for i in range(1, 91) if i not in _TF_GAP
 
 #: Default classes kept by the detectors: the road vehicles with four or more wheels.
 VEHICLE_CLASSES: tuple[str, ...] = ("car", "bus", "truck")
+
+
+def parse_classes(text: str | Sequence[str]) -> tuple[str, ...]:
+    """Class names from a comma-separated list (``"car,bus,truck,person"``), lower-cased, in order.
+
+    Parameters
+    ----------
+    text : str or sequence of str
+        Names separated by commas (spaces around them ignored), or the names themselves.
+
+    Returns
+    -------
+    tuple of str
+        The names, each once, in the order given. Whether a detector knows them is checked when it
+        is built (:func:`class_ids_for`).
+
+    Raises
+    ------
+    InputDataError
+        No name, or an empty one (``"car,,bus"``).
+    """
+    parts = text.split(",") if isinstance(text, str) else list(text)
+    names = [str(p).strip().lower() for p in parts]
+    if not names or any(not n for n in names):
+        raise InputDataError(
+            f"classes: expected comma-separated class names such as 'car,bus,truck,person', got {text!r}"
+        )
+    return tuple(dict.fromkeys(names))
 
 
 @runtime_checkable
@@ -111,8 +140,10 @@ def class_ids_for(
     table = dict(zip(names, ids, strict=True))
     unknown = [c for c in classes if c not in table]
     if unknown:
+        coco = tuple(names) == COCO_NAMES
+        hint = " (COCO calls a pedestrian 'person' and a cyclist 'bicycle')" if coco else ""
         raise InputDataError(
-            f"classes: {unknown} are not classes of this detector; known are e.g. {list(names)[:10]}"
+            f"classes: {unknown} are not classes of this detector{hint}; its classes: {', '.join(names)}"
         )
     if not classes:
         raise InputDataError("classes: expected at least one class name, got none")
