@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from frontal3d.egomotion import EgoMotion
 from frontal3d.errors import InputDataError
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.perception.tracked_boxes import TrackedBoxes
+from frontal3d.pipeline.diagnostics import log_warnings, perception_warnings
 from frontal3d.pipeline.estimation import EstimatorConfig, TrackEstimatorBank
 from frontal3d.pipeline.observations import perception_observations, tracked_box_observations
 from frontal3d.pipeline.outputs import OutputPaths, make_output_sinks
@@ -29,6 +30,7 @@ from frontal3d.pipeline.sources import OpenedSource
 from frontal3d.pipeline.types import FrameResult, ObservationBatch, PipelineError, ResultSink, RunSummary
 
 if TYPE_CHECKING:
+    from frontal3d.perception.detectors.base import Detector
     from frontal3d.perception.tracking import MultiObjectTracker
 
 __all__ = ["make_bank", "source_bank", "run_source"]
@@ -115,7 +117,10 @@ def run_source(
     plots: bool = True,
     parquet: bool = True,
     queue_size: int = 8,
-    detector: Any = None,
+    detector: Detector | str | None = None,
+    classes: Sequence[str] | None = None,
+    score_threshold: float | None = None,
+    tiles: int | None = None,
     tracks: TrackedBoxes | None = None,
     sinks: Sequence[ResultSink] = (),
     stop_event: threading.Event | None = None,
@@ -165,8 +170,21 @@ def run_source(
     video, plots, parquet : bool, keyword-only
         Which outputs besides ``tracks.csv``.
     queue_size : int, default 8, keyword-only
-    detector : Detector, optional, keyword-only
-        Default :class:`~frontal3d.perception.detectors.ssd_mobilenet.SsdMobilenetDetector`.
+    detector : Detector or str, optional, keyword-only
+        A detector, or a spec (``"ssd"``, ``"onnx:PATH"``, ``"darknet:CFG,WEIGHTS"``,
+        ``"ultralytics:PATH"``: :func:`~frontal3d.perception.detectors.build_detector`, what
+        ``--detector`` takes); default the shipped
+        :class:`~frontal3d.perception.detectors.ssd_mobilenet.SsdMobilenetDetector`.
+    classes : sequence of str, optional, keyword-only
+        With a spec (or none): the COCO class names detected (``--classes``), default
+        ``("car", "bus", "truck")``; ``person``, ``bicycle`` and ``motorcycle`` have their own size
+        priors (:mod:`frontal3d.models.priors`).
+    score_threshold : float, optional, keyword-only
+        With a spec (or none): the detector's minimum confidence (``--score``; default its own,
+        0.4 for ``ssd``).
+    tiles : int, optional, keyword-only
+        With the ``ssd`` spec (or none): detector windows across the frame (``--tiles``; default
+        2 for a KITTI frame, 1 for 16:9).
     tracks : TrackedBoxes, optional, keyword-only
         Use these 2-D tracks (frame indices of the source) instead of the detector and tracker.
     sinks : sequence of ResultSink, keyword-only
@@ -177,26 +195,39 @@ def run_source(
     Returns
     -------
     (RunSummary, frontal3d.pipeline.outputs.OutputPaths or None)
-        None without ``out_dir``.
+        None without ``out_dir``. A completed run with no track, or with detections in under 5 %
+        of its detector frames, carries a warning in :attr:`RunSummary.warnings` (also logged:
+        :mod:`frontal3d.pipeline.diagnostics`) and the counts it is based on.
 
     Raises
     ------
     PipelineError
         When decoding, detection or tracking failed (outputs hold the frames estimated before).
+    InputDataError
+        Detector options (``classes``, ``score_threshold``, ``tiles``) with a built detector or
+        with ``tracks``, or an invalid spec or option.
     """
     if max_frames is not None and (int(max_frames) != max_frames or max_frames < 1):
         raise InputDataError(f"max_frames: expected an integer >= 1, got {max_frames!r}")
     if detect_mode not in ("sync", "ahead", "async"):
         raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
+    options = {"classes": classes, "score_threshold": score_threshold, "tiles": tiles}
+    given = [k for k, v in options.items() if v is not None]
+    if given and (tracks is not None or not (detector is None or isinstance(detector, str))):
+        what = "tracks (the 2-D tracks replace the detector)" if tracks is not None else "a built detector"
+        raise InputDataError(f"{', '.join(given)}: options of a detector spec, not used with {what}; "
+                             "give them to the detector's constructor instead")  # fmt: skip
     bank = source_bank(source, config=config, vertical=vertical, camera_height_m=camera_height_m)
     tracker = None
     if tracks is None:
+        from frontal3d.perception.detectors import build_detector
+        from frontal3d.perception.detectors.base import VEHICLE_CLASSES
         from frontal3d.perception.tracking import MultiObjectTracker
 
-        if detector is None:
-            from frontal3d.perception.detectors.ssd_mobilenet import SsdMobilenetDetector
-
-            detector = SsdMobilenetDetector()
+        if detector is None or isinstance(detector, str):
+            wanted = VEHICLE_CLASSES if classes is None else classes
+            detector = build_detector(detector or "ssd", classes=wanted, score_threshold=score_threshold,
+                                      tiles=tiles)  # fmt: skip
         tracker = MultiObjectTracker(detector, detect_every=detect_every,
                                      detect_mode="async" if detect_mode == "async" else "sync",
                                      detect_latency_frames=detect_latency_frames)  # fmt: skip
@@ -225,7 +256,7 @@ def run_source(
     finally:
         if tracker is not None:
             tracker.close()
-    return _with_latency(summary, tracker), paths
+    return _finished(summary, tracker), paths
 
 
 def _observations(
@@ -253,3 +284,23 @@ def _observations(
 def _with_latency(summary: RunSummary, tracker: MultiObjectTracker | None) -> RunSummary:
     lat = tracker.detection_latencies_frames if tracker is not None else None
     return replace(summary, detection_latency_frames=float(np.median(lat)) if lat else None)
+
+
+def _finished(summary: RunSummary, tracker: MultiObjectTracker | None) -> RunSummary:
+    """The summary of a run that ended without error: latency, detection counts and warnings."""
+    s = _with_latency(summary, tracker)
+    n_det = tracker.n_detector_frames if tracker is not None else None
+    n_hit = tracker.n_frames_with_detections if tracker is not None else None
+    warnings: tuple[str, ...] = ()
+    if s.status == "completed":
+        detector = tracker.detector if tracker is not None else None
+        names = getattr(detector, "class_names", None)
+        warnings = perception_warnings(
+            n_frames=s.n_frames, n_tracks=s.n_tracks, n_detector_frames=n_det, n_frames_with_detections=n_hit,
+            detect_every=tracker.detect_every if tracker is not None else None,
+            confirm_hits=tracker.confirm_hits if tracker is not None else 2,
+            classes=tuple(dict.fromkeys(names.values())) if isinstance(names, Mapping) else None,
+            score_threshold=getattr(detector, "score_threshold", None),
+        )  # fmt: skip
+        log_warnings(warnings)
+    return replace(s, n_detector_frames=n_det, n_frames_with_detections=n_hit, warnings=warnings)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import csv
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -19,6 +19,7 @@ from frontal3d.perception.detectors.base import Detector
 from frontal3d.perception.lookahead import detections_ahead
 from frontal3d.perception.tracking import MultiObjectTracker, TrackStates
 from frontal3d.pipeline.annotate import AnnotatedVideoWriter
+from frontal3d.pipeline.diagnostics import log_warnings, perception_warnings
 
 __all__ = ["CSV_COLUMNS", "TrackingRunResult", "run_tracking", "track_frames", "track_rows"]
 
@@ -47,6 +48,13 @@ class TrackingRunResult:
         CSV rows written.
     elapsed_s : float
         Wall time of the loop, s.
+    n_detector_frames : int
+        Frames the detector ran on.
+    n_frames_with_detections : int
+        Of those, the frames with at least one detection.
+    warnings : tuple of str
+        No track, or detections in under 5 % of the detector frames
+        (:func:`~frontal3d.pipeline.diagnostics.perception_warnings`; also logged).
     """
 
     csv_path: Path
@@ -56,6 +64,9 @@ class TrackingRunResult:
     n_tracks: int
     n_rows: int
     elapsed_s: float
+    n_detector_frames: int = 0
+    n_frames_with_detections: int = 0
+    warnings: tuple[str, ...] = ()
 
     @property
     def fps(self) -> float:
@@ -107,7 +118,10 @@ def run_tracking(
     source: str | Path | FrameSource,
     out_dir: str | Path,
     *,
-    detector: Detector | None = None,
+    detector: Detector | str | None = None,
+    classes: Sequence[str] | None = None,
+    score_threshold: float | None = None,
+    tiles: int | None = None,
     detect_every: int = 5,
     max_frames: int | None = None,
     fps: float | None = None,
@@ -128,8 +142,13 @@ def run_tracking(
         or an already opened frame source.
     out_dir : path
         Output folder (created).
-    detector : Detector, optional
-        Default: :class:`~frontal3d.perception.detectors.ssd_mobilenet.SsdMobilenetDetector`.
+    detector : Detector or str, optional
+        A detector or a spec (``"ssd"``, ``"onnx:PATH"``, ``"darknet:CFG,WEIGHTS"``,
+        ``"ultralytics:PATH"``, :func:`~frontal3d.perception.detectors.build_detector`); default the
+        shipped :class:`~frontal3d.perception.detectors.ssd_mobilenet.SsdMobilenetDetector`.
+    classes, score_threshold, tiles : optional
+        With a spec (or none): the classes detected (default ``("car", "bus", "truck")``), the
+        minimum confidence and the SSD's windows, as :func:`~frontal3d.pipeline.run.run_source`.
     detect_every : int, default 5
         Detector period in frames; Median-flow in between.
     max_frames : int, optional
@@ -151,16 +170,23 @@ def run_tracking(
     Returns
     -------
     TrackingRunResult
+        With a warning when no track was written or the detector found objects in under 5 % of
+        its frames.
     """
     if max_frames is not None and (int(max_frames) != max_frames or max_frames < 1):
         raise InputDataError(f"max_frames: expected an integer >= 1, got {max_frames!r}")
     frames = (
         open_frames(source, fps=fps, max_frames=max_frames) if isinstance(source, str | Path) else source
     )
-    if detector is None:
-        from frontal3d.perception.detectors.ssd_mobilenet import SsdMobilenetDetector
+    if detector is None or isinstance(detector, str):
+        from frontal3d.perception.detectors import build_detector
+        from frontal3d.perception.detectors.base import VEHICLE_CLASSES
 
-        detector = SsdMobilenetDetector()
+        detector = build_detector(detector or "ssd", classes=VEHICLE_CLASSES if classes is None else classes,
+                                  score_threshold=score_threshold, tiles=tiles)  # fmt: skip
+    elif classes is not None or score_threshold is not None or tiles is not None:
+        raise InputDataError("classes, score_threshold, tiles: options of a detector spec, not used with a "
+                             "built detector; give them to its constructor instead")  # fmt: skip
     if detect_mode not in ("ahead", "async", "sync"):
         raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
     tracker = MultiObjectTracker(detector, detect_every=detect_every, flow=flow,
@@ -198,6 +224,15 @@ def run_tracking(
             writer.close()
     if n_frames == 0:
         raise InputDataError(f"{source}: no frame could be decoded")
+    names = getattr(detector, "class_names", None)
+    warnings = perception_warnings(
+        n_frames=n_frames, n_tracks=len(ids), n_detector_frames=tracker.n_detector_frames,
+        n_frames_with_detections=tracker.n_frames_with_detections, detect_every=tracker.detect_every,
+        confirm_hits=tracker.confirm_hits,
+        classes=tuple(dict.fromkeys(names.values())) if isinstance(names, Mapping) else None,
+        score_threshold=getattr(detector, "score_threshold", None),
+    )  # fmt: skip
+    log_warnings(warnings)
     return TrackingRunResult(
         csv_path=csv_path,
         video_path=video_path if writer is not None else None,
@@ -206,4 +241,7 @@ def run_tracking(
         n_tracks=len(ids),
         n_rows=n_rows,
         elapsed_s=time.perf_counter() - t0,
+        n_detector_frames=tracker.n_detector_frames,
+        n_frames_with_detections=tracker.n_frames_with_detections,
+        warnings=warnings,
     )

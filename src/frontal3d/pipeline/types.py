@@ -357,6 +357,15 @@ class RunSummary:
         Tracks the bank re-initialised after a failed filter step.
     n_dropped : int
         Tracks the bank dropped after ``max_coast_s`` without an observation.
+    n_detector_frames : int or None
+        Frames the detector ran on (its detections applied to the tracker); None when the boxes
+        came from elsewhere (``tracks``) or the run did not go through
+        :func:`~frontal3d.pipeline.run.run_source`.
+    n_frames_with_detections : int or None
+        Of those, the frames with at least one detection.
+    warnings : tuple of str
+        What the run found suspicious: no track, or detections in under 5 % of the detector frames
+        (:func:`~frontal3d.pipeline.diagnostics.perception_warnings`, also logged as warnings).
     """
 
     status: Status
@@ -377,6 +386,9 @@ class RunSummary:
     detection_latency_frames: float | None = None
     n_reinit: int = 0
     n_dropped: int = 0
+    n_detector_frames: int | None = None
+    n_frames_with_detections: int | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def estimator_us_per_object_step(self) -> float:
