@@ -21,8 +21,9 @@ GOLDEN = json.loads((Path(__file__).parents[1] / "sim" / "golden_demo.json").rea
 #: The keys of `frontal3d evaluate`'s metrics.json (eval.evaluate.Evaluation.to_json, without the
 #: ablation block), which the demo's metrics.json has too (it is scored by the same path).
 EVALUATE_KEYS = {"sequence", "truth", "boxes", "cues", "selection", "truth_reference", "references",
-                 "ego_motion", "vertical_model", "dt_s", "estimator_config", "matching", "results",
-                 "results_near", "results_center", "results_low_corner", "counts", "pipeline"}  # fmt: skip
+                 "ego_motion", "vertical_model", "dt_s", "estimator_config", "matching", "label_recall",
+                 "results", "results_near", "results_center", "results_low_corner", "counts",
+                 "pipeline"}  # fmt: skip
 
 
 @pytest.fixture

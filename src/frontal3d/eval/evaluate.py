@@ -191,6 +191,12 @@ class Evaluation:
         """The run of ``filt`` with the main cue set."""
         return self.runs[(filt, self.cues)]
 
+    @property
+    def label_recall(self) -> float | None:
+        """Scored labels matched to an observed track over all scored labels (None without labels)."""
+        n = self.matching.get("n_scored_labels", 0)
+        return self.matching.get("n_matched_scored", 0) / n if n else None
+
     def ablation_cues(self) -> list[str]:
         """Cue sets evaluated, in :data:`CUE_SETS` order."""
         have = {c for _, c in self.runs}
@@ -212,6 +218,7 @@ class Evaluation:
             "dt_s": self.dt_s,
             "estimator_config": config_doc(self.config),
             "matching": self.matching,
+            "label_recall": self.label_recall,
             "results": {f: self.main(f).headline.to_dict() for f in self.filters},
         }
         for ref in others:
@@ -299,6 +306,9 @@ def evaluate(
     detect_every: int = 5,
     detect_mode: Literal["sync", "ahead", "async"] = "ahead",
     detector: Any = None,
+    classes: Sequence[str] | None = None,
+    score_threshold: float | None = None,
+    tiles: int | None = None,
     max_frames: int | None = None,
     stop_event: threading.Event | None = None,
     progress: Callable[[FrameResult], None] | None = None,
@@ -333,6 +343,10 @@ def evaluate(
         with ``video``, the per-track plots with ``plots``).
     detect_every, detect_mode, detector, max_frames, stop_event, progress, handle_sigint : keyword-only
         As :func:`~frontal3d.pipeline.run.run_source` (``progress`` sees the main run's frames).
+    classes, score_threshold, tiles : optional, keyword-only
+        ``boxes="detector"`` only: the detector's options, as :func:`~frontal3d.pipeline.run.run_source`
+        (the classes the truth scores are chosen when it is built:
+        :func:`~frontal3d.eval.truth.kitti_truth` ``classes``).
 
     Returns
     -------
@@ -341,7 +355,8 @@ def evaluate(
     Raises
     ------
     InputDataError
-        Unknown filter, box source or cue; ``boxes="truth"`` with a truth that has no boxes.
+        Unknown filter, box source or cue; ``boxes="truth"`` with a truth that has no boxes, or with
+        detector options.
     PipelineError
         When the observation stage failed.
     """
@@ -354,13 +369,19 @@ def evaluate(
         raise InputDataError(f"filters: each at most once, got {list(filters)!r}")
     main_cues = tuple(cue_set_name(cues).split("+"))
     base = config or EstimatorConfig()
+    options = {"detector": detector, "classes": classes, "score_threshold": score_threshold, "tiles": tiles}
+    given = [k for k, v in options.items() if v is not None]
+    if boxes == "truth" and given:
+        raise InputDataError(f"{', '.join(given)}: detector options, not used with boxes='truth' (the "
+                             "truth's boxes replace the detector)")  # fmt: skip
     tracks = truth.tracked_boxes() if boxes == "truth" else None
     recorder = ResultRecorder(keep_batches=True)
     summary, paths = run_source(
         source, ego=ego, out_dir=out_dir, config=replace(base, filter=filters[0], cues=main_cues),
         detect_every=detect_every, detect_mode=detect_mode, camera_height_m=camera_height_m,
         vertical=vertical, max_frames=max_frames, video=video, plots=plots, detector=detector, tracks=tracks,
-        sinks=[recorder], stop_event=stop_event, progress=progress, handle_sigint=handle_sigint,
+        classes=classes, score_threshold=score_threshold, tiles=tiles, sinks=[recorder],
+        stop_event=stop_event, progress=progress, handle_sigint=handle_sigint,
     )  # fmt: skip
     model = source.vertical_model(vertical, camera_height_m=camera_height_m)
     cam = source.camera_file

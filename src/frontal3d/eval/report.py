@@ -31,6 +31,10 @@ def markdown_tables(ev: Evaluation) -> str:
     """
     lines = [f"<!-- written by frontal3d evaluate: {ev.name}, {ev.boxes} boxes, cues {ev.cues}; "
              f"truth: {ev.truth.source} -->", ""]  # fmt: skip
+    m = ev.matching
+    if ev.label_recall is not None:
+        lines += [f"Scored labels observed: {m['n_matched_scored']} of {m['n_scored_labels']} (recall "
+                  f"{ev.label_recall:.2f}); scored: {ev.truth.selection}.", ""]  # fmt: skip
 
     def table(title: str, rows: list[tuple[str, BinnedMetrics]]) -> None:
         # bins by the true z of this table's reference: their counts are its own

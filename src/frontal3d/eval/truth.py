@@ -50,7 +50,10 @@ __all__ = [
     "KITTI_SCORED_CLASSES",
     "KITTI_BOX_CLASSES",
     "KITTI_MAX_OCCLUDED",
+    "KITTI_TYPES",
+    "KITTI_CLASS_NAMES",
     "GroundTruth",
+    "kitti_types_for",
     "kitti_scored_mask",
     "kitti_truth",
     "read_truth_csv",
@@ -63,6 +66,19 @@ BOX_COLUMNS: tuple[str, ...] = ("box_x1_px", "box_y1_px", "box_x2_px", "box_y2_p
 KITTI_SCORED_CLASSES: tuple[str, ...] = ("Car", "Van")
 #: KITTI label types whose boxes the truth-box source feeds (the vehicles a detector reports).
 KITTI_BOX_CLASSES: tuple[str, ...] = ("Car", "Van", "Truck")
+#: The KITTI label types a detector's class stands for: COCO name -> (types scored, types whose
+#: boxes take part, e.g. as truth boxes fed, or so that a track on them is not unmatched).
+#: ``car``, ``bus`` and ``truck`` (the vehicles) score Car and Van as before; KITTI has no motorcycle.
+KITTI_TYPES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "car": (KITTI_SCORED_CLASSES, KITTI_BOX_CLASSES),
+    "bus": (KITTI_SCORED_CLASSES, KITTI_BOX_CLASSES),
+    "truck": (KITTI_SCORED_CLASSES, KITTI_BOX_CLASSES),
+    "person": (("Pedestrian",), ("Pedestrian", "Person_sitting")),
+    "bicycle": (("Cyclist",), ("Cyclist",)),
+}
+#: The class names (the detector's, selecting the size prior) the truth gives KITTI types other
+#: than the vehicles, which keep their own (``car``, ``van``, ``truck``).
+KITTI_CLASS_NAMES: dict[str, str] = {"Pedestrian": "person", "Person_sitting": "person", "Cyclist": "bicycle"}
 #: Largest KITTI occlusion level scored (0 fully visible, 1 partly occluded, 2 largely occluded).
 KITTI_MAX_OCCLUDED = 1
 #: Required columns of the truth CSV (boxes optional).
@@ -135,39 +151,82 @@ class GroundTruth:
         return self.table[self.table["scored"].to_numpy(bool)]
 
 
-def kitti_scored_mask(gt: pd.DataFrame) -> np.ndarray:
+def kitti_types_for(classes: Iterable[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The KITTI label types scored, and those whose boxes take part, for a detector's classes.
+
+    Parameters
+    ----------
+    classes : iterable of str
+        COCO class names (:data:`KITTI_TYPES`: the vehicles score Car and Van, ``person``
+        Pedestrian, ``bicycle`` Cyclist).
+
+    Returns
+    -------
+    (tuple of str, tuple of str)
+        Scored types and box types, each once, in :data:`KITTI_TYPES` order.
+
+    Raises
+    ------
+    InputDataError
+        When none of the classes has a KITTI label type.
+    """
+    names = [str(c).lower() for c in classes]
+    scored = [t for c in names if c in KITTI_TYPES for t in KITTI_TYPES[c][0]]
+    boxes = [t for c in names if c in KITTI_TYPES for t in KITTI_TYPES[c][1]]
+    if not scored:
+        raise InputDataError(
+            f"classes {names}: no KITTI label type to score them against; KITTI labels "
+            + ", ".join(f"{c} as {'/'.join(t[0])}" for c, t in KITTI_TYPES.items())
+            + " (it has no motorcycle type)"
+        )
+    return tuple(dict.fromkeys(scored)), tuple(dict.fromkeys(boxes))
+
+
+def kitti_scored_mask(gt: pd.DataFrame, *, types: Sequence[str] = KITTI_SCORED_CLASSES) -> np.ndarray:
     """Rows of a :func:`frontal3d.io.kitti.ground_truth` table that are scored.
 
-    :data:`KITTI_SCORED_CLASSES`, ``occluded <= KITTI_MAX_OCCLUDED``, 2-D box not clipped.
+    ``types`` (default :data:`KITTI_SCORED_CLASSES`), ``occluded <= KITTI_MAX_OCCLUDED``, 2-D box
+    not clipped.
     """
     visible = gt["occluded"].to_numpy() <= KITTI_MAX_OCCLUDED
-    return gt["type"].isin(KITTI_SCORED_CLASSES).to_numpy() & visible & ~gt["box2d_clipped"].to_numpy(bool)
+    return gt["type"].isin(list(types)).to_numpy() & visible & ~gt["box2d_clipped"].to_numpy(bool)
 
 
-def kitti_truth(seq: object) -> GroundTruth:
+def kitti_truth(seq: object, *, classes: Iterable[str] | None = None) -> GroundTruth:
     """The truth of a KITTI tracking sequence with labels, in its camera's frame and pixels.
 
-    Scored: :data:`KITTI_SCORED_CLASSES` with ``occluded <= KITTI_MAX_OCCLUDED`` and a 2-D box not
+    Scored: the label types of ``classes`` (:func:`kitti_types_for`; default the vehicles,
+    :data:`KITTI_SCORED_CLASSES`) with ``occluded <= KITTI_MAX_OCCLUDED`` and a 2-D box not
     clipped by the image border. Boxes: the hand-drawn label boxes moved to the sequence's camera
-    (:func:`frontal3d.io.kitti.ground_truth`), for every label of :data:`KITTI_BOX_CLASSES`.
+    (:func:`frontal3d.io.kitti.ground_truth`), for every label of the box types (default
+    :data:`KITTI_BOX_CLASSES`). The ``class`` column is the lower-cased type for the vehicles
+    (``car``, ``van``, ``truck``) and the detector's name for the others (:data:`KITTI_CLASS_NAMES`:
+    Pedestrian -> ``person``, Cyclist -> ``bicycle``), which selects the estimator's size prior.
 
     Parameters
     ----------
     seq : frontal3d.io.kitti.KittiSequence
         With labels.
+    classes : iterable of str, optional, keyword-only
+        The detector's class names (COCO), e.g. ``("person", "bicycle")``; default the vehicles.
     """
     from frontal3d.io.kitti import BOX2D_XYXY_COLUMNS, ground_truth
 
-    gt = ground_truth(seq, classes=tuple(dict.fromkeys((*KITTI_SCORED_CLASSES, *KITTI_BOX_CLASSES))))  # type: ignore[arg-type]
+    scored_types, box_types = (
+        (KITTI_SCORED_CLASSES, KITTI_BOX_CLASSES) if classes is None else kitti_types_for(classes)
+    )
+    gt = ground_truth(seq, classes=tuple(dict.fromkeys((*scored_types, *box_types))))  # type: ignore[arg-type]
     refs = tuple(r for r in REFERENCES if f"z_{r}_m" in gt.columns)
-    scored = kitti_scored_mask(gt)
+    scored = kitti_scored_mask(gt, types=scored_types)
+    kind = gt["type"].to_numpy()
+    names = np.array([KITTI_CLASS_NAMES.get(t, t.lower()) for t in kind], dtype=object)
     table = pd.DataFrame({
         "frame": gt["frame"].to_numpy(np.int64), "track_id": gt["track_id"].to_numpy(np.int64),
-        "class": gt["type"].str.lower().to_numpy(), "type": gt["type"].to_numpy(), "scored": scored,
+        "class": names, "type": kind, "scored": scored,
         **{c: gt[c].to_numpy(float) for r in refs for c in (f"z_{r}_m", f"x_{r}_m")},
         **dict(zip(BOX_COLUMNS, gt[list(BOX2D_XYXY_COLUMNS)].to_numpy(float).T, strict=True)),
     })  # fmt: skip
-    selection = (f"type in {list(KITTI_SCORED_CLASSES)}, occluded <= {KITTI_MAX_OCCLUDED}, 2-D label box not "
+    selection = (f"type in {list(scored_types)}, occluded <= {KITTI_MAX_OCCLUDED}, 2-D label box not "
                  "clipped by the image border (box2d_clipped False)")  # fmt: skip
     root = getattr(seq, "root", Path("."))
     calib = getattr(seq, "calib_path", None)

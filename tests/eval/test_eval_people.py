@@ -1,0 +1,57 @@
+"""Pedestrians and cyclists on KITTI 0000: the truth of ``--classes person,bicycle`` and its scores.
+
+Floors and ceilings from the measured values (docs/evaluation.md, "Pedestrians and cyclists").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frontal3d.errors import InputDataError
+from frontal3d.eval.truth import KITTI_SCORED_CLASSES, kitti_truth, kitti_types_for
+
+
+def test_kitti_types_of_the_detector_classes():
+    assert kitti_types_for(("car", "bus", "truck")) == (KITTI_SCORED_CLASSES, ("Car", "Van", "Truck"))
+    people = (("Pedestrian", "Cyclist"), ("Pedestrian", "Person_sitting", "Cyclist"))
+    assert kitti_types_for(("person", "bicycle")) == people
+    assert kitti_types_for(("bicycle", "motorcycle"))[0] == ("Cyclist",)
+    with pytest.raises(InputDataError, match="no KITTI label type to score them against.*no motorcycle"):
+        kitti_types_for(("motorcycle",))
+
+
+@pytest.mark.data
+def test_kitti_truth_of_people(kitti_dir):
+    from frontal3d.io.kitti import KittiSequence
+
+    seq = KittiSequence.open(kitti_dir)
+    gt = kitti_truth(seq, classes=("person", "bicycle"))
+    t = gt.table
+    assert set(t["class"]) == {"person", "bicycle"} and set(t["type"]) == {"Pedestrian", "Cyclist"}
+    assert (t["class"] == np.where(t["type"] == "Cyclist", "bicycle", "person")).all()
+    scored = gt.scored_rows()
+    assert len(scored) == 135 and (scored["type"] == "Pedestrian").sum() == 7  # of 22 and 154 labels
+    assert "Pedestrian" in gt.selection and gt.has_boxes
+    assert len(kitti_truth(seq).scored_rows()) == 262  # the vehicles, as before
+    assert len(kitti_truth(seq, classes=("person",)).scored_rows()) == 7
+
+
+@pytest.mark.data
+@pytest.mark.slow  # about 10 s
+def test_detector_recall_and_distance_of_people(kitti_dir):
+    from frontal3d.eval.evaluate import evaluate
+    from frontal3d.pipeline.ego import resolve_ego
+    from frontal3d.pipeline.sources import open_source
+
+    src = open_source(kitti_dir)
+    gt = kitti_truth(src.kitti, classes=("person", "bicycle"))
+    ego, _ = resolve_ego(src)
+    ev = evaluate(src, gt, ego=ego, classes=("person", "bicycle"), filters=("switched_sdre", "geometry"),
+                  ablation=False, handle_sigint=False)  # fmt: skip
+    # measured: 71 of 135 scored labels observed (0.53), all of them the cyclist's rider as `person`
+    assert ev.label_recall >= 0.45
+    assert ev.summary.warnings == ()
+    # measured overall longitudinal abs-rel vs the nearest point: switched SDRE 0.121, geometry 0.086
+    assert ev.main("switched_sdre").headline.overall.long_abs_rel < 0.16
+    assert ev.main("geometry").headline.overall.long_abs_rel < 0.11
