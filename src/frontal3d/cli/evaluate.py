@@ -9,7 +9,13 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from frontal3d.cli._options import Overwrite
+from frontal3d.cli._options import (
+    DetectorOption,
+    Overwrite,
+    ScoreOption,
+    TilesOption,
+    cli_detector,
+)
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
 from frontal3d.pipeline.folder import claim_output_folder
@@ -62,6 +68,13 @@ def evaluate(
     ablation: Annotated[bool, typer.Option(
         "--ablation/--no-ablation", help="Also run contact alone, height alone and both.")] = True,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    detector: DetectorOption = None,
+    classes: Annotated[str | None, typer.Option(
+        "--classes", help="COCO class names, comma-separated (default car,bus,truck): detected, and the "
+        "truth scored: on KITTI the vehicles score Car/Van, person Pedestrian, bicycle Cyclist (e.g. "
+        "--classes person,bicycle); a truth CSV's rows of those classes.")] = None,
+    score: ScoreOption = None,
+    tiles: TilesOption = None,
     max_frames: Annotated[int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")] =
         None,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the run's annotated.mp4.")] = False,
@@ -72,7 +85,8 @@ def evaluate(
 
     Runs exactly what `frontal3d run` runs on SOURCE (and writes its tracks.csv/parquet into OUT),
     the other filters and cue sets on the same observations, matches the tracks to the truth and
-    writes OUT/metrics.json, metrics.md, estimates.csv and the figures.
+    writes OUT/metrics.json, metrics.md, estimates.csv and the figures. --classes person,bicycle
+    scores KITTI's Pedestrian and Cyclist labels.
     """
     from dataclasses import replace
 
@@ -82,6 +96,7 @@ def evaluate(
     from frontal3d.eval.metrics import REFERENCE_LABELS, metrics_table
     from frontal3d.eval.report import write_outputs
     from frontal3d.eval.truth import kitti_truth, read_truth_csv
+    from frontal3d.perception.detectors import parse_classes
     from frontal3d.pipeline.ego import resolve_ego
     from frontal3d.pipeline.estimation import EstimatorConfig
     from frontal3d.pipeline.sources import describe_vertical, open_source
@@ -103,11 +118,18 @@ def evaluate(
     if vertical not in ("auto", "fitted", "ground_plane"):
         raise InputDataError(f"--vertical: expected auto, fitted or ground_plane, got {vertical!r}")
     cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
+    given = [o for o, v in (("--detector", detector), ("--score", score), ("--tiles", tiles))
+             if v is not None]  # fmt: skip
+    if box_source == "truth" and given:
+        raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes truth (the "
+                             "truth's boxes replace the detector; --classes chooses the classes "
+                             "scored)")  # fmt: skip
+    wanted = parse_classes(classes) if classes is not None else None
     src = open_source(path, calib=calib, fps=fps, camera=camera)  # type: ignore[arg-type]
     if truth is not None:
-        gt = read_truth_csv(truth)
+        gt = read_truth_csv(truth, classes=wanted)
     elif src.kitti is not None:
-        gt = kitti_truth(src.kitti)
+        gt = kitti_truth(src.kitti, classes=wanted)
     else:
         raise InputDataError(f"{str(path)!r} is not a KITTI sequence: pass --truth FILE (a truth CSV)")
     cam = src.camera_file
@@ -118,6 +140,9 @@ def evaluate(
     config = replace(EstimatorConfig(), estimate_horizon=not no_horizon_state)
     model = src.vertical_model(kind, camera_height_m=camera_height)  # type: ignore[arg-type]
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
+    det = None
+    if box_source == "detector":
+        det, det_text = cli_detector(detector, classes, score, tiles)
     with claim_output_folder(out, overwrite=overwrite):
         if note:  # after the folder is claimed: a refused --out is the only line
             logging.getLogger("frontal3d.cli").warning("%s", note)  # -q hides it
@@ -126,13 +151,19 @@ def evaluate(
                 src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
                 ablation=ablation, config=config, vertical=kind, camera_height_m=camera_height,  # type: ignore[arg-type]
                 out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
-                progress=progress,
+                progress=progress, detector=det,
             )  # fmt: skip
         written = write_outputs(ev, out, plots=plots)
-        console.print(f"[bold]{lit(ev.name)}[/], {ev.boxes} boxes, cues {ev.cues}; truth: {lit(gt.source)}; "
-                      f"contact row: {lit(describe_vertical(model))}; ego-motion: {lit(ev.ego_source)}",
-                      highlight=False)
+        boxes_text = ev.boxes if det is None else f"{ev.boxes} ({det_text})"
+        console.print(f"[bold]{lit(ev.name)}[/], {lit(boxes_text)} boxes, cues {ev.cues}; truth: "
+                      f"{lit(gt.source)}; contact row: {lit(describe_vertical(model))}; ego-motion: "
+                      f"{lit(ev.ego_source)}", highlight=False)
         console.print(f"scored objects: {lit(gt.selection)}; matching: {lit(ev.matching)}", highlight=False)
+        m = ev.matching
+        if m.get("n_scored_labels"):
+            n_obs, n_lab = m["n_matched_scored"], m["n_scored_labels"]
+            console.print(f"scored labels observed: {n_obs} of {n_lab} (recall {n_obs / n_lab:.2f})",
+                          highlight=False)  # fmt: skip
         head, *others = ev.references
         for f in ev.filters:
             r = ev.main(f)

@@ -11,7 +11,14 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from frontal3d.cli._options import Overwrite
+from frontal3d.cli._options import (
+    ClassesOption,
+    DetectorOption,
+    Overwrite,
+    ScoreOption,
+    TilesOption,
+    cli_detector,
+)
 from frontal3d.cli._progress import frame_progress
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
@@ -38,6 +45,11 @@ def _summary_table(
     t.add_row("wall time", f"{s.wall_s:.2f} s (+ {s.close_s:.2f} s writing)")  # type: ignore[attr-defined]
     lat = getattr(summary, "detection_latency_frames", None)
     t.add_row("detector", lit(detector) + ("" if lat is None else f" ({lat:g} frames late, median)"))
+    n_det = getattr(summary, "n_detector_frames", None)
+    if n_det is not None:
+        t.add_row("detections", f"in {s.n_frames_with_detections} of {n_det} detector frames")  # type: ignore[attr-defined]
+    for w in getattr(summary, "warnings", ()):
+        t.add_row("[yellow]warning[/]", lit(w.split(". Likely causes")[0]) + " (causes and options: stderr)")
     t.add_row("filter", lit(filter_name))
     t.add_row("contact row", lit(vertical))
     t.add_row("ego-motion", lit(ego_source))
@@ -77,6 +89,10 @@ def run(
     filter_name: Annotated[
         str, typer.Option("--filter", help=f"Estimator: {', '.join(FILTERS)}.")
     ] = "switched_sdre",
+    detector: DetectorOption = None,
+    classes: ClassesOption = None,
+    score: ScoreOption = None,
+    tiles: TilesOption = None,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
     detect_mode: Annotated[
         str,
@@ -114,10 +130,11 @@ def run(
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write per-track plots.")] = True,
     overwrite: Overwrite = False,
 ) -> None:
-    """Estimate the longitudinal and lateral distance of the vehicles ahead.
+    """Estimate the longitudinal and lateral distance of the vehicles (or --classes) ahead.
 
     Writes OUT/tracks.csv (incrementally), OUT/tracks.parquet, OUT/annotated.mp4 and
     OUT/plots/track_NNNN.png. Ctrl-C stops cleanly: the outputs hold every frame estimated so far.
+    A run without tracks, or whose detector finds objects in under 5 % of its frames, warns (exit 0).
     """
     from frontal3d.errors import InputDataError
     from frontal3d.perception.tracked_boxes import TrackedBoxes
@@ -140,10 +157,20 @@ def run(
     from frontal3d.perception.detectors.base import set_opencv_threads
 
     set_opencv_threads(threads)
+    given = [o for o, v in (("--detector", detector), ("--classes", classes), ("--score", score),
+                            ("--tiles", tiles)) if v is not None]  # fmt: skip
+    if boxes is not None and given:
+        raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes (the 2-D tracks "
+                             "replace the detector)")  # fmt: skip
     tracks = TrackedBoxes.read_csv(boxes) if boxes is not None else None
     src = open_source(source, calib=calib, fps=fps, camera=camera)
     model = src.vertical_model(vertical, camera_height_m=camera_height)  # type: ignore[arg-type]
-    detector_text = f"every {detect_every} frames, {mode}" if tracks is None else f"none (tracks: {boxes})"
+    det = None
+    if tracks is None:
+        det, det_text = cli_detector(detector, classes, score, tiles)
+        detector_text = f"{det_text}, every {detect_every} frames, {mode}"
+    else:
+        detector_text = f"none (tracks: {boxes})"
     vertical_text = describe_vertical(model) + (f" ({calib.name})" if calib is not None else "")
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
     config = EstimatorConfig(filter=filter_name)
@@ -158,7 +185,7 @@ def run(
                     src, ego=ego_motion, out_dir=out, config=config, detect_every=detect_every,
                     camera_height_m=camera_height, vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
                     video=video, plots=plots, progress=progress, detect_mode=mode,  # type: ignore[arg-type]
-                    detect_latency_frames=detect_latency, tracks=tracks,
+                    detect_latency_frames=detect_latency, tracks=tracks, detector=det,  # type: ignore[arg-type]
                 )  # fmt: skip
             except PipelineError as exc:
                 table = _summary_table(exc.summary, None, ego_source=ego_motion.source,

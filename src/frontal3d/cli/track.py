@@ -12,14 +12,20 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from frontal3d.cli._options import Overwrite
+from frontal3d.cli._options import (
+    ClassesOption,
+    DetectorOption,
+    Overwrite,
+    ScoreOption,
+    TilesOption,
+    cli_detector,
+)
 from frontal3d.cli._text import lit
 from frontal3d.errors import InputDataError
 from frontal3d.pipeline.folder import claim_output_folder
 
 __all__ = ["register", "track"]
 
-_DETECTORS = ("ssd", "onnx", "darknet", "ultralytics")
 _FLOWS = ("auto", "medianflow", "klt")
 _DETECT_MODES = ("ahead", "async", "sync")
 
@@ -28,15 +34,18 @@ def track(
     source: Annotated[Path, typer.Argument(help="Video file, image folder or KITTI sequence folder.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder (tracks_2d.csv, tracks_2d.mp4).")],
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
-    detector: Annotated[str, typer.Option("--detector", help=f"One of {', '.join(_DETECTORS)}.")] = "ssd",
+    detector: DetectorOption = None,
+    classes: ClassesOption = None,
+    score: ScoreOption = None,
+    tiles: TilesOption = None,
     weights: Annotated[
-        Path | None, typer.Option("--weights", help="Model file (onnx, darknet .weights, ultralytics).")
+        Path | None, typer.Option("--weights", hidden=True, help="Older form of --detector KIND:PATH.")
     ] = None,
     config: Annotated[
-        Path | None, typer.Option("--config", help="Darknet .cfg (default: weights with suffix .cfg).")
+        Path | None, typer.Option("--config", hidden=True, help="Older form of darknet:CFG,WEIGHTS.")
     ] = None,
     score_threshold: Annotated[
-        float | None, typer.Option("--score-threshold", min=0.0, max=1.0, help="Detector confidence.")
+        float | None, typer.Option("--score-threshold", min=0.0, max=1.0, hidden=True, help="--score.")
     ] = None,
     max_frames: Annotated[
         int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")
@@ -58,12 +67,12 @@ def track(
     ] = None,
     overwrite: Overwrite = False,
 ) -> None:
-    """Detect and track vehicles; write tracks_2d.csv and an annotated tracks_2d.mp4."""
-    from frontal3d.perception.detectors import make_detector
+    """Detect and track vehicles (or --classes); write tracks_2d.csv and an annotated tracks_2d.mp4."""
     from frontal3d.pipeline.track2d import run_tracking
 
-    if detector not in _DETECTORS:
-        raise InputDataError(f"--detector: expected one of {', '.join(_DETECTORS)}, got {detector!r}")
+    if score is not None and score_threshold is not None:
+        raise InputDataError("give --score once (--score-threshold is its older name)")
+    spec = _older_spec(detector, weights, config)
     if flow not in _FLOWS:
         raise InputDataError(f"--flow: expected one of {', '.join(_FLOWS)}, got {flow!r}")
     if detect_mode not in _DETECT_MODES:
@@ -75,7 +84,7 @@ def track(
     from frontal3d.perception.detectors.base import set_opencv_threads
 
     set_opencv_threads(threads)
-    det = make_detector(detector, weights=weights, config=config, score_threshold=score_threshold)  # type: ignore[arg-type]
+    det, _ = cli_detector(spec, classes, score if score is not None else score_threshold, tiles)
     console = Console()
     columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with claim_output_folder(out, overwrite=overwrite):
@@ -90,12 +99,35 @@ def track(
                 flow=flow, write_video=video, progress=progress,  # type: ignore[arg-type]
                 detect_mode="sync" if sync_detect else detect_mode,  # type: ignore[arg-type]
             )  # fmt: skip
+        for w in result.warnings:
+            short = w.split(". Likely causes")[0]
+            console.print(f"[yellow]warning:[/] {lit(short)} (causes and options: stderr)", highlight=False)
         console.print(
             f"{result.n_frames} frames ({result.n_skipped} skipped), {result.n_tracks} tracks, "
             f"{result.n_rows} rows, {result.fps:.1f} FPS"
         )
         also = f" and {lit(result.video_path)}" if result.video_path else ""
         console.print(f"wrote {lit(result.csv_path)}{also}")
+
+
+def _older_spec(detector: str | None, weights: Path | None, config: Path | None) -> str | None:
+    """``--detector KIND --weights W [--config C]`` (the older form) as a spec ``KIND:...``."""
+    if weights is None and config is None:
+        return detector
+    kind = (detector or "ssd").strip().lower()
+    if ":" in kind:
+        raise InputDataError(
+            f"--detector {detector}: already names its files; --weights/--config are its older form"
+        )
+    if kind == "darknet":
+        if weights is None:
+            raise InputDataError(
+                "--config: the darknet detector also needs its weights: --detector darknet:CFG,WEIGHTS"
+            )
+        return f"darknet:{config or weights.with_suffix('.cfg')},{weights}"
+    if config is not None:
+        raise InputDataError(f"--config is the Darknet cfg, not an option of the {kind!r} detector")
+    return f"{kind}:{weights}"
 
 
 def register(app: typer.Typer) -> None:
