@@ -195,3 +195,12 @@ def test_ultralytics_without_the_package_names_the_extra(tmp_path):
     (tmp_path / "best.pt").write_bytes(b"x")
     with pytest.raises(DependencyError, match=r"pip install 'frontal3d\[ultralytics\]'"):
         build_detector(f"ultralytics:{tmp_path / 'best.pt'}")
+
+
+def test_an_opencv_without_readnetfromtensorflow_is_named(monkeypatch):
+    """What cv2 looks like after opencv-python 5.x replaced opencv-contrib-python-headless 4.x."""
+    import cv2
+
+    monkeypatch.delattr(cv2.dnn, "readNetFromTensorflow")
+    with pytest.raises(DependencyError, match=r"lacks .*opencv-python 5\.x pulled in by ultralytics"):
+        build_detector("ssd")

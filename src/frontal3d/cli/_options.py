@@ -17,7 +17,8 @@ Overwrite = Annotated[bool, typer.Option(
 DetectorOption = Annotated[str | None, typer.Option(
     "--detector", help="Detector: ssd (default: the shipped SSD-MobileNet-v2), onnx:PATH (a YOLOv5/v8/v11 "
     "ONNX export; extra frontal3d[onnx]), darknet:CFG,WEIGHTS (YOLOv3 through OpenCV) or ultralytics:PATH "
-    "(extra frontal3d[ultralytics]). Model files are local; nothing is downloaded.")]  # fmt: skip
+    "(extra frontal3d[ultralytics], then ultralytics itself with --no-deps: README). Model files are "
+    "local; nothing is downloaded.")]  # fmt: skip
 #: ``--classes``: the COCO classes detected.
 ClassesOption = Annotated[str | None, typer.Option(
     "--classes", help="COCO class names detected, comma-separated (default car,bus,truck); person, bicycle "

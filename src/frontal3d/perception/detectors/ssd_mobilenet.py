@@ -134,7 +134,7 @@ class SsdMobilenetDetector:
     Raises
     ------
     DependencyError
-        When the model files are not installed.
+        When the model files are not installed, or OpenCV lacks ``readNetFromTensorflow``.
     InputDataError
         On an invalid option.
     """
@@ -170,6 +170,14 @@ class SsdMobilenetDetector:
         self.class_names = class_ids_for(classes, COCO_NAMES, COCO_TF_IDS)
         self._keep_ids = np.array(sorted(self.class_names), dtype=np.float64)
         pb, pbtxt = find_ssd_model_files(model_dir)
+        if not hasattr(cv2.dnn, "readNetFromTensorflow"):
+            raise DependencyError(
+                f"the SSD detector needs cv2.dnn.readNetFromTensorflow, which this cv2 {cv2.__version__} "
+                "lacks (another OpenCV wheel, e.g. opencv-python 5.x pulled in by ultralytics, replaced "
+                "opencv-contrib-python-headless 4.x): pip uninstall -y opencv-python "
+                "opencv-python-headless && pip install --force-reinstall --no-deps "
+                "'opencv-contrib-python-headless>=4.10,<5'"
+            )
         self._net = cv2.dnn.readNetFromTensorflow(str(pb), str(pbtxt))
 
     def windows(self, width_px: int, height_px: int) -> NDArray[np.int64]:

@@ -1,8 +1,12 @@
 """Ultralytics' own ``YOLO`` runtime (``.pt``, ``.onnx``, ... weights), when it is installed.
 
-``ultralytics`` is an optional extra (``pip install 'frontal3d[ultralytics]'``). The weights must be
-a local file: the path is checked before Ultralytics sees it, because given a bare model name
-(``yolov8n.pt``) Ultralytics would try to download it.
+``ultralytics`` is optional. It requires ``opencv-python``, which pip installs beside this project's
+``opencv-contrib-python-headless`` 4.x into the same ``cv2`` folder, replacing it (no Median-flow,
+no ``readNetFromTensorflow``); so the extra ``frontal3d[ultralytics]`` brings Ultralytics' other
+requirements and Ultralytics itself is installed without its dependencies
+(``pip install 'frontal3d[ultralytics]' && pip install --no-deps 'ultralytics>=8.4,<8.5'``; README).
+The weights must be a local file: the path is checked before Ultralytics sees it, because given a
+bare model name (``yolov8n.pt``) Ultralytics would try to download it.
 """
 
 from __future__ import annotations
@@ -67,7 +71,9 @@ class UltralyticsDetector:
         except ImportError as exc:
             raise DependencyError(
                 "the 'ultralytics' detector needs the optional package ultralytics: "
-                "pip install 'frontal3d[ultralytics]' (or use --detector onnx with an exported model)"
+                "pip install 'frontal3d[ultralytics]' && pip install --no-deps 'ultralytics>=8.4,<8.5' "
+                "(without --no-deps it replaces this project's OpenCV; README), or use --detector "
+                "onnx:PATH with an exported model"
             ) from exc
         path = Path(weights)
         if not path.is_file():
