@@ -162,6 +162,9 @@ def estimate_distances(
     camera_height_m: float | None = None,
     max_frames: int | None = None,
     detector: Any = None,
+    classes: Sequence[str] | None = None,
+    score_threshold: float | None = None,
+    tiles: int | None = None,
 ) -> pd.DataFrame:
     """Run the ``frontal3d run`` pipeline on a source and return its rows instead of writing files.
 
@@ -175,6 +178,9 @@ def estimate_distances(
         sequence's poses, else none).
     config, tracks, detect_every, vertical, camera_height_m, max_frames, detector : keyword-only
         As :func:`~frontal3d.pipeline.run.run_source`.
+    classes, score_threshold, tiles : optional, keyword-only
+        The detector spec's options, as :func:`~frontal3d.pipeline.run.run_source` (e.g.
+        ``classes=("car", "person", "bicycle")``).
 
     Returns
     -------
@@ -187,5 +193,6 @@ def estimate_distances(
     rec = ResultRecorder()
     run_source(source, ego=ego, out_dir=None, config=config, tracks=tracks, detect_every=detect_every,
                vertical=vertical, camera_height_m=camera_height_m, max_frames=max_frames, detector=detector,
-               sinks=[rec], handle_sigint=False)  # fmt: skip
+               classes=classes, score_threshold=score_threshold, tiles=tiles, sinks=[rec],
+               handle_sigint=False)  # fmt: skip
     return rec.table()[list(TRACK_COLUMNS)]
