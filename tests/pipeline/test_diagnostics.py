@@ -119,7 +119,12 @@ def test_a_run_with_rare_detections_warns_with_its_numbers(tmp_path, caplog):
 
 
 def test_detector_options_need_a_spec(tmp_path):
+    from frontal3d.perception.tracked_boxes import TrackedBoxes
+
     src = _folder(tmp_path, 2, texture=False)
+    tracks = TrackedBoxes(np.array([0]), np.array([1]), np.array([[40.0, 40.0, 80.0, 70.0]]), ("car",))
+    with pytest.raises(InputDataError, match="detector: not used with tracks"):
+        _run(src, tracks=tracks, detector="ssd")
     with pytest.raises(
         InputDataError, match="classes, tiles: options of a detector spec, not used with a built"
     ):

@@ -204,13 +204,15 @@ def run_source(
     PipelineError
         When decoding, detection or tracking failed (outputs hold the frames estimated before).
     InputDataError
-        Detector options (``classes``, ``score_threshold``, ``tiles``) with a built detector or
-        with ``tracks``, or an invalid spec or option.
+        A detector or its options (``classes``, ``score_threshold``, ``tiles``) with ``tracks``,
+        those options with a built detector, or an invalid spec or option.
     """
     if max_frames is not None and (int(max_frames) != max_frames or max_frames < 1):
         raise InputDataError(f"max_frames: expected an integer >= 1, got {max_frames!r}")
     if detect_mode not in ("sync", "ahead", "async"):
         raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
+    if tracks is not None and detector is not None:
+        raise InputDataError("detector: not used with tracks (the 2-D tracks replace the detector); give one")
     options = {"classes": classes, "score_threshold": score_threshold, "tiles": tiles}
     given = [k for k, v in options.items() if v is not None]
     if given and (tracks is not None or not (detector is None or isinstance(detector, str))):
