@@ -63,6 +63,7 @@ def test_run_finding_nothing_warns_and_exits_0(tmp_path, monkeypatch, capsys):
         (["--score", "1.5"], "--score"),
         (["--tiles", "0"], "--tiles"),
         (["--boxes", "b.csv", "--classes", "person"], "--classes: detector options, not used with --boxes"),
+        (["--boxes", "b.csv", "--tentative-score", "0.7"], "--tentative-score: detector options, not used"),
     ],
 )
 def test_run_detector_option_errors_are_one_line(tmp_path, monkeypatch, capsys, args, match):

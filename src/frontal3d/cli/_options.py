@@ -6,7 +6,8 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["ClassesOption", "DetectorOption", "Overwrite", "ScoreOption", "TilesOption", "cli_detector"]
+__all__ = ["ClassesOption", "DetectorOption", "Overwrite", "ScoreOption", "TentativeOption", "TilesOption",
+           "cli_detector"]  # fmt: skip
 
 #: ``--overwrite``: replace an earlier run's outputs in ``--out`` (only those files).
 Overwrite = Annotated[bool, typer.Option(
@@ -27,6 +28,11 @@ ClassesOption = Annotated[str | None, typer.Option(
 ScoreOption = Annotated[float | None, typer.Option(
     "--score", min=0.0, max=1.0, help="Detector's minimum confidence, 0..1 (default 0.4 for ssd, 0.25 for "
     "the YOLO detectors); lower finds more in fog or at night, with more false boxes.")]  # fmt: skip
+#: ``--tentative-score``: report tentative tracks of a high score before their confirmation.
+TentativeOption = Annotated[float | None, typer.Option(
+    "--tentative-score", min=0.0, max=1.0, help="Also report a track seen once (tentative) when its "
+    "detection scored at least this, from its first frame, with confirmed=false in tracks.csv (e.g. "
+    "0.7); default confirmed tracks only.")]  # fmt: skip
 #: ``--tiles``: the SSD's windows across the frame.
 TilesOption = Annotated[int | None, typer.Option(
     "--tiles", min=1, help="ssd only: windows side by side across the frame, each run at 300x300 (1: the "

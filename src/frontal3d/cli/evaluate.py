@@ -13,6 +13,7 @@ from frontal3d.cli._options import (
     DetectorOption,
     Overwrite,
     ScoreOption,
+    TentativeOption,
     TilesOption,
     cli_detector,
 )
@@ -75,6 +76,7 @@ def evaluate(
         "--classes person,bicycle); a truth CSV's rows of those classes.")] = None,
     score: ScoreOption = None,
     tiles: TilesOption = None,
+    tentative_score: TentativeOption = None,
     max_frames: Annotated[int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")] =
         None,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the run's annotated.mp4.")] = False,
@@ -118,8 +120,8 @@ def evaluate(
     if vertical not in ("auto", "fitted", "ground_plane"):
         raise InputDataError(f"--vertical: expected auto, fitted or ground_plane, got {vertical!r}")
     cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
-    given = [o for o, v in (("--detector", detector), ("--score", score), ("--tiles", tiles))
-             if v is not None]  # fmt: skip
+    given = [o for o, v in (("--detector", detector), ("--score", score), ("--tiles", tiles),
+                            ("--tentative-score", tentative_score)) if v is not None]  # fmt: skip
     if box_source == "truth" and given:
         raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes truth (the "
                              "truth's boxes replace the detector; --classes chooses the classes "
@@ -151,7 +153,7 @@ def evaluate(
                 src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
                 ablation=ablation, config=config, vertical=kind, camera_height_m=camera_height,  # type: ignore[arg-type]
                 out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
-                progress=progress, detector=det,
+                progress=progress, detector=det, tentative_min_score=tentative_score,
             )  # fmt: skip
         written = write_outputs(ev, out, plots=plots)
         boxes_text = ev.boxes if det is None else f"{ev.boxes} ({det_text})"

@@ -16,6 +16,7 @@ from frontal3d.cli._options import (
     DetectorOption,
     Overwrite,
     ScoreOption,
+    TentativeOption,
     TilesOption,
     cli_detector,
 )
@@ -93,6 +94,7 @@ def run(
     classes: ClassesOption = None,
     score: ScoreOption = None,
     tiles: TilesOption = None,
+    tentative_score: TentativeOption = None,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
     detect_mode: Annotated[
         str,
@@ -158,7 +160,8 @@ def run(
 
     set_opencv_threads(threads)
     given = [o for o, v in (("--detector", detector), ("--classes", classes), ("--score", score),
-                            ("--tiles", tiles)) if v is not None]  # fmt: skip
+                            ("--tiles", tiles), ("--tentative-score", tentative_score))
+             if v is not None]  # fmt: skip
     if boxes is not None and given:
         raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes (the 2-D tracks "
                              "replace the detector)")  # fmt: skip
@@ -186,6 +189,7 @@ def run(
                     camera_height_m=camera_height, vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
                     video=video, plots=plots, progress=progress, detect_mode=mode,  # type: ignore[arg-type]
                     detect_latency_frames=detect_latency, tracks=tracks, detector=det,  # type: ignore[arg-type]
+                    tentative_min_score=tentative_score,
                 )  # fmt: skip
             except PipelineError as exc:
                 table = _summary_table(exc.summary, None, ego_source=ego_motion.source,

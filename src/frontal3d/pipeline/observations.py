@@ -82,6 +82,7 @@ def observation_batch(
     image_bgr: NDArray[np.uint8] | None = None,
     sources: Sequence[str] | None = None,
     bottom_margin_px: float = BOTTOM_MARGIN_PX,
+    confirmed: ArrayLike | None = None,
 ) -> ObservationBatch:
     """One frame's observations from its track boxes (the one builder every source uses).
 
@@ -104,6 +105,8 @@ def observation_batch(
         Where each box came from.
     bottom_margin_px : float, keyword-only
         The border rule (:func:`contact_visible`).
+    confirmed : array_like of bool, shape (N,), optional, keyword-only
+        Which tracks are confirmed (default all).
 
     Returns
     -------
@@ -138,6 +141,7 @@ def observation_batch(
         ended_track_ids=np.asarray(ended_track_ids, dtype=np.int64).reshape(-1),
         image_bgr=image_bgr,
         sources=None if sources is None else tuple(s for s, k in zip(sources, keep, strict=True) if k),
+        confirmed=None if confirmed is None else np.asarray(confirmed, dtype=bool).reshape(-1)[keep],
     )
 
 
@@ -147,6 +151,7 @@ def perception_observations(
     *,
     keep_images: bool = False,
     include_tentative: bool = False,
+    tentative_min_score: float | None = None,
     bottom_margin_px: float = BOTTOM_MARGIN_PX,
     detect_ahead: bool = False,
 ) -> Iterator[ObservationBatch]:
@@ -163,6 +168,10 @@ def perception_observations(
         Put the frame image into each batch (needed for the annotated video).
     include_tentative : bool, default False, keyword-only
         Also observe tracks that are not confirmed yet (default: confirmed tracks only).
+    tentative_min_score : float, optional, keyword-only
+        Also observe the tentative tracks whose last detection scored at least this (an object
+        seen once at a high score is reported from its first frame instead of waiting for its
+        confirmation); their rows carry ``confirmed = False``. Default: none.
     bottom_margin_px : float, default :data:`BOTTOM_MARGIN_PX`, keyword-only
         The border rule of :func:`observation_batch`.
     detect_ahead : bool, default False, keyword-only
@@ -200,7 +209,12 @@ def perception_observations(
                 st = tracker.update(frame.image_bgr, frame.index, frame.t_s, detections=dets)
             else:
                 st = tracker.update(frame.image_bgr, frame.index, frame.t_s)
-            sel = st.confirmed if not include_tentative else np.ones(len(st), dtype=bool)
+            if include_tentative:
+                sel = np.ones(len(st), dtype=bool)
+            elif tentative_min_score is not None:
+                sel = st.confirmed | (st.score >= tentative_min_score)
+            else:
+                sel = st.confirmed
             names = st.class_names
             yield observation_batch(
                 frame.index, frame.t_s,
@@ -211,7 +225,7 @@ def perception_observations(
                 ended_track_ids=st.ended_track_ids,
                 image_bgr=frame.image_bgr if keep_images else None,
                 sources=[str(s) for s in st.source[sel]],
-                bottom_margin_px=bottom_margin_px,
+                bottom_margin_px=bottom_margin_px, confirmed=st.confirmed[sel],
             )  # fmt: skip
     finally:
         feed.close()  # a detector thread ahead ends with it

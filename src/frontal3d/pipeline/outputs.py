@@ -21,6 +21,8 @@ column         unit    meaning
 ``std_z_m``    m       one-sigma uncertainty of ``z_long_m`` (empty: unknown)
 ``std_x_m``    m       one-sigma uncertainty of ``x_lat_m`` (empty: unknown)
 ``filter``     --      estimator (``switched_sdre``, ``sdre``, ``ekf``, ``geometry``)
+``confirmed``  --      ``true``; ``false`` for a tentative track reported before its
+                       confirmation (``tentative_min_score``; a Parquet boolean)
 =============  ======  ==============================================================
 
 No file ever holds a NaN: a value that does not exist (the velocity of the ``geometry``
@@ -71,7 +73,7 @@ log = logging.getLogger(__name__)
 #: Columns of ``tracks.csv`` and ``tracks.parquet``, in this order (units in the module docstring).
 TRACK_COLUMNS: tuple[str, ...] = (
     "frame", "t_s", "track_id", "class", "u_px", "v_px", "z_long_m", "x_lat_m", "vz_mps",
-    "vx_mps", "std_z_m", "std_x_m", "filter",
+    "vx_mps", "std_z_m", "std_x_m", "filter", "confirmed",
 )  # fmt: skip
 
 _FLOAT_DECIMALS = {
@@ -80,6 +82,7 @@ _FLOAT_DECIMALS = {
 }  # fmt: skip
 _INT_COLUMNS = ("frame", "track_id")
 _STR_COLUMNS = ("class", "filter")
+_BOOL_COLUMNS = ("confirmed",)
 
 
 def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
@@ -128,7 +131,8 @@ class ResultRecorder:
     def table(self) -> pd.DataFrame:
         """Every recorded estimate, columns :data:`RECORD_COLUMNS` (NaN marks a missing value)."""
         if not self._parts:
-            return pd.DataFrame({c: pd.Series([], dtype=object if c in _STR_COLUMNS else float)
+            return pd.DataFrame({c: pd.Series([], dtype=object if c in _STR_COLUMNS else
+                                              bool if c in _BOOL_COLUMNS else float)
                                  for c in RECORD_COLUMNS})  # fmt: skip
         return pd.DataFrame({c: np.concatenate([p[c] for p in self._parts]) for c in RECORD_COLUMNS})
 
@@ -191,6 +195,8 @@ class TracksCsvWriter:
                     row.append(str(int(v)))
                 elif c in _STR_COLUMNS:
                     row.append(str(v))
+                elif c in _BOOL_COLUMNS:
+                    row.append("true" if v else "false")
                 else:
                     row.append(_fmt(float(v), _FLOAT_DECIMALS[c]))
             w.writerow(row)
@@ -226,6 +232,8 @@ class _Columns:
                 data[c] = np.zeros(0, np.int64)
             elif c in _STR_COLUMNS:
                 data[c] = np.zeros(0, object)
+            elif c in _BOOL_COLUMNS:
+                data[c] = np.zeros(0, bool)
             else:
                 data[c] = np.zeros(0, np.float64)
         return pd.DataFrame(data, columns=list(TRACK_COLUMNS))
@@ -261,10 +269,13 @@ class TracksParquetWriter:
                 arrays.append(pa.array(v.astype(np.int64), type=pa.int64()))
             elif c in _STR_COLUMNS:
                 arrays.append(pa.array([str(s) for s in v], type=pa.string()))
+            elif c in _BOOL_COLUMNS:
+                arrays.append(pa.array(v.astype(bool), type=pa.bool_()))
             else:
                 f = v.astype(np.float64)
                 arrays.append(pa.array(f, type=pa.float64(), mask=~np.isfinite(f)))
-            fields.append(pa.field(c, arrays[-1].type, nullable=c not in _INT_COLUMNS + _STR_COLUMNS))
+            never_null = _INT_COLUMNS + _STR_COLUMNS + _BOOL_COLUMNS
+            fields.append(pa.field(c, arrays[-1].type, nullable=c not in never_null))
         meta = {b"frontal3d.units": b"t_s s; u_px,v_px px; z_long_m,x_lat_m,std_z_m,std_x_m m; "
                                     b"vz_mps,vx_mps m/s; camera frame x right, z forward"}  # fmt: skip
         table = pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
@@ -558,19 +569,28 @@ def make_output_sinks(
 
 
 def read_tracks_csv(path: str | Path) -> pd.DataFrame:
-    """Read a ``tracks.csv`` back (empty fields become NaN; ``class`` and ``filter`` as str).
+    """Read a ``tracks.csv`` back (empty fields NaN; ``class``, ``filter`` str; ``confirmed`` bool).
 
     Raises
     ------
     InputDataError
-        When the file is missing or its header is not :data:`TRACK_COLUMNS`.
+        When the file is missing, its header is not :data:`TRACK_COLUMNS` or a ``confirmed``
+        field is neither ``true`` nor ``false``.
     """
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"tracks CSV not found: {str(p)!r}")
-    df = pd.read_csv(p, dtype={"class": str, "filter": str}, keep_default_na=False,
+    df = pd.read_csv(p, dtype={"class": str, "filter": str, "confirmed": str}, keep_default_na=False,
                      na_values={c: [""] for c in _FLOAT_DECIMALS})  # fmt: skip
     if tuple(df.columns) != TRACK_COLUMNS:
         raise InputDataError(f"{p}: expected columns {list(TRACK_COLUMNS)}, found {list(df.columns)}")
+    flags = df["confirmed"].str.strip().str.lower()
+    bad = ~flags.isin(["true", "false"])
+    if bad.any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise InputDataError(
+            f"{p}, data row {i + 1}: confirmed: expected true or false, got {df['confirmed'].iloc[i]!r}"
+        )
+    df["confirmed"] = (flags == "true").to_numpy()
     return df
 

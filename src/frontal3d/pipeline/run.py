@@ -121,6 +121,7 @@ def run_source(
     classes: Sequence[str] | None = None,
     score_threshold: float | None = None,
     tiles: int | None = None,
+    tentative_min_score: float | None = None,
     tracks: TrackedBoxes | None = None,
     sinks: Sequence[ResultSink] = (),
     stop_event: threading.Event | None = None,
@@ -185,6 +186,11 @@ def run_source(
     tiles : int, optional, keyword-only
         With the ``ssd`` spec (or none): detector windows across the frame (``--tiles``; default
         2 for a KITTI frame, 1 for 16:9).
+    tentative_min_score : float, optional, keyword-only
+        Also report the tentative tracks (one detector hit so far) whose detection scored at least
+        this, from their first frame, with ``confirmed = False`` (``--tentative-score``); default
+        confirmed tracks only. On KITTI 0000 with the SSD, tentative boxes scoring >= 0.7 had a
+        precision of 0.62 against 0.71 for the confirmed ones, those under 0.7 none (docs/framework.md).
     tracks : TrackedBoxes, optional, keyword-only
         Use these 2-D tracks (frame indices of the source) instead of the detector and tracker.
     sinks : sequence of ResultSink, keyword-only
@@ -213,6 +219,13 @@ def run_source(
         raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
     if tracks is not None and detector is not None:
         raise InputDataError("detector: not used with tracks (the 2-D tracks replace the detector); give one")
+    if tentative_min_score is not None:
+        if tracks is not None:
+            raise InputDataError("tentative_min_score: the tracker's option, not used with tracks")
+        if isinstance(tentative_min_score, bool) or not 0.0 <= float(tentative_min_score) <= 1.0:
+            raise InputDataError(
+                f"tentative_min_score: expected a score in [0, 1], got {tentative_min_score!r}"
+            )
     options = {"classes": classes, "score_threshold": score_threshold, "tiles": tiles}
     given = [k for k, v in options.items() if v is not None]
     if given and (tracks is not None or not (detector is None or isinstance(detector, str))):
@@ -241,7 +254,8 @@ def run_source(
     all_sinks = [*std_sinks, *sinks]
     try:
         obs = _observations(source, tracker, tracks, max_frames=max_frames,
-                            keep_images=video and out_dir is not None, detect_ahead=detect_mode == "ahead")
+                            keep_images=video and out_dir is not None, detect_ahead=detect_mode == "ahead",
+                            tentative_min_score=tentative_min_score)  # fmt: skip
     except BaseException:
         for s in all_sinks:
             s.close()
@@ -269,11 +283,13 @@ def _observations(
     max_frames: int | None,
     keep_images: bool,
     detect_ahead: bool,
+    tentative_min_score: float | None = None,
 ) -> Iterator[ObservationBatch]:
     """The observation source of a run: the tracker over the frames, or the given tracks."""
     if tracker is not None:
         return perception_observations(source.frames(max_frames=max_frames), tracker, keep_images=keep_images,
-                                       detect_ahead=detect_ahead)  # fmt: skip
+                                       detect_ahead=detect_ahead,
+                                       tentative_min_score=tentative_min_score)  # fmt: skip
     assert tracks is not None
     n = source.n_frames if max_frames is None else min(source.n_frames, int(max_frames))
     intr = source.intrinsics

@@ -74,6 +74,9 @@ class ObservationBatch:
         The frame image, only when an annotated video is written (kept by reference, not copied).
     sources : sequence of str, length N, optional
         Where each box came from (``"detector"``, ``"tracker"``, ``"oracle"``...).
+    confirmed : array_like of bool, shape (N,), optional
+        Which tracks the tracker has confirmed; ``False`` marks a tentative track reported before
+        its confirmation (``tentative_min_score``). Default: all confirmed.
 
     Raises
     ------
@@ -92,6 +95,7 @@ class ObservationBatch:
     ended_track_ids: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
     image_bgr: NDArray[np.uint8] | None = None
     sources: tuple[str, ...] | None = None
+    confirmed: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.track_ids)
@@ -155,6 +159,13 @@ class ObservationBatch:
                     f"ObservationBatch (frame {self.frame_index}): {len(src)} sources for {n} tracks"
                 )
             object.__setattr__(self, "sources", src)
+        conf = np.ones(n, dtype=bool) if self.confirmed is None else np.asarray(self.confirmed)
+        if conf.shape != (n,) or conf.dtype != bool:
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): confirmed must be {n} booleans, got "
+                f"{conf.dtype} of shape {conf.shape}"
+            )
+        object.__setattr__(self, "confirmed", readonly_copy(conf, bool))
         if self.image_bgr is not None:
             img = self.image_bgr
             if not (isinstance(img, np.ndarray) and img.ndim == 3 and img.shape[2] == 3
@@ -212,6 +223,8 @@ class FrameResult:
         One-sigma uncertainties (m); NaN when unknown.
     reinit : numpy.ndarray of bool, shape (K,)
         The track's estimator was (re)initialised in this frame.
+    confirmed : numpy.ndarray of bool, shape (K,)
+        The track is confirmed (``False``: a tentative track reported early); default all true.
     """
 
     batch: ObservationBatch
@@ -228,6 +241,11 @@ class FrameResult:
     std_z_m: NDArray[np.float64]
     std_x_m: NDArray[np.float64]
     reinit: NDArray[np.bool_]
+    confirmed: NDArray[np.bool_] | None = None
+
+    def __post_init__(self) -> None:
+        if self.confirmed is None:
+            object.__setattr__(self, "confirmed", np.ones(len(self.track_ids), dtype=bool))
 
     @property
     def frame_index(self) -> int:
@@ -246,7 +264,7 @@ class FrameResult:
         """The rows as columns, those of ``tracks.csv`` (NaN marks a missing value).
 
         ``frame, t_s, track_id, class, u_px, v_px, z_long_m, x_lat_m, vz_mps, vx_mps, std_z_m,
-        std_x_m, filter``.
+        std_x_m, filter, confirmed``.
         """
         k = len(self)
         return {
@@ -263,6 +281,7 @@ class FrameResult:
             "std_z_m": self.std_z_m,
             "std_x_m": self.std_x_m,
             "filter": np.full(k, self.filter, dtype=object),
+            "confirmed": np.asarray(self.confirmed, dtype=bool),
         }
 
     def to_dataframe(self) -> pd.DataFrame:
@@ -297,6 +316,7 @@ class FrameResult:
             std_z_m=np.asarray(est.std_z_m, dtype=np.float64)[ok],
             std_x_m=np.asarray(est.std_x_m, dtype=np.float64)[ok],
             reinit=np.asarray(est.reinit, dtype=bool)[ok],
+            confirmed=np.asarray(batch.confirmed, dtype=bool)[r],
         )
 
 
