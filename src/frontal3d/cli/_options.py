@@ -17,8 +17,8 @@ Overwrite = Annotated[bool, typer.Option(
 #: ``--detector``: which detector, with its model file(s).
 DetectorOption = Annotated[str | None, typer.Option(
     "--detector", help="Detector: ssd (default: the shipped SSD-MobileNet-v2), onnx:PATH (a YOLOv5/v8/v11 "
-    "ONNX export; extra frontal3d[onnx]), darknet:CFG,WEIGHTS (YOLOv3 through OpenCV) or ultralytics:PATH "
-    "(extra frontal3d[ultralytics], then ultralytics itself with --no-deps: README). Model files are "
+    "ONNX export; extra frontal3d\\[onnx]), darknet:CFG,WEIGHTS (YOLOv3 through OpenCV) or ultralytics:PATH "
+    "(extra frontal3d\\[ultralytics], then ultralytics itself with --no-deps: README). Model files are "
     "local; nothing is downloaded.")]  # fmt: skip
 #: ``--classes``: the COCO classes detected.
 ClassesOption = Annotated[str | None, typer.Option(
