@@ -30,6 +30,8 @@ column         unit    meaning
 ``ttc_lo_s``   s       95 % interval of ``ttc_s``, lower end
 ``ttc_hi_s``   s       its upper end
 ``filter``     --      estimator (``switched_sdre``, ``sdre``, ``ekf``, ``geometry``)
+``confirmed``  --      ``true``; ``false`` for a tentative track reported before its
+                       confirmation (``tentative_min_score``; a Parquet boolean)
 =============  ======  ==============================================================
 
 No file ever holds a NaN: a value that does not exist (the velocity of the ``geometry``
@@ -83,7 +85,7 @@ log = logging.getLogger(__name__)
 TRACK_COLUMNS: tuple[str, ...] = (
     "frame", "t_s", "track_id", "class", "u_px", "v_px", "z_long_m", "x_lat_m", "vz_mps",
     "vx_mps", "std_z_m", "std_x_m", "z_lo_m", "z_hi_m", "x_lo_m", "x_hi_m", "ttc_s", "ttc_lo_s",
-    "ttc_hi_s", "filter",
+    "ttc_hi_s", "filter", "confirmed",
 )  # fmt: skip
 
 _FLOAT_DECIMALS = {
@@ -93,6 +95,7 @@ _FLOAT_DECIMALS = {
 }  # fmt: skip
 _INT_COLUMNS = ("frame", "track_id")
 _STR_COLUMNS = ("class", "filter")
+_BOOL_COLUMNS = ("confirmed",)
 
 
 def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
@@ -145,7 +148,8 @@ class ResultRecorder:
     def table(self) -> pd.DataFrame:
         """Every recorded estimate, columns :data:`RECORD_COLUMNS` (NaN marks a missing value)."""
         if not self._parts:
-            return pd.DataFrame({c: pd.Series([], dtype=object if c in _STR_COLUMNS else float)
+            return pd.DataFrame({c: pd.Series([], dtype=object if c in _STR_COLUMNS else
+                                              bool if c in _BOOL_COLUMNS else float)
                                  for c in RECORD_COLUMNS})  # fmt: skip
         return pd.DataFrame({c: np.concatenate([p[c] for p in self._parts]) for c in RECORD_COLUMNS})
 
@@ -210,6 +214,8 @@ class TracksCsvWriter:
                     row.append(str(int(v)))
                 elif c in _STR_COLUMNS:
                     row.append(str(v))
+                elif c in _BOOL_COLUMNS:
+                    row.append("true" if v else "false")
                 else:
                     row.append(_fmt(float(v), _FLOAT_DECIMALS[c]))
             w.writerow(row)
@@ -245,6 +251,8 @@ class _Columns:
                 data[c] = np.zeros(0, np.int64)
             elif c in _STR_COLUMNS:
                 data[c] = np.zeros(0, object)
+            elif c in _BOOL_COLUMNS:
+                data[c] = np.zeros(0, bool)
             else:
                 data[c] = np.zeros(0, np.float64)
         return pd.DataFrame(data, columns=list(TRACK_COLUMNS))
@@ -280,10 +288,13 @@ class TracksParquetWriter:
                 arrays.append(pa.array(v.astype(np.int64), type=pa.int64()))
             elif c in _STR_COLUMNS:
                 arrays.append(pa.array([str(s) for s in v], type=pa.string()))
+            elif c in _BOOL_COLUMNS:
+                arrays.append(pa.array(v.astype(bool), type=pa.bool_()))
             else:
                 f = v.astype(np.float64)
                 arrays.append(pa.array(f, type=pa.float64(), mask=np.isnan(f)))
-            fields.append(pa.field(c, arrays[-1].type, nullable=c not in _INT_COLUMNS + _STR_COLUMNS))
+            never_null = _INT_COLUMNS + _STR_COLUMNS + _BOOL_COLUMNS
+            fields.append(pa.field(c, arrays[-1].type, nullable=c not in never_null))
         meta = {b"frontal3d.units": b"t_s s; u_px,v_px px; z_long_m,x_lat_m,std_z_m,std_x_m,z_lo_m..x_hi_m "
                                     b"m; vz_mps,vx_mps m/s; ttc_s..ttc_hi_s s; camera frame x right, "
                                     b"z forward"}  # fmt: skip
@@ -597,19 +608,28 @@ def make_output_sinks(
 
 
 def read_tracks_csv(path: str | Path) -> pd.DataFrame:
-    """Read a ``tracks.csv`` back (empty fields become NaN; ``class`` and ``filter`` as str).
+    """Read a ``tracks.csv`` back (empty fields NaN; ``class``, ``filter`` str; ``confirmed`` bool).
 
     Raises
     ------
     InputDataError
-        When the file is missing or its header is not :data:`TRACK_COLUMNS`.
+        When the file is missing, its header is not :data:`TRACK_COLUMNS` or a ``confirmed``
+        field is neither ``true`` nor ``false``.
     """
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"tracks CSV not found: {str(p)!r}")
-    df = pd.read_csv(p, dtype={"class": str, "filter": str}, keep_default_na=False,
+    df = pd.read_csv(p, dtype={"class": str, "filter": str, "confirmed": str}, keep_default_na=False,
                      na_values={c: [""] for c in _FLOAT_DECIMALS})  # fmt: skip
     if tuple(df.columns) != TRACK_COLUMNS:
         raise InputDataError(f"{p}: expected columns {list(TRACK_COLUMNS)}, found {list(df.columns)}")
+    flags = df["confirmed"].str.strip().str.lower()
+    bad = ~flags.isin(["true", "false"])
+    if bad.any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise InputDataError(
+            f"{p}, data row {i + 1}: confirmed: expected true or false, got {df['confirmed'].iloc[i]!r}"
+        )
+    df["confirmed"] = (flags == "true").to_numpy()
     return df
 

@@ -77,6 +77,9 @@ class ObservationBatch:
         The frame image, only when an annotated video is written (kept by reference, not copied).
     sources : sequence of str, length N, optional
         Where each box came from (``"detector"``, ``"tracker"``, ``"oracle"``...).
+    confirmed : array_like of bool, shape (N,), optional
+        Which tracks the tracker has confirmed; ``False`` marks a tentative track reported before
+        its confirmation (``tentative_min_score``). Default: all confirmed.
 
     Raises
     ------
@@ -95,6 +98,7 @@ class ObservationBatch:
     ended_track_ids: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
     image_bgr: NDArray[np.uint8] | None = None
     sources: tuple[str, ...] | None = None
+    confirmed: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.track_ids)
@@ -158,6 +162,13 @@ class ObservationBatch:
                     f"ObservationBatch (frame {self.frame_index}): {len(src)} sources for {n} tracks"
                 )
             object.__setattr__(self, "sources", src)
+        conf = np.ones(n, dtype=bool) if self.confirmed is None else np.asarray(self.confirmed)
+        if conf.shape != (n,) or conf.dtype != bool:
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): confirmed must be {n} booleans, got "
+                f"{conf.dtype} of shape {conf.shape}"
+            )
+        object.__setattr__(self, "confirmed", readonly_copy(conf, bool))
         if self.image_bgr is not None:
             img = self.image_bgr
             if not (isinstance(img, np.ndarray) and img.ndim == 3 and img.shape[2] == 3
@@ -223,6 +234,8 @@ class FrameResult:
     ttc_s, ttc_lo_s, ttc_hi_s : numpy.ndarray, shape (K,)
         Time to collision of a closing object in the host's lane and its 95 % interval (s); NaN
         for the others.
+    confirmed : numpy.ndarray of bool, shape (K,)
+        The track is confirmed (``False``: a tentative track reported early); default all true.
     """
 
     batch: ObservationBatch
@@ -247,12 +260,15 @@ class FrameResult:
     ttc_s: NDArray[np.float64] | None = None
     ttc_lo_s: NDArray[np.float64] | None = None
     ttc_hi_s: NDArray[np.float64] | None = None
+    confirmed: NDArray[np.bool_] | None = None
 
     def __post_init__(self) -> None:
         k = int(np.asarray(self.track_ids).size)
         for name in _OPTIONAL_COLUMNS:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, np.full(k, np.nan))
+        if self.confirmed is None:
+            object.__setattr__(self, "confirmed", np.ones(k, dtype=bool))
 
     @property
     def frame_index(self) -> int:
@@ -271,7 +287,7 @@ class FrameResult:
         """The rows as columns, those of ``tracks.csv`` (NaN marks a missing value).
 
         ``frame, t_s, track_id, class, u_px, v_px, z_long_m, x_lat_m, vz_mps, vx_mps, std_z_m,
-        std_x_m, z_lo_m, z_hi_m, x_lo_m, x_hi_m, ttc_s, ttc_lo_s, ttc_hi_s, filter``.
+        std_x_m, z_lo_m, z_hi_m, x_lo_m, x_hi_m, ttc_s, ttc_lo_s, ttc_hi_s, filter, confirmed``.
         """
         k = len(self)
         return {
@@ -295,6 +311,7 @@ class FrameResult:
             "ttc_lo_s": self.ttc_lo_s,
             "ttc_hi_s": self.ttc_hi_s,
             "filter": np.full(k, self.filter, dtype=object),
+            "confirmed": np.asarray(self.confirmed, dtype=bool),
         }
 
     def to_dataframe(self) -> pd.DataFrame:
@@ -330,6 +347,7 @@ class FrameResult:
             std_x_m=np.asarray(est.std_x_m, dtype=np.float64)[ok],
             reinit=np.asarray(est.reinit, dtype=bool)[ok],
             **{name: np.asarray(getattr(est, name), dtype=np.float64)[ok] for name in _OPTIONAL_COLUMNS},
+            confirmed=np.asarray(batch.confirmed, dtype=bool)[r],
         )
 
 
@@ -390,6 +408,15 @@ class RunSummary:
         Tracks the bank re-initialised after a failed filter step.
     n_dropped : int
         Tracks the bank dropped after ``max_coast_s`` without an observation.
+    n_detector_frames : int or None
+        Frames the detector ran on (its detections applied to the tracker); None when the boxes
+        came from elsewhere (``tracks``) or the run did not go through
+        :func:`~frontal3d.pipeline.run.run_source`.
+    n_frames_with_detections : int or None
+        Of those, the frames with at least one detection.
+    warnings : tuple of str
+        What the run found suspicious: no track, or detections in under 5 % of the detector frames
+        (:func:`~frontal3d.pipeline.diagnostics.perception_warnings`, also logged as warnings).
     """
 
     status: Status
@@ -410,6 +437,9 @@ class RunSummary:
     detection_latency_frames: float | None = None
     n_reinit: int = 0
     n_dropped: int = 0
+    n_detector_frames: int | None = None
+    n_frames_with_detections: int | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def estimator_us_per_object_step(self) -> float:
