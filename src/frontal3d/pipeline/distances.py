@@ -42,7 +42,9 @@ class DistanceEstimator:
     Parameters
     ----------
     camera : CameraIntrinsics
-        Of the frames the boxes are in (px).
+        Of the frames the boxes are in (px). With :attr:`~CameraIntrinsics.distortion`, the boxes
+        are taken as measured in the recorded (distorted) frames: their contact point and height
+        are undistorted before estimation (:func:`~frontal3d.pipeline.observations.observation_batch`).
     dt_s : float, keyword-only
         Frame interval (s).
     camera_height_m : float, keyword-only
@@ -142,6 +144,7 @@ class DistanceEstimator:
         batch = observation_batch(
             k, k * self.dt_s, track_ids=ids, box_xyxy=boxes, class_names=names,
             image_size=(self.camera.width_px, self.camera.height_px), ended_track_ids=ended_track_ids,
+            camera=self.camera,
         )  # fmt: skip
         u = np.concatenate([v, w, [1.0]])
         bank = self.bank

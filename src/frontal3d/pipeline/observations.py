@@ -16,6 +16,14 @@ border shows no ground contact (the road under it is outside the image); it is l
 frame and the estimator steps the track open loop (:attr:`EstimatorConfig.max_coast_s
 <frontal3d.pipeline.estimation.EstimatorConfig>` bounds how long). Boxes cut by a side or the top
 border are observed.
+
+**Distortion**: when the camera (the ``camera`` argument, a
+:class:`~frontal3d.camera.CameraIntrinsics`) has lens distortion, the measured points are
+undistorted with OpenCV (:meth:`~frontal3d.camera.CameraIntrinsics.undistort_points`,
+:func:`undistorted_cues`): the contact point (bottom centre) and the top centre of each box, whose
+rows give the box height. The observation then lives in the undistorted pinhole image of ``K``
+(what the estimators model); the box itself (``box_xyxy``, for drawing and matching) and the
+border rule stay in the recorded image, and the frames are never undistorted.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError
 from frontal3d.io.video import Frame
 from frontal3d.perception.detections import contact_points_uv
@@ -38,6 +47,7 @@ if TYPE_CHECKING:
 __all__ = [
     "BOTTOM_MARGIN_PX",
     "contact_visible",
+    "undistorted_cues",
     "observation_batch",
     "perception_observations",
     "tracked_box_observations",
@@ -70,6 +80,36 @@ def contact_visible(
     return b[:, 3] < float(image_height_px) - bottom_margin_px
 
 
+def undistorted_cues(
+    box_xyxy: ArrayLike, camera: CameraIntrinsics | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The contact point and the height of each box, in the undistorted image of ``camera``.
+
+    Parameters
+    ----------
+    box_xyxy : array_like, shape (N, 4)
+        Boxes in the recorded image (px).
+    camera : CameraIntrinsics or None
+        The camera; without it, or without distortion, the box's own bottom centre and height.
+
+    Returns
+    -------
+    contact_uv_px : numpy.ndarray, shape (N, 2)
+        The bottom centre ``((x1 + x2) / 2, y2)`` undistorted (px).
+    box_height_px : numpy.ndarray, shape (N,)
+        The row of the undistorted bottom centre minus that of the undistorted top centre
+        ``((x1 + x2) / 2, y1)`` (px).
+    """
+    b = np.asarray(box_xyxy, dtype=np.float64).reshape(-1, 4)
+    bottom = contact_points_uv(b)
+    if camera is None or camera.distortion is None or b.shape[0] == 0:
+        return bottom, b[:, 3] - b[:, 1]
+    top = np.stack([bottom[:, 0], b[:, 1]], axis=1)
+    und = camera.undistort_points(np.concatenate([bottom, top], axis=0))
+    n = b.shape[0]
+    return und[:n], und[:n, 1] - und[n:, 1]
+
+
 def observation_batch(
     frame_index: int,
     t_s: float,
@@ -82,6 +122,7 @@ def observation_batch(
     image_bgr: NDArray[np.uint8] | None = None,
     sources: Sequence[str] | None = None,
     bottom_margin_px: float = BOTTOM_MARGIN_PX,
+    camera: CameraIntrinsics | None = None,
 ) -> ObservationBatch:
     """One frame's observations from its track boxes (the one builder every source uses).
 
@@ -104,11 +145,15 @@ def observation_batch(
         Where each box came from.
     bottom_margin_px : float, keyword-only
         The border rule (:func:`contact_visible`).
+    camera : CameraIntrinsics, optional, keyword-only
+        The camera of the frames: with lens distortion, the contact point and the height are
+        undistorted (:func:`undistorted_cues`; module docstring).
 
     Returns
     -------
     ObservationBatch
-        The boxes that show their contact: contact point (bottom centre), height, box.
+        The boxes that show their contact: contact point (bottom centre), height (both in the
+        undistorted image), box (as given).
 
     Raises
     ------
@@ -127,13 +172,14 @@ def observation_batch(
         )
     keep = contact_visible(boxes, image_size[1], bottom_margin_px=bottom_margin_px)
     b = boxes[keep]
+    contact, height = undistorted_cues(b, camera)
     return ObservationBatch(
         frame_index=frame_index,
         t_s=t_s,
         track_ids=ids[keep],
         class_names=tuple(str(n).lower() for n, k in zip(names, keep, strict=True) if k),
-        contact_uv_px=contact_points_uv(b),
-        box_height_px=b[:, 3] - b[:, 1],
+        contact_uv_px=contact,
+        box_height_px=height,
         box_xyxy=b,
         ended_track_ids=np.asarray(ended_track_ids, dtype=np.int64).reshape(-1),
         image_bgr=image_bgr,
@@ -149,6 +195,7 @@ def perception_observations(
     include_tentative: bool = False,
     bottom_margin_px: float = BOTTOM_MARGIN_PX,
     detect_ahead: bool = False,
+    camera: CameraIntrinsics | None = None,
 ) -> Iterator[ObservationBatch]:
     """The perception front end: frames -> 2-D tracks -> observation batches.
 
@@ -171,6 +218,8 @@ def perception_observations(
         detections to the tracker with it: the same tracks as the tracker running its detector
         itself, with the detector overlapping decoding and Median-flow. Needs a tracker with a
         detector and no update yet.
+    camera : CameraIntrinsics, optional, keyword-only
+        The camera of the frames (its distortion, :func:`observation_batch`).
 
     Yields
     ------
@@ -211,7 +260,7 @@ def perception_observations(
                 ended_track_ids=st.ended_track_ids,
                 image_bgr=frame.image_bgr if keep_images else None,
                 sources=[str(s) for s in st.source[sel]],
-                bottom_margin_px=bottom_margin_px,
+                bottom_margin_px=bottom_margin_px, camera=camera,
             )  # fmt: skip
     finally:
         feed.close()  # a detector thread ahead ends with it
@@ -224,6 +273,7 @@ def tracked_box_observations(
     image_size: tuple[int, int],
     frames: Iterable[Frame] | None = None,
     bottom_margin_px: float = BOTTOM_MARGIN_PX,
+    camera: CameraIntrinsics | None = None,
 ) -> Iterator[ObservationBatch]:
     """Observation batches from 2-D tracks made elsewhere (a user's tracker, or label boxes).
 
@@ -240,6 +290,8 @@ def tracked_box_observations(
         ``frame.index`` must follow ``0, 1, ...`` (an undecodable frame may be skipped).
     bottom_margin_px : float, keyword-only
         The border rule (:func:`contact_visible`).
+    camera : CameraIntrinsics, optional, keyword-only
+        The camera of the frames (its distortion, :func:`observation_batch`).
 
     Yields
     ------
@@ -274,5 +326,5 @@ def tracked_box_observations(
             track_ids=tracks.track_id[r], box_xyxy=tracks.box_xyxy[r],
             class_names=[tracks.class_name[i] for i in r], image_size=image_size,
             ended_track_ids=ends.get(k, none), image_bgr=image, sources=[tracks.source] * r.size,
-            bottom_margin_px=bottom_margin_px,
+            bottom_margin_px=bottom_margin_px, camera=camera,
         )  # fmt: skip

@@ -23,6 +23,10 @@ column         unit    meaning
 ``filter``     --      estimator (``switched_sdre``, ``sdre``, ``ekf``, ``geometry``)
 =============  ======  ==============================================================
 
+With a distorted camera (:attr:`frontal3d.camera.CameraIntrinsics.distortion`) ``u_px, v_px`` are
+the contact point undistorted (the point the estimators observe, in the pinhole image of ``K``);
+the annotated MP4 draws the boxes and their bottom centres on the recorded frames.
+
 No file ever holds a NaN: a value that does not exist (the velocity of the ``geometry``
 estimator, which has none) is an empty CSV field and a Parquet null; ``pandas.read_csv`` reads
 both back as NaN. The CSV is written incrementally, one flushed write per frame, so after an
@@ -467,7 +471,9 @@ class DistanceVideoWriter:
             col = track_colour_bgr(tid)
             u, v = result.u_px[k] * s, result.v_px[k] * s
             if batch.box_xyxy is not None:
-                b = np.round(batch.box_xyxy[result.rows[k]] * s).astype(int)
+                box = batch.box_xyxy[result.rows[k]]
+                u, v = 0.5 * (box[0] + box[2]) * s, box[3] * s  # on the recorded frame (distortion)
+                b = np.round(box * s).astype(int)
                 cv2.rectangle(out, (b[0], b[1]), (b[2], b[3]), col, 2, cv2.LINE_AA)
                 anchor = (b[0], b[1])
             else:

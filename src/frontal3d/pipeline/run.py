@@ -240,13 +240,13 @@ def _observations(
     """The observation source of a run: the tracker over the frames, or the given tracks."""
     if tracker is not None:
         return perception_observations(source.frames(max_frames=max_frames), tracker, keep_images=keep_images,
-                                       detect_ahead=detect_ahead)  # fmt: skip
+                                       detect_ahead=detect_ahead, camera=source.intrinsics)  # fmt: skip
     assert tracks is not None
     n = source.n_frames if max_frames is None else min(source.n_frames, int(max_frames))
     intr = source.intrinsics
     return tracked_box_observations(
         tracks.select(tracks.frame < n), t_s=source.t_s[:n], image_size=(intr.width_px, intr.height_px),
-        frames=source.frames(max_frames=n) if keep_images else None,
+        frames=source.frames(max_frames=n) if keep_images else None, camera=intr,
     )  # fmt: skip
 
 

@@ -61,12 +61,13 @@ class ObservationBatch:
     class_names : sequence of str, length N
         Class of each track (``"car"``, ``"van"``, ``"truck"``...: selects the height prior).
     contact_uv_px : array_like, shape (N, 2)
-        Ground-contact point ``(u, v)`` of each track, bottom centre of its box (px).
+        Ground-contact point ``(u, v)`` of each track, bottom centre of its box (px), undistorted
+        when the camera has lens distortion (:func:`~frontal3d.pipeline.observations.observation_batch`).
     box_height_px : array_like, shape (N,)
-        Box height (px), the height cue; NaN leaves the track out of this frame's update when the
-        estimator uses the height cue.
+        Box height (px), the height cue (undistorted likewise); NaN leaves the track out of this
+        frame's update when the estimator uses the height cue.
     box_xyxy : array_like, shape (N, 4), optional
-        Boxes (px), only for drawing.
+        Boxes (px) as measured in the recorded frame, for drawing and matching.
     ended_track_ids : array_like of int, shape (M,), optional
         Tracks that ended at or before this frame (not among ``track_ids``); their estimator state
         is dropped after this frame's update.
