@@ -1,4 +1,4 @@
-"""Camera files: the calibration JSON of ``frontal3d calibrate`` and the plain intrinsics JSON.
+"""Camera files: the calibration JSON of ``frontal3d calibrate`` and the camera file of ``run``.
 
 This module reads and writes them, and nothing else: it holds the :class:`Calibration` value
 (intrinsics, camera height, pitch, the fitted contact-row model), its JSON format
@@ -29,8 +29,10 @@ key. Schema (version 1)::
 present they must agree with it.
 
 The camera file of ``frontal3d run --calib`` is read by :func:`load_camera_file`, the one reader
-of both formats: the calibration above, or a plain intrinsics JSON (documented there). It is
-what :mod:`frontal3d.pipeline.framework` uses.
+of every format it takes (dispatched by content): the calibration above, a plain intrinsics JSON,
+a KITTI calibration, an OpenCV FileStorage or ROS ``camera_info`` YAML
+(:mod:`frontal3d.io.camera_formats`); :meth:`CameraFile.resolve` fits it to the frames
+(:mod:`frontal3d.io.camera_checks`). It is what :func:`frontal3d.pipeline.sources.open_source` uses.
 """
 
 from __future__ import annotations
@@ -42,10 +44,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from frontal3d.camera import CameraIntrinsics
+from frontal3d.camera import CameraIntrinsics, Distortion
 from frontal3d.errors import CalibrationError, InputDataError
+from frontal3d.io.camera_checks import SIZE_TOLERANCE_PX, ResolvedCamera, check_keys, fit_to_frames
+from frontal3d.io.camera_formats import (
+    ACCEPTED_FORMATS,
+    read_filestorage,
+    read_kitti_text,
+    read_plain_json,
+    sniff_camera_file,
+    values_fields,
+)
 from frontal3d.io.files import write_atomic
 from frontal3d.models.observation import DoubleExponential, GroundPlane, VerticalModel
+from frontal3d.validation import read_text
 
 __all__ = [
     "CALIBRATION_FORMAT",
@@ -57,7 +69,12 @@ __all__ = [
     "calibration_from_dict",
     "save_calibration",
     "load_calibration",
+    "CameraFileKind",
+    "SIZE_TOLERANCE_PX",
+    "ResolvedCamera",
     "CameraFile",
+    "camera_from_values",
+    "sniff_camera_file",
     "load_camera_file",
 ]
 
@@ -241,6 +258,17 @@ def _object(d: Mapping[str, Any], key: str, where: str, *, nullable: bool = Fals
     return val
 
 
+#: The keys of the calibration JSON, per object ("" the top level); others are refused when they look
+#: like a misspelling of one (:func:`~frontal3d.io.camera_checks.check_keys`) and ignored otherwise.
+_CALIBRATION_KEYS = {
+    "": ("format", "version", "intrinsics", "camera_height_m", "ground_plane", "double_exponential",
+         "depth_range_m", "source", "report"),
+    "intrinsics": ("fx_px", "fy_px", "cx_px", "cy_px", "width_px", "height_px"),
+    "ground_plane": ("pitch_rad", "horizon_row_px", "gain_px_m"),
+    "double_exponential": ("a1_px", "b1_per_m", "a2_px", "b2_per_m", "c0_px"),
+}
+
+
 def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibration:
     """Parse and validate a calibration JSON document.
 
@@ -254,11 +282,12 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
     Raises
     ------
     CalibrationError
-        On a wrong format or version, a missing key, a wrong type, a non-finite value, a focal
-        length or camera height that is not positive, an inconsistent derived value.
+        On a wrong format or version, a missing or misspelt key, a wrong type, a non-finite value, a
+        focal length or camera height that is not positive, an inconsistent derived value.
     """
     if not isinstance(doc, dict):
         raise CalibrationError(f"{where}: expected a JSON object, got {type(doc).__name__}")
+    check_keys(doc, _CALIBRATION_KEYS[""], where)
     fmt = _get(doc, "format", where)
     if fmt != CALIBRATION_FORMAT:
         raise CalibrationError(f"{where}.format: expected {CALIBRATION_FORMAT!r}, got {_show(fmt)}")
@@ -267,6 +296,7 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
         raise CalibrationError(f"{where}.version: expected {CALIBRATION_VERSION}, got {_show(version)}")
     wi = f"{where}.intrinsics"
     intr_d = _object(doc, "intrinsics", where)
+    check_keys(intr_d, _CALIBRATION_KEYS["intrinsics"], wi)
     fx, fy = _number(intr_d, "fx_px", wi), _number(intr_d, "fy_px", wi)
     for name, val in (("fx_px", fx), ("fy_px", fy)):
         if val <= 0:
@@ -284,6 +314,7 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
         raise CalibrationError(f"{where}.camera_height_m: expected a positive height in m, got {height!r}")
     wg = f"{where}.ground_plane"
     gp_d = _object(doc, "ground_plane", where)
+    check_keys(gp_d, _CALIBRATION_KEYS["ground_plane"], wg)
     pitch = _number(gp_d, "pitch_rad", wg)
     if abs(pitch) >= MAX_PITCH_RAD:
         raise CalibrationError(f"{wg}.pitch_rad: expected |pitch| < {MAX_PITCH_RAD} rad, got {pitch!r}")
@@ -291,6 +322,7 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
     de = None
     if de_d is not None:
         wd = f"{where}.double_exponential"
+        check_keys(de_d, _CALIBRATION_KEYS["double_exponential"], wd)
         de = DoubleExponential(
             a1=_number(de_d, "a1_px", wd), b1=_number(de_d, "b1_per_m", wd),
             a2=_number(de_d, "a2_px", wd), b2=_number(de_d, "b2_per_m", wd),
@@ -363,19 +395,28 @@ def load_calibration(path: str | Path) -> Calibration:
 
 
 # ====================================================================== the camera file of `run`
+CameraFileKind = Literal[
+    "calibration", "intrinsics", "kitti_tracking", "kitti_raw", "opencv", "ros", "values"]  # fmt: skip
+
+
 @dataclass(frozen=True)
 class CameraFile:
-    """A camera file as ``frontal3d run --calib`` reads it (:func:`load_camera_file`).
+    """A camera as ``frontal3d run --calib`` (or ``--fx``/``--hfov-deg``) gives it (:func:`load_camera_file`).
 
     Attributes
     ----------
-    path : pathlib.Path
-    kind : {"calibration", "intrinsics"}
-        A ``frontal3d calibrate`` file, or a plain intrinsics JSON.
-    fx_px, fy_px, cx_px, cy_px : float
-        Intrinsics (px).
+    path : pathlib.Path or None
+        The file; None for values given on the command line (:func:`camera_from_values`).
+    kind : {"calibration", "intrinsics", "kitti_tracking", "kitti_raw", "opencv", "ros", "values"}
+        A ``frontal3d calibrate`` file, a plain intrinsics JSON, a KITTI tracking or raw
+        calibration, an OpenCV FileStorage YAML/XML, a ROS ``camera_info`` YAML, or command-line values.
+    fx_px, fy_px : float or None
+        Focal lengths (px); None only for values given as a field of view (``hfov_deg``).
+    cx_px, cy_px : float or None
+        Principal point (px); None only for values: the image centre ``((w - 1) / 2, (h - 1) / 2)``.
     width_px, height_px : int or None
-        Image size the intrinsics are for (always given by a calibration).
+        Image size the intrinsics are for (always given by a calibration); frames may differ by up
+        to :data:`SIZE_TOLERANCE_PX` (with a warning).
     camera_height_m : float or None
         Height of the optical centre above the road (m).
     pitch_rad : float or None
@@ -384,38 +425,74 @@ class CameraFile:
         Frame rate of an image folder (intrinsics JSON only).
     calibration : Calibration or None
         The whole calibration (``kind == "calibration"``), with its fitted model if any.
+    distortion : Distortion or None
+        Lens distortion of the recorded frames.
+    hfov_deg : float or None
+        Horizontal field of view (degrees) the focal length comes from (values only).
+    scale_sizes : tuple of (int, int)
+        KITTI: the full-resolution sizes the intrinsics are for; frames must be an integer fraction
+        ``1/n`` of one of them and the intrinsics are divided by ``n``
+        (:mod:`frontal3d.io.camera_formats`).
+    camera : int or None
+        The KITTI camera read (``P<camera>``).
+    description : str
+        The format and what was read, for run summaries.
     """
 
-    path: Path
-    kind: Literal["calibration", "intrinsics"]
-    fx_px: float
-    fy_px: float
-    cx_px: float
-    cy_px: float
+    path: Path | None
+    kind: CameraFileKind
+    fx_px: float | None
+    fy_px: float | None
+    cx_px: float | None
+    cy_px: float | None
     width_px: int | None = None
     height_px: int | None = None
     camera_height_m: float | None = None
     pitch_rad: float | None = None
     fps: float | None = None
     calibration: Calibration | None = None
+    distortion: Distortion | None = None
+    hfov_deg: float | None = None
+    scale_sizes: tuple[tuple[int, int], ...] = ()
+    camera: int | None = None
+    description: str = ""
 
-    def intrinsics(self, width_px: int, height_px: int) -> CameraIntrinsics:
-        """The intrinsics for frames of ``width_px`` x ``height_px`` px.
+    @property
+    def where(self) -> str:
+        """The file's path, or ``"the command line"`` for values."""
+        return str(self.path) if self.path is not None else "the command line"
+
+    def resolve(self, width_px: int, height_px: int, *, size_tolerance_px: int = SIZE_TOLERANCE_PX,
+                check: bool = True) -> ResolvedCamera:  # fmt: skip
+        """The intrinsics for frames of ``width_px`` x ``height_px`` px, with warnings about them.
+
+        A KITTI file is scaled to the frames (:attr:`scale_sizes`); a file stating another image size
+        is refused unless the frames differ by at most ``size_tolerance_px`` a side (then its
+        intrinsics are used unchanged, with a warning); values fill in the focal length from the field
+        of view and the principal point at the image centre. With ``check`` the result is checked for
+        plausibility (:func:`frontal3d.io.camera_checks.plausibility_notes`).
 
         Raises
         ------
         CalibrationError
-            When the file states another image size.
+            Another image size, frames that are no integer fraction of a KITTI size, implausible
+            intrinsics.
         """
-        for key, want, got in (("width_px", self.width_px, width_px),
-                               ("height_px", self.height_px, height_px)):  # fmt: skip
-            if want is not None and want != got:
-                raise CalibrationError(
-                    f"{self.path}: {key} = {want} but the frames are {width_px}x{height_px} px; scale "
-                    "the intrinsics to the frames (or calibrate on them)"
-                )
-        return CameraIntrinsics(fx=self.fx_px, fy=self.fy_px, cx=self.cx_px, cy=self.cy_px,
-                                width_px=int(width_px), height_px=int(height_px))  # fmt: skip
+        return fit_to_frames(self.fx_px, self.fy_px, self.cx_px, self.cy_px, int(width_px), int(height_px),
+                             where=self.where, description=self.description or self.where,
+                             size_px=(self.width_px, self.height_px), scale_sizes=self.scale_sizes,
+                             hfov_deg=self.hfov_deg, distortion=self.distortion,
+                             size_tolerance_px=size_tolerance_px, check=check)  # fmt: skip
+
+    def intrinsics(self, width_px: int, height_px: int) -> CameraIntrinsics:
+        """The intrinsics for frames of ``width_px`` x ``height_px`` px (:meth:`resolve`, without its notes).
+
+        Raises
+        ------
+        CalibrationError
+            When the file states another image size (or see :meth:`resolve`).
+        """
+        return self.resolve(width_px, height_px).intrinsics
 
     def check_intrinsics(self, intrinsics: CameraIntrinsics, *, tol_px: float = 0.5) -> None:
         """Check that the file is for a camera with these intrinsics (KITTI: the sequence's own).
@@ -426,16 +503,16 @@ class CameraFile:
             When a focal length or the principal point differs by more than ``tol_px`` px, or the
             image size differs.
         """
-        ours = {"fx": self.fx_px, "fy": self.fy_px, "cx": self.cx_px, "cy": self.cy_px}
-        off = {k: (v, float(getattr(intrinsics, k))) for k, v in ours.items()
-               if abs(v - float(getattr(intrinsics, k))) > tol_px}  # fmt: skip
+        w, h = intrinsics.width_px, intrinsics.height_px
+        mine = self.resolve(w, h, size_tolerance_px=0, check=False).intrinsics
+        off = {k: (float(getattr(mine, k)), float(getattr(intrinsics, k))) for k in ("fx", "fy", "cx", "cy")
+               if abs(float(getattr(mine, k)) - float(getattr(intrinsics, k))) > tol_px}  # fmt: skip
         if off:
             raise CalibrationError(
-                f"{self.path}: the file is for another camera or image scale: "
+                f"{self.where}: the file is for another camera or image scale: "
                 + ", ".join(f"{k} {a:.3f} px vs {b:.3f} px" for k, (a, b) in off.items())
                 + " (file vs images); calibrate on these images (e.g. the same --camera)"
             )
-        self.intrinsics(intrinsics.width_px, intrinsics.height_px)
 
     def vertical_model(
         self, kind: VerticalKind, *, intrinsics: CameraIntrinsics, camera_height_m: float
@@ -462,82 +539,60 @@ class CameraFile:
                                pitch_rad=self.pitch_rad or 0.0)  # fmt: skip
         if kind == "fitted":
             if self.calibration is None or self.calibration.double_exponential is None:
-                what = "a plain intrinsics file" if self.calibration is None else "a calibration without one"
+                what = "a calibration without one" if self.calibration is not None else (
+                    "a plain intrinsics file" if self.kind == "intrinsics" else f"a {self.kind} camera")
                 raise CalibrationError(
-                    f"{self.path}: --vertical fitted needs the fitted double exponential of "
+                    f"{self.where}: --vertical fitted needs the fitted double exponential of "
                     f"`frontal3d calibrate`; this is {what}"
                 )
             return self.calibration.double_exponential
         raise CalibrationError(f"vertical: expected 'ground_plane' or 'fitted', got {kind!r}")
 
 
-def _plain_number(raw: Mapping[str, Any], key: str, where: str) -> float:
-    val = raw[key]
-    if isinstance(val, bool) or not isinstance(val, int | float):
-        raise CalibrationError(f"{where}: {key}: expected a number, got {_show(val)}")
-    return _finite(val, f"{where}: {key}")
+def camera_from_values(
+    *, fx: float | None = None, fy: float | None = None, cx: float | None = None, cy: float | None = None,
+    hfov_deg: float | None = None,
+) -> CameraFile:
+    """The camera of ``--fx --fy --cx --cy`` or ``--hfov-deg``, no file (``camera_formats.values_fields``).
+
+    Raises
+    ------
+    CalibrationError
+        Neither ``fx`` nor ``hfov_deg``, both, ``fy`` with ``hfov_deg``, a value out of range.
+    """
+    return CameraFile(path=None, **values_fields(fx=fx, fy=fy, cx=cx, cy=cy, hfov_deg=hfov_deg))
 
 
-def _intrinsics_file(p: Path, raw: dict[str, Any]) -> CameraFile:
-    where = str(p)
-    vals: dict[str, float] = {}
-    if "K" in raw and not all(k in raw for k in ("fx", "fy", "cx", "cy")):
-        K = raw["K"]
-        rows = K if isinstance(K, list) and len(K) == 3 and all(isinstance(r, list) and len(r) == 3
-                                                               for r in K) else None  # fmt: skip
-        if rows is None:
-            raise CalibrationError(f"{where}: K: expected a 3x3 matrix (list of 3 rows of 3), got {_show(K)}")
-        cells = {f"K[{i}][{j}]": rows[i][j] for i in range(3) for j in range(3)}
-        num = {k: _plain_number(cells, k, where) for k in cells}
-        vals = {"fx": num["K[0][0]"], "fy": num["K[1][1]"], "cx": num["K[0][2]"], "cy": num["K[1][2]"]}
-    else:
-        missing = [k for k in ("fx", "fy", "cx", "cy") if k not in raw]
-        if missing:
-            raise CalibrationError(
-                f"{where}: missing intrinsics {missing}; expected keys fx, fy, cx, cy (px) or K (3x3), "
-                f"or a `frontal3d calibrate` file; found {sorted(raw)}"
-            )
-        vals = {k: _plain_number(raw, k, where) for k in ("fx", "fy", "cx", "cy")}
-    for k in ("fx", "fy"):
-        if vals[k] <= 0:
-            raise CalibrationError(f"{where}: {k}: expected a positive focal length in px, got {vals[k]!r}")
-    opt = {k: _plain_number(raw, k, where) for k in ("width_px", "height_px", "camera_height_m", "pitch_rad",
-                                                     "fps") if k in raw}  # fmt: skip
-    size: dict[str, int] = {}
-    for k in ("width_px", "height_px"):
-        if k in opt:
-            if opt[k] != int(opt[k]) or not 1 <= opt[k] <= _MAX_IMAGE_PX:
-                raise CalibrationError(
-                    f"{where}: {k}: expected a positive integer of at most {_MAX_IMAGE_PX} px, got {raw[k]!r}"
-                )
-            size[k] = int(opt[k])
-    for k, unit in (("camera_height_m", "height in m"), ("fps", "frame rate")):
-        if k in opt and opt[k] <= 0:
-            raise CalibrationError(f"{where}: {k}: expected a positive {unit}, got {raw[k]!r}")
-    if "pitch_rad" in opt and abs(opt["pitch_rad"]) >= MAX_PITCH_RAD:
-        raise CalibrationError(
-            f"{where}: pitch_rad: expected |pitch| < {MAX_PITCH_RAD} rad, got {raw['pitch_rad']!r}"
-        )
-    return CameraFile(
-        path=p, kind="intrinsics", fx_px=vals["fx"], fy_px=vals["fy"], cx_px=vals["cx"], cy_px=vals["cy"],
-        width_px=size.get("width_px"), height_px=size.get("height_px"),
-        camera_height_m=opt.get("camera_height_m"), pitch_rad=opt.get("pitch_rad"), fps=opt.get("fps"),
-    )  # fmt: skip
-
-
-def load_camera_file(path: str | Path) -> CameraFile:
-    """Read the camera file of ``frontal3d run --calib``: a calibration, or plain intrinsics.
-
-    Two formats, told apart by the ``"format"`` key:
+def load_camera_file(path: str | Path, *, camera: int | None = None) -> CameraFile:
+    """Read the camera file of ``frontal3d run --calib``, in any format it accepts (by content).
 
     * the JSON ``frontal3d calibrate`` writes (``"format": "frontal3d-calibration"``, module
       docstring; read by :func:`calibration_from_dict`): intrinsics with the image size, camera
       height, pitch and, usually, the fitted double exponential;
     * a plain intrinsics JSON: ``fx, fy, cx, cy`` (px) -- or ``K``, a 3x3 matrix -- and optionally
-      ``width_px, height_px`` (px), ``camera_height_m`` (m), ``pitch_rad`` (rad, positive down) and
-      ``fps`` (frames per second, for image folders)::
+      ``width_px, height_px`` (px), ``camera_height_m`` (m), ``pitch_rad`` (rad, positive down),
+      ``fps`` (frames per second, for image folders), ``distortion`` (OpenCV's coefficients) and
+      ``distortion_model`` (``"radtan"``, the default, or ``"fisheye"``)::
 
           {"fx": 721.5, "fy": 721.5, "cx": 609.6, "cy": 172.9, "camera_height_m": 1.65}
+
+      A key that is not one of these is refused when it looks like a misspelling of one
+      (``camera_height``: did you mean ``camera_height_m``?) and ignored with a warning otherwise;
+    * a KITTI tracking calibration (``P0..P3``) or raw ``calib_cam_to_cam.txt`` (``P_rect_0N``,
+      ``S_rect_0N``): ``camera`` picks the camera; the intrinsics are scaled to the frames
+      (:mod:`frontal3d.io.camera_formats`);
+    * an OpenCV FileStorage YAML/XML or a ROS ``camera_info`` YAML
+      (:func:`~frontal3d.io.camera_formats.read_filestorage`), with the distortion.
+
+    A skew in a camera matrix is dropped with a warning up to 1 % of ``fx`` and refused above
+    (:func:`~frontal3d.io.camera_checks.pinhole_from_matrix`). Examples of every format:
+    ``docs/camera_files.md``.
+
+    Parameters
+    ----------
+    path : path
+    camera : int, optional, keyword-only
+        The camera of a KITTI file (required for one); refused for a file of one camera.
 
     Returns
     -------
@@ -548,21 +603,37 @@ def load_camera_file(path: str | Path) -> CameraFile:
     InputDataError
         If the file does not exist.
     CalibrationError
-        Malformed JSON; missing, non-numeric, non-finite or out-of-range values (the message names
-        the key); a ``"format"`` other than the calibration's.
+        A file of no accepted format (the message lists them); malformed values (the message names
+        the key); a misspelt key; a KITTI file without ``camera``.
     """
-    p, raw = _read_json(path)
+    p = Path(path)
+    fmt = sniff_camera_file(p)
+    if fmt == "kitti":
+        return CameraFile(path=p, **read_kitti_text(p, read_text(p, what="camera file"), camera))
+    if fmt == "filestorage":
+        return CameraFile(path=p, **read_filestorage(p, read_text(p, what="camera file"), camera))
+    if fmt != "json":
+        raise CalibrationError(f"{p}: not a camera file frontal3d reads; accepted: {ACCEPTED_FORMATS}")
+    try:
+        p, raw = _read_json(p)
+    except CalibrationError as exc:
+        raise CalibrationError(f"{exc}; accepted: {ACCEPTED_FORMATS}") from exc
+    if camera is not None:
+        raise CalibrationError(
+            f"{p}: --camera {camera} selects a camera of a KITTI calib or folder; this JSON holds one camera"
+        )
     if not isinstance(raw, dict):
         raise CalibrationError(
             f"{p}: expected a JSON object (fx, fy, cx, cy, or a `frontal3d calibrate` file), got "
             f"{type(raw).__name__}"
         )
     if "format" not in raw:
-        return _intrinsics_file(p, raw)
+        return CameraFile(path=p, **read_plain_json(p, raw))
     cal = calibration_from_dict(raw, where=str(p))
     intr = cal.intrinsics
     return CameraFile(
         path=p, kind="calibration", fx_px=intr.fx, fy_px=intr.fy, cx_px=intr.cx, cy_px=intr.cy,
         width_px=intr.width_px, height_px=intr.height_px, camera_height_m=cal.camera_height_m,
-        pitch_rad=cal.pitch_rad, calibration=cal,
+        pitch_rad=cal.pitch_rad, calibration=cal, distortion=intr.distortion,
+        description=f"frontal3d calibration {p.name}",
     )  # fmt: skip
