@@ -31,7 +31,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
-from frontal3d.validation import opencv_path, read_text
+from frontal3d.io.frame_times import match_stamps, read_stamp_file, stamps_from_names
+from frontal3d.validation import opencv_path
 
 __all__ = [
     "IMAGE_SUFFIXES",
@@ -102,30 +103,21 @@ def _to_bgr(img: NDArray) -> NDArray[np.uint8]:
 
 
 def read_timestamps_file(path: str | Path) -> NDArray[np.float64]:
-    """Read frame times: one number of seconds per line, or KITTI ``YYYY-MM-DD HH:MM:SS.f`` lines.
+    """Read frame times in file order.
+
+    One stamp per line (seconds, KITTI ``YYYY-MM-DD HH:MM:SS.f``, epoch ms/µs/ns integers) or the
+    two-column forms of :mod:`frontal3d.io.frame_times`.
 
     Returns
     -------
     numpy.ndarray, shape (N,)
         Seconds since the first line.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise InputDataError(f"timestamps file not found: {str(p)!r}")
-    lines = [s.strip() for s in read_text(p, what="timestamps").splitlines() if s.strip()]
-    if not lines:
-        raise InputDataError(f"{p}: no timestamps in file")
-    try:
-        t = np.array([float(s) for s in lines])
-    except ValueError:
-        from frontal3d.io.kitti import read_timestamps
-
-        return read_timestamps(p)
-    with np.errstate(over="ignore", invalid="ignore"):
-        rel = t - t[0]
-    if not np.all(np.isfinite(rel)) or np.any(np.diff(rel) <= 0):
-        raise InputDataError(f"{p}: timestamps must be finite and strictly increasing")
-    return rel
+    table = read_stamp_file(path)
+    t = np.asarray([(s - table.stamps_ns[0]) / 1e9 for s in table.stamps_ns], dtype=np.float64)
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise InputDataError(f"{table.path}: timestamps must be finite and strictly increasing")
+    return t
 
 
 def _check_times(times_s: ArrayLike, n: int, where: str) -> NDArray[np.float64]:
@@ -193,11 +185,20 @@ class ImageFolderReader(_ImageListReader):
     fps : float, optional
         Frame rate, Hz: frame ``i`` is at ``i / fps``.
     timestamps : path or array_like, optional
-        Per-image times instead of ``fps``: a file (see :func:`read_timestamps_file`) or an array (s).
-        By default ``folder/timestamps.txt`` or ``folder/../timestamps.txt`` (KITTI raw layout) is
-        used when present.
+        Per-image times instead of ``fps``: a stamp file (any form of :mod:`frontal3d.io.frame_times`:
+        one stamp per line, ``index time`` lines -- more stamps than images are matched by the
+        index the image names end with --, ``time name`` lines) or an array (s).
+        Without ``fps`` and ``timestamps``: ``timestamps.txt`` or ``times.txt`` in the folder or
+        its parent (KITTI raw and odometry layouts) when present, else stamps in the image names
+        (``1513274400.123456.png``).
     max_frames : int, optional
         Read only the first ``max_frames`` images.
+
+    Attributes
+    ----------
+    timing : str
+        Which timing was used (for run summaries), e.g. ``"timestamps.txt (KITTI date-time lines,
+        154 stamps, in order)"``.
 
     Raises
     ------
@@ -222,22 +223,28 @@ class ImageFolderReader(_ImageListReader):
             raise InputDataError(f"no images ({', '.join(IMAGE_SUFFIXES)}) in {str(root)!r}")
         if fps is not None and not (math.isfinite(fps) and fps > 0):
             raise InputDataError(f"fps: expected a positive frame rate, got {fps!r}")
+        names = ("timestamps.txt", "times.txt")
         if timestamps is None and fps is None:
-            for cand in (root / "timestamps.txt", root.parent / "timestamps.txt"):
-                if cand.is_file():
-                    timestamps = cand
-                    break
+            timestamps = next((d / n for n in names for d in (root, root.parent) if (d / n).is_file()), None)
         if timestamps is not None:
-            raw = read_timestamps_file(timestamps) if isinstance(timestamps, str | Path) else timestamps
-            times = _check_times(raw, len(paths), str(root))
+            if isinstance(timestamps, str | Path):
+                times, timing = match_stamps(paths, read_stamp_file(timestamps))
+            else:
+                times, timing = _check_times(timestamps, len(paths), str(root)), "times given"
             nominal = fps or (1.0 / float(np.median(np.diff(times))) if len(times) > 1 else None)
         elif fps is not None:
             times, nominal = np.arange(len(paths), dtype=np.float64) / fps, float(fps)
+            timing = f"{fps:g} fps (frame k at k / fps)"
+        elif (named := stamps_from_names(paths)) is not None:
+            times, timing = named
+            nominal = 1.0 / float(np.median(np.diff(times))) if len(times) > 1 else None
         else:
             raise InputDataError(
-                f"{root}: frame times unknown: give fps= (--fps) or a timestamps file "
-                "(one time in s per line, or KITTI timestamps.txt)"
+                f"{root}: frame times unknown: give fps= (--fps), a stamp file (--timestamps FILE: one time "
+                "per line, KITTI timestamps.txt, 'index time' or 'time name' lines), a timestamps.txt or "
+                "times.txt beside the images, or images named by their stamps (1513274400.123456.png)"
             )
+        self.timing = timing
         super().__init__(paths, times, nominal, max_frames)
 
 
