@@ -2,7 +2,7 @@
 
 The curated public API (``import frontal3d as f3d``); every name is documented in ``docs/api.md``:
 
-* the camera and its motion: :class:`CameraIntrinsics`, :data:`DEFAULT_CAMERA_HEIGHT_M`,
+* the camera and its motion: :class:`CameraIntrinsics`, :class:`Distortion`, :data:`DEFAULT_CAMERA_HEIGHT_M`,
   :class:`EgoMotion`, :func:`none_egomotion`, :func:`from_poses`, :func:`read_twist_csv`;
 * distances of your own tracked boxes: :class:`DistanceEstimator` (boxes and ids per frame), or
   :class:`TrackedBoxes` for a whole sequence;
@@ -32,6 +32,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 #: Public name -> the module that defines it.
 _EXPORTS: dict[str, str] = {
     "CameraIntrinsics": "frontal3d.camera",
+    "Distortion": "frontal3d.camera",
     "DEFAULT_CAMERA_HEIGHT_M": "frontal3d.camera",
     "EgoMotion": "frontal3d.egomotion",
     "none_egomotion": "frontal3d.egomotion",
@@ -59,6 +60,7 @@ _EXPORTS: dict[str, str] = {
 __all__ = [
     "__version__",
     "CameraIntrinsics",
+    "Distortion",
     "DEFAULT_CAMERA_HEIGHT_M",
     "EgoMotion",
     "none_egomotion",
@@ -84,7 +86,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from frontal3d.camera import DEFAULT_CAMERA_HEIGHT_M, CameraIntrinsics
+    from frontal3d.camera import DEFAULT_CAMERA_HEIGHT_M, CameraIntrinsics, Distortion
     from frontal3d.egomotion import EgoMotion, from_poses, none_egomotion, read_twist_csv
     from frontal3d.errors import CalibrationError, Frontal3dError, InputDataError, ShapeError
     from frontal3d.eval.evaluate import evaluate

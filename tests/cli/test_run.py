@@ -125,6 +125,7 @@ def test_ctrl_c_leaves_complete_outputs(kitti_dir, tmp_path):
     video.release()
     assert n == n_frames
     assert (out / "tracks.parquet").is_file()
+    assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
 
 
 @pytest.mark.slow  # about 5 s

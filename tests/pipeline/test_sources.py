@@ -144,3 +144,55 @@ def test_open_source_on_an_empty_folder(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(InputDataError, match="no images"):
         open_source(tmp_path / "empty", calib=cal, fps=10)
+
+
+def test_open_source_mounting_from_options_file_or_defaults_and_where_from(tmp_path):
+    import math
+
+    from frontal3d.io.camera_file import camera_from_values
+    from frontal3d.pipeline.runinfo import describe_setup
+
+    d = _image_folder(tmp_path)
+    plain = tmp_path / "cam.json"
+    plain.write_text(json.dumps({"fx": 50.0, "fy": 50.0, "cx": 32.0, "cy": 24.0, "camera_height_m": 1.2}))
+    src = open_source(d, calib=plain, fps=5.0)
+    assert (src.camera_height_m, src.camera_height_source, src.pitch_rad, src.pitch_source) == (
+        1.2, "cam.json", None, "default")
+    src = open_source(d, calib=plain, fps=5.0, camera_height_m=1.5, pitch_rad=0.01)
+    gp = src.vertical_model()
+    assert (gp.camera_height_m, gp.pitch_rad) == (1.5, 0.01)
+    setup = describe_setup(src, gp)
+    assert setup["camera_height_m"] == {"value": 1.5, "source": "--camera-height-m"}
+    assert setup["pitch"]["deg"] == pytest.approx(math.degrees(0.01))
+    assert "--pitch-deg" in setup["pitch"]["source"]
+    assert setup["intrinsics"]["source"] == "intrinsics JSON cam.json" and setup["distortion"] is None
+    assert setup["frame_times"] == {"source": "5 fps (frame k at k / fps)", "dt_s": 0.2}
+    bare = open_source(d, calib=camera_from_values(fx=50.0), fps=5.0)
+    s = describe_setup(bare, bare.vertical_model())
+    assert s["camera_height_m"]["source"].startswith("default: KITTI's 1.65 m")
+    assert s["pitch"]["source"].startswith("default: level")
+    cal = _calibration_file(tmp_path, CameraIntrinsics(fx=50.0, fy=51.0, cx=32.0, cy=24.0, width_px=64,
+                                                       height_px=48))  # fmt: skip
+    with pytest.raises(CalibrationError, match="--pitch-deg 1 deg disagrees with the calibration's -0.57"):
+        open_source(d, calib=cal, fps=5.0, pitch_rad=math.radians(1.0))
+    with pytest.raises(CalibrationError, match="--camera-height-m 1.6 m disagrees with the calibration"):
+        open_source(d, calib=cal, fps=5.0, camera_height_m=1.6)
+    with pytest.raises(InputDataError, match="--pitch-deg: expected"):
+        open_source(d, calib=plain, fps=5.0, pitch_rad=0.6)
+
+
+def test_open_source_kitti_calib_camera_from_the_folder_name(kitti_dir, tmp_path):
+    from frontal3d.io.camera_file import camera_from_values
+    from frontal3d.io.kitti import KittiSequence
+
+    seq = KittiSequence.open(kitti_dir, camera=3)
+    src = open_source(kitti_dir / "image_03", calib=kitti_dir / "calib" / "0000.txt", fps=10.0)
+    assert src.camera == 3 and src.intrinsics == seq.intrinsics
+    assert src.intrinsics_source == "KITTI tracking calib 0000.txt, P3, scaled 1/2"
+    d = _image_folder(tmp_path)  # no camera in its name
+    with pytest.raises(CalibrationError, match="pass --camera N"):
+        open_source(d, calib=kitti_dir / "calib" / "0000.txt", fps=5.0)
+    with pytest.raises(InputDataError, match="a KITTI folder's intrinsics come from its calib/"):
+        open_source(kitti_dir, calib=camera_from_values(fx=700.0))
+    src = open_source(kitti_dir, calib=kitti_dir / "calib" / "0000.txt")  # its own calib, its camera
+    assert src.intrinsics == seq.intrinsics and src.camera_file.camera == 3

@@ -32,13 +32,18 @@ class _Lowercase(logging.Formatter):
 
 
 def configure_logging(level: int) -> None:
-    """Send frontal3d's (and Ray's) log records of ``level`` and above to stderr, one line each."""
+    """Send frontal3d's (and Ray's) log records of ``level`` and above to stderr, one line each.
+
+    The loggers themselves pass warnings on at any verbosity (``-q`` hides them on the terminal
+    only), so that ``run.json`` records them (:mod:`frontal3d.cli._runinfo`).
+    """
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(_Lowercase())
+    handler.setLevel(level)
     for name in ("frontal3d", "ray"):
         lg = logging.getLogger(name)
         lg.handlers[:] = [handler]
-        lg.setLevel(level)
+        lg.setLevel(min(level, logging.WARNING))
         lg.propagate = False
     cv, ff = _NATIVE.get(level, _NATIVE[logging.WARNING])
     os.environ["OPENCV_FFMPEG_LOGLEVEL"] = ff

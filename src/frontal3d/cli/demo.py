@@ -11,6 +11,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from frontal3d.cli._options import Overwrite
+from frontal3d.cli._runinfo import recorded
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
 from frontal3d.pipeline.folder import claim_output_folder
@@ -47,90 +48,100 @@ def demo(
     host's lane from about 70 m to about 10 m. The frames are rendered, detections simulated from
     the projected truth (or the SSD detector run with --detector), tracked, and every filter is
     scored per range bin. Writes OUT/tracks.csv, tracks.parquet, annotated.mp4, plots/,
-    metrics.json, estimates.csv, truth.csv, error_vs_range.png and vs_truth/vehicle_NN.png.
+    metrics.json, estimates.csv, truth.csv, error_vs_range.png, vs_truth/vehicle_NN.png and run.json.
     No data files and no network are needed.
     """
-    import time
-    from dataclasses import replace
+    with recorded("demo", locals()) as rec:
+        import time
+        from dataclasses import replace
 
-    from frontal3d.errors import InputDataError
-    from frontal3d.eval.demo import DemoOptions, run_demo
-    from frontal3d.eval.demo_report import demo_table, per_vehicle
-    from frontal3d.eval.metrics import REFERENCE_LABELS, metrics_table
-    from frontal3d.pipeline.estimation import EstimatorConfig
-    from frontal3d.sim.drive import default_scenario
+        from frontal3d.errors import InputDataError
+        from frontal3d.eval.demo import DemoOptions, run_demo
+        from frontal3d.eval.demo_report import demo_table, per_vehicle
+        from frontal3d.eval.metrics import REFERENCE_LABELS, metrics_table
+        from frontal3d.pipeline.estimation import EstimatorConfig
+        from frontal3d.sim.drive import default_scenario
 
-    t0 = time.perf_counter()
-    err = Console(stderr=True)
-    if filter_name and all_filters:
-        raise InputDataError("give either --filter NAME (repeatable) or --all-filters, not both")
-    bad = [f for f in (filter_name or []) if f not in FILTERS]
-    if bad:
-        raise InputDataError(f"--filter: expected names from {', '.join(FILTERS)}, got {bad}")
-    filters = tuple(dict.fromkeys(filter_name)) if filter_name else FILTERS
-    total = default_scenario(seed=seed).n_frames
-    if frames is not None and frames > total:
-        raise InputDataError(f"--frames: the drive has {total} frames, got {frames}")
-    opts = DemoOptions(out_dir=out, n_frames=frames, seed=seed, filters=filters, detector=detector,
-                       detect_every=detect_every, video=video, plots=plots,
-                       config=replace(EstimatorConfig(), estimate_horizon=not no_horizon_state))  # fmt: skip
-    with claim_output_folder(out, overwrite=overwrite):
-        with Progress(
-            TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
-            TimeElapsedColumn(), console=err, transient=True,
-        ) as bar:  # fmt: skip
-            task = bar.add_task("demo", total=frames or total, info=f"{filters[0]}: render, track, estimate")
+        t0 = time.perf_counter()
+        err = Console(stderr=True)
+        if filter_name and all_filters:
+            raise InputDataError("give either --filter NAME (repeatable) or --all-filters, not both")
+        bad = [f for f in (filter_name or []) if f not in FILTERS]
+        if bad:
+            raise InputDataError(f"--filter: expected names from {', '.join(FILTERS)}, got {bad}")
+        filters = tuple(dict.fromkeys(filter_name)) if filter_name else FILTERS
+        total = default_scenario(seed=seed).n_frames
+        if frames is not None and frames > total:
+            raise InputDataError(f"--frames: the drive has {total} frames, got {frames}")
+        opts = DemoOptions(out_dir=out, n_frames=frames, seed=seed, filters=filters, detector=detector,
+                           detect_every=detect_every, video=video, plots=plots,
+                           config=replace(EstimatorConfig(),
+                                          estimate_horizon=not no_horizon_state))  # fmt: skip
+        with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
+            with Progress(
+                TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(),
+                TextColumn("{task.fields[info]}"),
+                TimeElapsedColumn(), console=err, transient=True,
+            ) as bar:  # fmt: skip
+                task = bar.add_task("demo", total=frames or total,
+                                    info=f"{filters[0]}: render, track, estimate")
 
-            def progress(result: object) -> None:
-                bar.update(task, advance=1, info=f"{filters[0]}  frame {result.frame_index}  "  # type: ignore[attr-defined]
-                           f"tracks {len(result)}")  # type: ignore[arg-type]
+                def progress(result: object) -> None:
+                    bar.update(task, advance=1, info=f"{filters[0]}  frame {result.frame_index}  "  # type: ignore[attr-defined]
+                               f"tracks {len(result)}")  # type: ignore[arg-type]
 
-            res = run_demo(opts, progress=progress)
-        console = Console()
-        doc = res.doc
-        d = doc["demo"]
-        cam = d["camera"]
-        horizon = "estimated online" if doc["vertical_model"]["horizon_estimated_online"] else "fixed"
-        console.print(f"[bold]synthetic drive[/], seed {seed}: {d['n_frames']} frames at {d['fps']:g} Hz, "
-                      f"{cam['width_px']}x{cam['height_px']} px, camera {cam['height_m']} m high, pitch "
-                      f"{cam['pitch_rad']} rad; {doc['boxes']} boxes; ego-motion exact; horizon {horizon}",
-                      highlight=False)
-        console.print(f"scored: {lit(doc['selection'])}; matching: {lit(doc['matching'])}", highlight=False)
-        ev = res.evaluation
-        head, *others = ev.references
-        console.print(demo_table({f: ev.main(f).headline for f in ev.filters},
-                                 title=f"errors by range bin (truth: {REFERENCE_LABELS[head]})"))
-        console.print(metrics_table([(f, ev.main(f).headline) for f in ev.filters], by="label",
-                                    title="overall, every filter"))
-        for ref in others:
-            console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
-                                        title=f"overall vs the {REFERENCE_LABELS[ref]}"))
-        curly = d["curly_vehicle_id"]
-        rows = []
-        for f in ev.filters:
-            pv = per_vehicle(ev.main(f)).get(curly)
-            if pv is not None:
-                rows.append((f, pv))
-        if rows:
-            title = f"the paper's case: vehicle {curly}, the swerving oncoming car"
-            console.print(metrics_table(rows, by="label", title=title))
-        main = filters[0]
-        s = ev.summary
-        t = Table(title="frontal3d demo", show_header=False, title_justify="left")
-        t.add_column("item", style="bold")
-        t.add_column("value")
-        t.add_row("status", s.status)
-        t.add_row("framework", f"{main}: {s.n_frames} frames, {s.n_tracks} tracks, {s.n_rows} rows, "
-                  f"{s.fps:.1f} FPS, estimator {s.estimator_us_per_object_step:.0f} µs per object-step")
-        t.add_row("wall time", f"{time.perf_counter() - t0:.1f} s")
-        keys = ("metrics", "csv", "parquet", "video", "plots_dir", "truth", "estimates", "error_vs_range")
-        for key in keys:
-            if key in res.paths:
-                t.add_row(key, lit(res.paths[key]))
-        console.print(t)
-        if s.status == "interrupted":
-            err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
-            raise SystemExit(130)
+                res = run_demo(opts, progress=progress)
+            console = Console()
+            doc = res.doc
+            d = doc["demo"]
+            cam = d["camera"]
+            rec.setup = {"camera": cam, "source": "the synthetic drive's camera (exact, no distortion)",
+                         "contact_row": doc["vertical_model"], "frame_times": {"fps": d["fps"]}}
+            horizon = "estimated online" if doc["vertical_model"]["horizon_estimated_online"] else "fixed"
+            console.print(f"[bold]synthetic drive[/], seed {seed}: {d['n_frames']} frames at {d['fps']:g} "
+                          "Hz, "
+                          f"{cam['width_px']}x{cam['height_px']} px, camera {cam['height_m']} m high, pitch "
+                          f"{cam['pitch_rad']} rad; {doc['boxes']} boxes; ego-motion exact; horizon "
+                          f"{horizon}",
+                          highlight=False)
+            console.print(f"scored: {lit(doc['selection'])}; matching: {lit(doc['matching'])}",
+                          highlight=False)
+            ev = res.evaluation
+            head, *others = ev.references
+            console.print(demo_table({f: ev.main(f).headline for f in ev.filters},
+                                     title=f"errors by range bin (truth: {REFERENCE_LABELS[head]})"))
+            console.print(metrics_table([(f, ev.main(f).headline) for f in ev.filters], by="label",
+                                        title="overall, every filter"))
+            for ref in others:
+                console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
+                                            title=f"overall vs the {REFERENCE_LABELS[ref]}"))
+            curly = d["curly_vehicle_id"]
+            rows = []
+            for f in ev.filters:
+                pv = per_vehicle(ev.main(f)).get(curly)
+                if pv is not None:
+                    rows.append((f, pv))
+            if rows:
+                title = f"the paper's case: vehicle {curly}, the swerving oncoming car"
+                console.print(metrics_table(rows, by="label", title=title))
+            main = filters[0]
+            s = ev.summary
+            t = Table(title="frontal3d demo", show_header=False, title_justify="left")
+            t.add_column("item", style="bold")
+            t.add_column("value")
+            t.add_row("status", s.status)
+            t.add_row("framework", f"{main}: {s.n_frames} frames, {s.n_tracks} tracks, {s.n_rows} rows, "
+                      f"{s.fps:.1f} FPS, estimator {s.estimator_us_per_object_step:.0f} µs per object-step")
+            t.add_row("wall time", f"{time.perf_counter() - t0:.1f} s")
+            keys = ("metrics", "csv", "parquet", "video", "plots_dir", "truth", "estimates", "error_vs_range")
+            for key in keys:
+                if key in res.paths:
+                    t.add_row(key, lit(res.paths[key]))
+            console.print(t)
+            rec.status = s.status
+            if s.status == "interrupted":
+                err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
+                raise SystemExit(130)
 
 
 def register(app: typer.Typer) -> None:

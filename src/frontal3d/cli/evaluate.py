@@ -9,7 +9,20 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from frontal3d.cli._options import Overwrite
+from frontal3d.cli._options import (
+    CameraHeightM,
+    Cx,
+    Cy,
+    Fx,
+    Fy,
+    HfovDeg,
+    Overwrite,
+    PitchDeg,
+    Timestamps,
+    camera_argument,
+    pitch_rad,
+)
+from frontal3d.cli._runinfo import RunRecord, recorded
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
 from frontal3d.pipeline.folder import claim_output_folder
@@ -37,19 +50,26 @@ def evaluate(
     all_filters: Annotated[bool, typer.Option(
         "--all-filters", help="Run every filter (the default when no --filter is given).")] = False,
     calib: Annotated[Path | None, typer.Option(
-        "--calib", help="Camera file, as for `frontal3d run` (required for a video or images).")] = None,
+        "--calib", help="Camera file, as for `frontal3d run` (docs/camera_files.md; a video or images need "
+        "it, or --fx.. / --hfov-deg).")] = None,
+    fx: Fx = None,
+    fy: Fy = None,
+    cx: Cx = None,
+    cy: Cy = None,
+    hfov_deg: HfovDeg = None,
     vertical: Annotated[str, typer.Option(
         "--vertical", help="Contact-row model: fitted (needs a `frontal3d calibrate` --calib) or "
         "ground_plane. Default: fitted with such a file, else the ground plane.")] = "auto",
     cues: Annotated[str, typer.Option(
         "--cues", help="Vertical cues fused with the contact column: contact, height or both.")] =
         "contact,height",
-    camera_height: Annotated[float | None, typer.Option(
-        "--camera-height", help="Camera height above the road, m (default: the camera file's, else "
-        "1.65 m, KITTI's).")] = None,
-    camera: Annotated[int | None, typer.Option("--camera", min=0, max=3, help="KITTI camera (default 3).")] =
-        None,
+    camera_height: CameraHeightM = None,
+    pitch_deg: PitchDeg = None,
+    camera: Annotated[int | None, typer.Option(
+        "--camera", min=0, max=3, help="KITTI camera: of a KITTI folder (default 3), or of a KITTI calib "
+        "--calib (default: an image_0N folder's N).")] = None,
     fps: Annotated[float | None, typer.Option("--fps", help="Frame rate of a video or image folder.")] = None,
+    timestamps: Timestamps = None,
     ego: Annotated[Path | None, typer.Option(
         "--ego", help="Twist CSV: t_s, vx_mps..wz_radps in the camera frame.")] = None,
     ego_kitti_poses: Annotated[Path | None, typer.Option(
@@ -72,8 +92,28 @@ def evaluate(
 
     Runs exactly what `frontal3d run` runs on SOURCE (and writes its tracks.csv/parquet into OUT),
     the other filters and cue sets on the same observations, matches the tracks to the truth and
-    writes OUT/metrics.json, metrics.md, estimates.csv and the figures.
+    writes OUT/metrics.json, metrics.md, estimates.csv, the figures and run.json (versions, options,
+    the camera and mounting used, warnings).
     """
+    with recorded("evaluate", locals()) as rec:
+        _evaluate(rec, source=source, out=out, truth=truth, kitti=kitti, boxes=boxes, filter_name=filter_name,
+                  all_filters=all_filters, calib=camera_argument(calib, fx=fx, fy=fy, cx=cx, cy=cy,
+                  hfov_deg=hfov_deg), vertical=vertical, cues=cues, camera_height=camera_height,
+                  pitch_deg=pitch_deg, camera=camera, fps=fps, timestamps=timestamps, ego=ego,
+                  ego_kitti_poses=ego_kitti_poses, no_ego=no_ego, no_horizon_state=no_horizon_state,
+                  ablation=ablation, detect_every=detect_every, max_frames=max_frames, video=video,
+                  plots=plots, overwrite=overwrite)  # fmt: skip
+
+
+def _evaluate(
+    rec: RunRecord, *, source: Path | None, out: Path, truth: Path | None, kitti: Path | None, boxes: str,
+    filter_name: list[str] | None, all_filters: bool, calib: object, vertical: str, cues: str,
+    camera_height: float | None, pitch_deg: float | None, camera: int | None, fps: float | None,
+    timestamps: Path | None, ego: Path | None, ego_kitti_poses: Path | None, no_ego: bool,
+    no_horizon_state: bool, ablation: bool, detect_every: int, max_frames: int | None, video: bool,
+    plots: bool, overwrite: bool,
+) -> None:
+    """The body of :func:`evaluate` (its options, the camera resolved)."""
     from dataclasses import replace
 
     from frontal3d.cli._progress import frame_progress
@@ -84,6 +124,7 @@ def evaluate(
     from frontal3d.eval.truth import kitti_truth, read_truth_csv
     from frontal3d.pipeline.ego import resolve_ego
     from frontal3d.pipeline.estimation import EstimatorConfig
+    from frontal3d.pipeline.runinfo import describe_setup, setup_rows
     from frontal3d.pipeline.sources import describe_vertical, open_source
 
     console = Console()
@@ -103,7 +144,8 @@ def evaluate(
     if vertical not in ("auto", "fitted", "ground_plane"):
         raise InputDataError(f"--vertical: expected auto, fitted or ground_plane, got {vertical!r}")
     cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
-    src = open_source(path, calib=calib, fps=fps, camera=camera)  # type: ignore[arg-type]
+    src = open_source(path, calib=calib, fps=fps, camera=camera, camera_height_m=camera_height,  # type: ignore[arg-type]
+                      pitch_rad=pitch_rad(pitch_deg), timestamps=timestamps)  # fmt: skip
     if truth is not None:
         gt = read_truth_csv(truth)
     elif src.kitti is not None:
@@ -116,15 +158,17 @@ def evaluate(
         and cam.calibration.double_exponential is not None else "ground_plane")  # fmt: skip
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
     config = replace(EstimatorConfig(), estimate_horizon=not no_horizon_state)
-    model = src.vertical_model(kind, camera_height_m=camera_height)  # type: ignore[arg-type]
+    model = src.vertical_model(kind)  # type: ignore[arg-type]
+    rec.setup = describe_setup(src, model, config=config)
+    rec.extra.update(ego_motion=ego_motion.source, truth=gt.source)
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
-    with claim_output_folder(out, overwrite=overwrite):
+    with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
         if note:  # after the folder is claimed: a refused --out is the only line
             logging.getLogger("frontal3d.cli").warning("%s", note)  # -q hides it
         with frame_progress("evaluate", total, err) as progress:
             ev = run_evaluation(
                 src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
-                ablation=ablation, config=config, vertical=kind, camera_height_m=camera_height,  # type: ignore[arg-type]
+                ablation=ablation, config=config, vertical=kind,  # type: ignore[arg-type]
                 out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
                 progress=progress,
             )  # fmt: skip
@@ -133,6 +177,8 @@ def evaluate(
                       f"contact row: {lit(describe_vertical(model))}; ego-motion: {lit(ev.ego_source)}",
                       highlight=False)
         console.print(f"scored objects: {lit(gt.selection)}; matching: {lit(ev.matching)}", highlight=False)
+        for item, value in setup_rows(rec.setup):
+            console.print(f"{item}: {lit(value)}", highlight=False)
         head, *others = ev.references
         for f in ev.filters:
             r = ev.main(f)

@@ -11,8 +11,21 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from frontal3d.cli._options import Overwrite
+from frontal3d.cli._options import (
+    CameraHeightM,
+    Cx,
+    Cy,
+    Fx,
+    Fy,
+    HfovDeg,
+    Overwrite,
+    PitchDeg,
+    Timestamps,
+    camera_argument,
+    pitch_rad,
+)
 from frontal3d.cli._progress import frame_progress
+from frontal3d.cli._runinfo import RunRecord, recorded
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
 from frontal3d.pipeline.folder import claim_output_folder
@@ -21,7 +34,8 @@ __all__ = ["register", "run"]
 
 
 def _summary_table(
-    summary: object, paths: object, *, ego_source: str, filter_name: str, vertical: str, detector: str
+    summary: object, paths: object, *, ego_source: str, filter_name: str, vertical: str, detector: str,
+    setup: list[tuple[str, str]] = (),  # type: ignore[assignment]
 ) -> Table:
     s = summary
     t = Table(title="frontal3d run", show_header=False, title_justify="left")
@@ -40,6 +54,8 @@ def _summary_table(
     t.add_row("detector", lit(detector) + ("" if lat is None else f" ({lat:g} frames late, median)"))
     t.add_row("filter", lit(filter_name))
     t.add_row("contact row", lit(vertical))
+    for item, value in setup:
+        t.add_row(item, lit(value))
     t.add_row("ego-motion", lit(ego_source))
     for name in ("csv", "parquet", "video", "plots_dir"):
         p = getattr(paths, name, None)
@@ -53,9 +69,15 @@ def run(
     out: Annotated[Path, typer.Option("--out", help="Output folder (created).")],
     calib: Annotated[
         Path | None,
-        typer.Option("--calib", help="Camera file: the JSON of `frontal3d calibrate`, or intrinsics "
-                     "(fx, fy, cx, cy); required for a video or images."),
+        typer.Option("--calib", help="Camera file (docs/camera_files.md): the JSON of `frontal3d calibrate`, "
+                     "an intrinsics JSON (fx, fy, cx, cy), a KITTI calib .txt (with --camera), an OpenCV or "
+                     "ROS camera YAML; a video or images need it, or --fx.. / --hfov-deg."),
     ] = None,
+    fx: Fx = None,
+    fy: Fy = None,
+    cx: Cx = None,
+    cy: Cy = None,
+    hfov_deg: HfovDeg = None,
     vertical: Annotated[
         str,
         typer.Option("--vertical", help="Contact-row model: ground_plane (with the --calib pitch, level "
@@ -93,18 +115,18 @@ def run(
         typer.Option("--detect-latency", min=1, help="--detect-mode async: apply each call's detections "
                      "exactly N frames after its frame (1..--detect-every; reproducible runs)."),
     ] = None,
-    camera_height: Annotated[
-        float | None,
-        typer.Option("--camera-height", help="Camera height above the road, m (default 1.65 or the JSON's)."),
-    ] = None,
+    camera_height: CameraHeightM = None,
+    pitch_deg: PitchDeg = None,
     max_frames: Annotated[
         int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")
     ] = None,
     fps: Annotated[
         float | None, typer.Option("--fps", help="Frame rate of a video or image folder (default: its own).")
     ] = None,
+    timestamps: Timestamps = None,
     camera: Annotated[
-        int | None, typer.Option("--camera", min=0, max=3, help="KITTI camera (default 3).")
+        int | None, typer.Option("--camera", min=0, max=3, help="KITTI camera: of a KITTI folder (default "
+                                 "3), or of a KITTI calib --calib (default: an image_0N folder's N).")
     ] = None,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write annotated.mp4.")] = True,
     threads: Annotated[
@@ -116,18 +138,37 @@ def run(
 ) -> None:
     """Estimate the longitudinal and lateral distance of the vehicles ahead.
 
-    Writes OUT/tracks.csv (incrementally), OUT/tracks.parquet, OUT/annotated.mp4 and
-    OUT/plots/track_NNNN.png. Ctrl-C stops cleanly: the outputs hold every frame estimated so far.
+    Writes OUT/tracks.csv (incrementally), OUT/tracks.parquet, OUT/annotated.mp4,
+    OUT/plots/track_NNNN.png and OUT/run.json (versions, options, the camera and mounting used, warnings).
+    Ctrl-C stops cleanly: the outputs hold every frame estimated so far.
     """
+    with recorded("run", locals()) as rec:
+        _run(rec, source=source, out=out, calib=camera_argument(calib, fx=fx, fy=fy, cx=cx, cy=cy,
+             hfov_deg=hfov_deg), vertical=vertical, ego=ego, ego_kitti_poses=ego_kitti_poses, no_ego=no_ego,
+             boxes=boxes, filter_name=filter_name, detect_every=detect_every, detect_mode=detect_mode,
+             sync_detect=sync_detect, detect_latency=detect_latency, camera_height=camera_height,
+             pitch_deg=pitch_deg, max_frames=max_frames, fps=fps, timestamps=timestamps, camera=camera,
+             video=video, threads=threads, plots=plots, overwrite=overwrite)  # fmt: skip
+
+
+def _run(
+    rec: RunRecord, *, source: Path, out: Path, calib: object, vertical: str, ego: Path | None,
+    ego_kitti_poses: Path | None, no_ego: bool, boxes: Path | None, filter_name: str, detect_every: int,
+    detect_mode: str, sync_detect: bool, detect_latency: int | None, camera_height: float | None,
+    pitch_deg: float | None, max_frames: int | None, fps: float | None, timestamps: Path | None,
+    camera: int | None, video: bool, threads: int | None, plots: bool, overwrite: bool,
+) -> None:
+    """The body of :func:`run` (its options, the camera resolved)."""
     from frontal3d.errors import InputDataError
     from frontal3d.perception.tracked_boxes import TrackedBoxes
     from frontal3d.pipeline import PipelineError, describe_vertical, open_source, resolve_ego, run_source
+    from frontal3d.pipeline.runinfo import describe_setup, setup_rows
 
     err = Console(stderr=True)
     if filter_name not in FILTERS:
         raise InputDataError(f"--filter: expected one of {', '.join(FILTERS)}, got {filter_name!r}")
     if camera_height is not None and not (math.isfinite(camera_height) and camera_height > 0):
-        raise InputDataError(f"--camera-height: expected a positive height in m, got {camera_height}")
+        raise InputDataError(f"--camera-height-m: expected a positive height in m, got {camera_height}")
     if detect_mode not in ("ahead", "async", "sync"):
         raise InputDataError(f"--detect-mode: expected ahead, async or sync, got {detect_mode!r}")
     if sync_detect and detect_mode not in ("ahead", "sync"):
@@ -141,34 +182,39 @@ def run(
 
     set_opencv_threads(threads)
     tracks = TrackedBoxes.read_csv(boxes) if boxes is not None else None
-    src = open_source(source, calib=calib, fps=fps, camera=camera)
-    model = src.vertical_model(vertical, camera_height_m=camera_height)  # type: ignore[arg-type]
-    detector_text = f"every {detect_every} frames, {mode}" if tracks is None else f"none (tracks: {boxes})"
-    vertical_text = describe_vertical(model) + (f" ({calib.name})" if calib is not None else "")
-    ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
+    src = open_source(source, calib=calib, fps=fps, camera=camera, camera_height_m=camera_height,  # type: ignore[arg-type]
+                      pitch_rad=pitch_rad(pitch_deg), timestamps=timestamps)  # fmt: skip
+    model = src.vertical_model(vertical)  # type: ignore[arg-type]
     config = EstimatorConfig(filter=filter_name)
+    rec.setup = describe_setup(src, model, config=config)
+    rows = setup_rows(rec.setup)
+    detector_text = f"every {detect_every} frames, {mode}" if tracks is None else f"none (tracks: {boxes})"
+    vertical_text = describe_vertical(model)
+    ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
+    rec.extra["ego_motion"] = ego_motion.source
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
     summary = paths = None
-    with claim_output_folder(out, overwrite=overwrite):
+    with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
         if note:  # after the folder is claimed: a refused --out is the only line
             logging.getLogger("frontal3d.cli").warning("%s", note)  # -q hides it
         with frame_progress("run", total, err) as progress:
             try:
                 summary, paths = run_source(
                     src, ego=ego_motion, out_dir=out, config=config, detect_every=detect_every,
-                    camera_height_m=camera_height, vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
+                    vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
                     video=video, plots=plots, progress=progress, detect_mode=mode,  # type: ignore[arg-type]
                     detect_latency_frames=detect_latency, tracks=tracks,
                 )  # fmt: skip
             except PipelineError as exc:
                 table = _summary_table(exc.summary, None, ego_source=ego_motion.source,
                                        filter_name=filter_name, vertical=vertical_text,
-                                       detector=detector_text)  # fmt: skip
+                                       detector=detector_text, setup=rows)  # fmt: skip
                 err.print(table)
                 raise
         console = Console()
         console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name,
-                                     vertical=vertical_text, detector=detector_text))  # fmt: skip
+                                     vertical=vertical_text, detector=detector_text, setup=rows))  # fmt: skip
+        rec.status = summary.status if summary is not None else "completed"
         if summary is not None and summary.status == "interrupted":
             err.print("[yellow]interrupted[/]: outputs written so far are complete up to the last frame")
             # not typer.Exit / KeyboardInterrupt: with standalone_mode=False typer returns their exit

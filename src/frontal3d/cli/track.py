@@ -12,7 +12,8 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from frontal3d.cli._options import Overwrite
+from frontal3d.cli._options import Overwrite, Timestamps
+from frontal3d.cli._runinfo import recorded
 from frontal3d.cli._text import lit
 from frontal3d.errors import InputDataError
 from frontal3d.pipeline.folder import claim_output_folder
@@ -44,6 +45,7 @@ def track(
     fps: Annotated[
         float | None, typer.Option("--fps", help="Frame rate of an image folder without timestamps.")
     ] = None,
+    timestamps: Timestamps = None,
     flow: Annotated[str, typer.Option("--flow", help=f"Box tracker: {', '.join(_FLOWS)}.")] = "auto",
     detect_mode: Annotated[
         str,
@@ -58,44 +60,49 @@ def track(
     ] = None,
     overwrite: Overwrite = False,
 ) -> None:
-    """Detect and track vehicles; write tracks_2d.csv and an annotated tracks_2d.mp4."""
-    from frontal3d.perception.detectors import make_detector
-    from frontal3d.pipeline.track2d import run_tracking
+    """Detect and track vehicles; write tracks_2d.csv, an annotated tracks_2d.mp4 and run.json."""
+    with recorded("track", locals()) as rec:
+        from frontal3d.io.video import open_frames
+        from frontal3d.perception.detectors import make_detector
+        from frontal3d.pipeline.track2d import run_tracking
 
-    if detector not in _DETECTORS:
-        raise InputDataError(f"--detector: expected one of {', '.join(_DETECTORS)}, got {detector!r}")
-    if flow not in _FLOWS:
-        raise InputDataError(f"--flow: expected one of {', '.join(_FLOWS)}, got {flow!r}")
-    if detect_mode not in _DETECT_MODES:
-        raise InputDataError(
-            f"--detect-mode: expected one of {', '.join(_DETECT_MODES)}, got {detect_mode!r}"
-        )
-    if sync_detect and detect_mode not in ("ahead", "sync"):
-        raise InputDataError(f"--sync-detect contradicts --detect-mode {detect_mode}")
-    from frontal3d.perception.detectors.base import set_opencv_threads
+        if detector not in _DETECTORS:
+            raise InputDataError(f"--detector: expected one of {', '.join(_DETECTORS)}, got {detector!r}")
+        if flow not in _FLOWS:
+            raise InputDataError(f"--flow: expected one of {', '.join(_FLOWS)}, got {flow!r}")
+        if detect_mode not in _DETECT_MODES:
+            raise InputDataError(
+                f"--detect-mode: expected one of {', '.join(_DETECT_MODES)}, got {detect_mode!r}"
+            )
+        if sync_detect and detect_mode not in ("ahead", "sync"):
+            raise InputDataError(f"--sync-detect contradicts --detect-mode {detect_mode}")
+        from frontal3d.perception.detectors.base import set_opencv_threads
 
-    set_opencv_threads(threads)
-    det = make_detector(detector, weights=weights, config=config, score_threshold=score_threshold)  # type: ignore[arg-type]
-    console = Console()
-    columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-    with claim_output_folder(out, overwrite=overwrite):
-        with Progress(*columns, console=console, transient=False) as bar:
-            task = bar.add_task("frames", total=None)
+        set_opencv_threads(threads)
+        det = make_detector(detector, weights=weights, config=config, score_threshold=score_threshold)  # type: ignore[arg-type]
+        frames = open_frames(source, fps=fps, max_frames=max_frames, timestamps=timestamps)
+        rec.setup = {"source": {"path": str(source), "frames": frames.n_frames},
+                     "frame_times": {"source": getattr(frames, "timing", ""), "fps": frames.fps}}
+        console = Console()
+        columns = (TextColumn("tracking"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+        with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
+            with Progress(*columns, console=console, transient=False) as bar:
+                task = bar.add_task("frames", total=None)
 
-            def progress(done: int, total: int | None) -> None:
-                bar.update(task, completed=done, total=total)
+                def progress(done: int, total: int | None) -> None:
+                    bar.update(task, completed=done, total=total)
 
-            result = run_tracking(
-                source, out, detector=det, detect_every=detect_every, max_frames=max_frames, fps=fps,
-                flow=flow, write_video=video, progress=progress,  # type: ignore[arg-type]
-                detect_mode="sync" if sync_detect else detect_mode,  # type: ignore[arg-type]
-            )  # fmt: skip
-        console.print(
-            f"{result.n_frames} frames ({result.n_skipped} skipped), {result.n_tracks} tracks, "
-            f"{result.n_rows} rows, {result.fps:.1f} FPS"
-        )
-        also = f" and {lit(result.video_path)}" if result.video_path else ""
-        console.print(f"wrote {lit(result.csv_path)}{also}")
+                result = run_tracking(
+                    frames, out, detector=det, detect_every=detect_every, max_frames=max_frames,
+                    flow=flow, write_video=video, progress=progress,  # type: ignore[arg-type]
+                    detect_mode="sync" if sync_detect else detect_mode,  # type: ignore[arg-type]
+                )  # fmt: skip
+            console.print(
+                f"{result.n_frames} frames ({result.n_skipped} skipped), {result.n_tracks} tracks, "
+                f"{result.n_rows} rows, {result.fps:.1f} FPS"
+            )
+            also = f" and {lit(result.video_path)}" if result.video_path else ""
+            console.print(f"wrote {lit(result.csv_path)}{also}")
 
 
 def register(app: typer.Typer) -> None:

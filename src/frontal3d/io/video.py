@@ -272,6 +272,8 @@ class KittiSequenceReader(_ImageListReader):
         t = np.asarray(self.sequence.timestamps_s, dtype=np.float64)
         nominal = 1.0 / float(np.median(np.diff(t))) if t.shape[0] > 1 else fps
         super().__init__(list(self.sequence.image_paths), t, nominal, max_frames)
+        ts = self.sequence.timestamps_path
+        self.timing = f"KITTI {ts.name}" if ts is not None else f"KITTI, {fps:g} fps assumed"
 
 
 class VideoFileReader:
@@ -319,6 +321,7 @@ class VideoFileReader:
         self._fps = fps if math.isfinite(fps) and fps > 0 else None
         self._count = count if count > 0 else None
         self.n_skipped = 0
+        self.timing = "the container's frame times"
 
     @property
     def n_frames(self) -> int | None:
@@ -370,7 +373,8 @@ class VideoFileReader:
 
 
 def open_frames(
-    source: str | Path, *, fps: float | None = None, camera: int = 3, max_frames: int | None = None
+    source: str | Path, *, fps: float | None = None, camera: int = 3, max_frames: int | None = None,
+    timestamps: str | Path | None = None,
 ) -> FrameSource:
     """Open a video file, a KITTI sequence folder or an image folder.
 
@@ -384,16 +388,22 @@ def open_frames(
         KITTI camera.
     max_frames : int, optional
         Read at most this many frames.
+    timestamps : path, optional
+        Stamp file of an image folder (:class:`ImageFolderReader`).
 
     Returns
     -------
     FrameSource
+        With a ``timing`` attribute saying which frame times it uses.
     """
     p = Path(source)
     if not p.exists():
         raise InputDataError(f"source not found: {str(p)!r}")
+    kitti = (p / f"image_0{camera}").is_dir() and (p / "calib").is_dir()
+    if timestamps is not None and (p.is_file() or kitti):
+        raise InputDataError("--timestamps is for an image folder; a video or a KITTI folder has its own")
     if p.is_file():
         return VideoFileReader(p, max_frames=max_frames)
-    if (p / f"image_0{camera}").is_dir() and (p / "calib").is_dir():
+    if kitti:
         return KittiSequenceReader(p, camera=camera, fps=fps, max_frames=max_frames)
-    return ImageFolderReader(p, fps=fps, max_frames=max_frames)
+    return ImageFolderReader(p, fps=fps, timestamps=timestamps, max_frames=max_frames)
