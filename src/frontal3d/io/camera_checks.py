@@ -282,10 +282,11 @@ def fit_to_frames(
     desc = description
     if fx is None:  # a field of view
         fx = fy = (w / 2.0) / math.tan(math.radians(float(hfov_deg or 0.0)) / 2.0)
+        half = math.radians(float(hfov_deg or 0.0)) / 2.0
+        per_deg = 100.0 * (math.pi / 360.0) / (math.sin(half) * math.cos(half))  # d fx / fx per degree
         notes.append(f"--hfov-deg {hfov_deg:g} gives fx = fy = {fx:.1f} px on {w} px: every distance scales "
-                     "with the focal length (a field of view 5 % too wide makes them about 5 % short); "
-                     "calibrate "
-                     "the camera when you can (docs/camera_files.md)")
+                     f"with the focal length (a field of view 1 deg too wide makes them {per_deg:.1f} % "
+                     "short); calibrate the camera when you can (docs/camera_files.md)")
     fy = fx if fy is None else fy
     cx = (w - 1) / 2.0 if cx is None else cx
     cy = (h - 1) / 2.0 if cy is None else cy
