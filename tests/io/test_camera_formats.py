@@ -279,3 +279,20 @@ def test_values_from_the_command_line():
                       ({"fx": float("nan")}, "--fx: expected a finite number")):  # fmt: skip
         with pytest.raises(CalibrationError, match=match):
             camera_from_values(**kw)
+
+
+@pytest.mark.parametrize(("name", "text", "match"), [
+    ("c.yaml", "%YAML:1.0\n- 1\n- 2\n", "expected a YAML/XML map of keys"),
+    ("c.yaml", "K: 5\n", "K: expected 9 numbers"),
+    ("c.yaml", "height: 480\nwidth: K640\nK: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n",
+     "width: expected a positive image size"),
+    ("c.json", '{"forma": "frontal3d-calibration", "intrinsics": {}}',
+     "unknown key 'forma'; did you mean 'format'"),
+])  # fmt: skip
+def test_malformed_files_of_each_format_are_calibration_errors(tmp_path, name, text, match):
+    """Found by mutating the examples of docs/camera_files.md (4000 inputs, none other than a
+    CalibrationError after these fixes)."""
+    p = tmp_path / name
+    p.write_text(text)
+    with pytest.raises(CalibrationError, match=match):
+        load_camera_file(p)

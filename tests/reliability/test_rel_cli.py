@@ -68,7 +68,7 @@ EXPECTED = {
     "run_calib_fx_zero": ("CalibrationError", "fx"),
     "run_twist_wrong_columns": ("InputDataError", "expected columns"),
     "run_poses_binary": ("InputDataError", "is not UTF-8 text"),
-    "run_camera_height_zero": ("InputDataError", "--camera-height: expected a positive height"),
+    "run_camera_height_zero": ("InputDataError", "--camera-height-m: expected a positive height"),
     "run_kitti_times_backwards": ("InputDataError", "timestamps must increase"),
     "simulate_bad_toml": ("InputDataError", "not valid TOML"),
     "calibrate_no_labels": ("InputDataError", "has no labels"),

@@ -627,7 +627,7 @@ def load_camera_file(path: str | Path, *, camera: int | None = None) -> CameraFi
             f"{p}: expected a JSON object (fx, fy, cx, cy, or a `frontal3d calibrate` file), got "
             f"{type(raw).__name__}"
         )
-    if "format" not in raw:
+    if not {"format", "intrinsics", "ground_plane", "double_exponential"} & set(raw):
         return CameraFile(path=p, **read_plain_json(p, raw))
     cal = calibration_from_dict(raw, where=str(p))
     intr = cal.intrinsics

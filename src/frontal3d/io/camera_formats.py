@@ -217,9 +217,14 @@ def read_filestorage(p: Path, text: str, camera: int | None) -> dict[str, Any]:
         raise CalibrationError(
             f"{p}: --camera {camera} selects a camera of a KITTI calib or folder; this file holds one camera"
         )
+    import cv2
+
     fs = _storage(p, text)
     try:
         root = fs.root()
+        if not root.isMap():
+            raise CalibrationError(f"{p}: expected a YAML/XML map of keys (camera_matrix...), got a "
+                                   f"{'list' if root.isSeq() else 'value'}; accepted: {ACCEPTED_FORMATS}")
         is_ros = "!!opencv-matrix" not in text and "opencv-matrix" not in text
         found = _node(root, "camera_matrix", "cameraMatrix", "K", "k")
         if found is None:
@@ -244,9 +249,13 @@ def read_filestorage(p: Path, text: str, camera: int | None) -> dict[str, Any]:
             n = _node(root, *names)
             if n is not None:
                 v = n[1].real() if (n[1].isInt() or n[1].isReal()) else float("nan")
-                if not (v == int(v) and 0 < v <= 100_000):
+                if not (math.isfinite(v) and v == int(v) and 0 < v <= 100_000):
                     raise CalibrationError(f"{p}: {n[0]}: expected a positive image size in px, got {v!r}")
                 size[key] = int(v)
+    except (cv2.error, SystemError) as exc:  # a node of another type than the key's
+        why = str(exc).strip().splitlines()[-1][:100]
+        raise CalibrationError(f"{p}: not a readable camera file ({why}); accepted: "
+                               f"{ACCEPTED_FORMATS}") from None
     finally:
         fs.release()
     distortion = distortion_from(model, coeffs, str(p))
