@@ -196,3 +196,24 @@ def test_open_source_kitti_calib_camera_from_the_folder_name(kitti_dir, tmp_path
         open_source(kitti_dir, calib=camera_from_values(fx=700.0))
     src = open_source(kitti_dir, calib=kitti_dir / "calib" / "0000.txt")  # its own calib, its camera
     assert src.intrinsics == seq.intrinsics and src.camera_file.camera == 3
+
+
+def test_open_source_on_an_odd_sized_video_accepts_opencvs_even_crop(tmp_path, caplog):
+    import logging
+
+    vid = tmp_path / "odd.mp4"
+    w = cv2.VideoWriter(str(vid), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (621, 187))
+    for k in range(3):
+        w.write(np.full((187, 621, 3), 40 * k, np.uint8))
+    w.release()
+    cal = tmp_path / "cam.json"
+    cal.write_text(json.dumps({"fx": 360.77, "fy": 360.77, "cx": 304.78, "cy": 86.43, "width_px": 621,
+                               "height_px": 187}))  # fmt: skip
+    with caplog.at_level(logging.WARNING, logger="frontal3d"):
+        src = open_source(vid, calib=cal)
+    size = (src.intrinsics.width_px, src.intrinsics.height_px)
+    if size == (621, 187):
+        pytest.skip("this OpenCV build decodes the odd size as it is")
+    assert size == (620, 186) and src.intrinsics.fx == 360.77 and src.intrinsics.cx == 304.78
+    assert "the frames are 620x186 px, the file says 621x187 px: accepted as a crop" in caplog.text
+    assert src.timing == "the container's frame times (10 fps nominal)"
