@@ -127,3 +127,14 @@ def test_golden_demo_metrics(offline):
         _within(curly, GOLDEN["curly"][f], f"{f} curly car")
     # every filter saw the very same observations
     assert len({c["n_estimates"] for c in doc["counts"].values()}) == 1
+
+
+def test_a_drive_too_short_to_estimate_anything_writes_valid_outputs(offline):
+    # 3 frames: every track is still tentative, nothing is estimated; the scores are empty, not an error
+    res = run_demo(DemoOptions(out_dir=offline / "short", n_frames=3, video=False, plots=False),
+                   handle_sigint=False)  # fmt: skip
+    doc = json.loads((offline / "short" / "metrics.json").read_text())
+    assert res.evaluation.summary.status == "completed"
+    assert all(doc["results"][f]["overall"]["n"] == 0 for f in doc["results"])
+    assert doc["pipeline"]["estimator_us_per_object_step"] is None  # no estimate, no cost: null, not NaN
+    assert all(doc["ttc"][f]["n_estimated"] == 0 for f in doc["ttc"])

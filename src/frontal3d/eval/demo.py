@@ -37,6 +37,7 @@ import pandas as pd
 from frontal3d.errors import InputDataError
 from frontal3d.eval.demo_report import demo_doc, drive_truth
 from frontal3d.eval.evaluate import Evaluation, score_recorded
+from frontal3d.eval.metrics import json_float
 from frontal3d.pipeline.estimation import FILTERS, EstimatorConfig
 from frontal3d.pipeline.run import make_bank
 from frontal3d.pipeline.runtime import run_pipeline
@@ -243,8 +244,8 @@ def run_demo(
                       "width_m": v.width_m, "height_m": v.height_m} for v in drive.vehicles],
         "curly_vehicle_id": CURLY_VEHICLE_ID,
         "pipeline": {"status": summary.status, "n_frames": summary.n_frames, "n_tracks": summary.n_tracks,
-                     "n_rows": summary.n_rows, "fps": summary.fps,
-                     "estimator_us_per_object_step": summary.estimator_us_per_object_step,
+                     "n_rows": summary.n_rows, "fps": json_float(summary.fps),
+                     "estimator_us_per_object_step": json_float(summary.estimator_us_per_object_step),
                      "thread_joined": summary.thread_joined},
     })  # fmt: skip
     truth_path = out / "truth.csv"

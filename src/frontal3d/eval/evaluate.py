@@ -37,7 +37,7 @@ from frontal3d.egomotion import EgoMotion
 from frontal3d.errors import InputDataError
 from frontal3d.eval.consistency import BinnedConsistency, binned_consistency
 from frontal3d.eval.matching import match_by_contact, match_by_id, match_by_iou
-from frontal3d.eval.metrics import REFERENCE_LABELS, BinnedMetrics, score_references
+from frontal3d.eval.metrics import REFERENCE_LABELS, BinnedMetrics, json_float, score_references
 from frontal3d.eval.truth import BOX_COLUMNS, GroundTruth
 from frontal3d.eval.ttc import TtcScores, truth_ttc, ttc_scores
 from frontal3d.models.observation import DoubleExponential, GroundPlane, VerticalModel
@@ -252,9 +252,10 @@ class Evaluation:
                              "n_reinit": self.main(f).n_reinit, "n_dropped": self.main(f).n_dropped}
                          for f in self.filters}  # fmt: skip
         s = self.summary
+        # fps and the estimator cost are NaN (null) for a run that estimated nothing
         doc["pipeline"] = {"status": s.status, "n_frames": s.n_frames, "n_tracks": s.n_tracks,
-                           "n_rows": s.n_rows, "fps": s.fps,
-                           "estimator_us_per_object_step": s.estimator_us_per_object_step}  # fmt: skip
+                           "n_rows": s.n_rows, "fps": json_float(s.fps),
+                           "estimator_us_per_object_step": json_float(s.estimator_us_per_object_step)}
         cues = self.ablation_cues()
         if len(cues) > 1:
             doc["ablation"] = {

@@ -337,7 +337,12 @@ def score_references(
     refs = tuple(references)
     if not refs:
         raise InputDataError("references: expected at least one reference point")
-    j = est.merge(matches, on=["frame", "track_id"], how="inner")
+    keys = ["frame", "track_id"]
+    # the keys as integers on both sides: an empty table (a run too short to estimate anything, or
+    # nothing matched) has no dtype of its own to agree on
+    est = est.astype(dict.fromkeys(keys, np.int64))
+    matches = matches.astype(dict.fromkeys(keys, np.int64))
+    j = est.merge(matches, on=keys, how="inner")
     j = j[np.isfinite(j["z_long_m"]) & np.isfinite(j["x_lat_m"])].reset_index(drop=True)
     j["z_true_m"], j["x_true_m"] = j[f"z_{refs[0]}_m"], j[f"x_{refs[0]}_m"]
     out = {ref: binned_metrics(j["z_long_m"], j[f"z_{ref}_m"], j["x_lat_m"], j[f"x_{ref}_m"]) for ref in refs}

@@ -153,7 +153,8 @@ class ResultRecorder:
         """Every recorded estimate, columns :data:`RECORD_COLUMNS` (NaN marks a missing value)."""
         if not self._parts:
             return pd.DataFrame({c: pd.Series([], dtype=object if c in _STR_COLUMNS else
-                                              bool if c in _BOOL_COLUMNS else float)
+                                              bool if c in _BOOL_COLUMNS or c == "reinit" else
+                                              np.int64 if c in _INT_COLUMNS else float)
                                  for c in RECORD_COLUMNS})  # fmt: skip
         return pd.DataFrame({c: np.concatenate([p[c] for p in self._parts]) for c in RECORD_COLUMNS})
 
