@@ -4,23 +4,17 @@ a run that finds nothing."""
 from __future__ import annotations
 
 import json
-import sys
 
 import cv2
 import numpy as np
 import pytest
+from cli_helpers import cli as run_cli
 
-from frontal3d.cli import main
 from frontal3d.pipeline.outputs import read_tracks_csv
 
 
 def cli(monkeypatch, *args: str) -> int:
-    monkeypatch.setattr(sys, "argv", ["frontal3d", *args])
-    monkeypatch.setenv("COLUMNS", "200")
-    with pytest.raises(SystemExit) as info:
-        main()
-        raise SystemExit(0)
-    return int(info.value.code or 0)
+    return run_cli(monkeypatch, *args, width=200)  # the summary's rows unwrapped
 
 
 def _blank(tmp_path, n: int = 12) -> tuple[str, str]:

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import json
 import socket
-import sys
 from pathlib import Path
 
 import cv2
 import pandas as pd
 import pytest
+from cli_helpers import cli
 
-from frontal3d.cli import main
 from frontal3d.eval.demo import DemoOptions, run_demo
 from frontal3d.pipeline.estimation import FILTERS
 from frontal3d.pipeline.outputs import TRACK_COLUMNS, read_tracks_csv
@@ -38,14 +37,6 @@ def offline(monkeypatch, tmp_path):
     monkeypatch.setattr(socket, "create_connection", refuse)
     monkeypatch.chdir(tmp_path)
     return tmp_path
-
-
-def cli(monkeypatch, *args: str) -> int:
-    monkeypatch.setattr(sys, "argv", ["frontal3d", *args])
-    with pytest.raises(SystemExit) as info:
-        main()
-        raise SystemExit(0)
-    return int(info.value.code or 0)
 
 
 @pytest.mark.slow  # about 7 s

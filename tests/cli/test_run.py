@@ -9,17 +9,9 @@ import sys
 import cv2
 import numpy as np
 import pytest
+from cli_helpers import cli
 
-from frontal3d.cli import main
 from frontal3d.pipeline.outputs import TRACK_COLUMNS, TTC_COLUMNS, read_tracks_csv
-
-
-def cli(monkeypatch, *args: str) -> int:
-    monkeypatch.setattr(sys, "argv", ["frontal3d", *args])
-    with pytest.raises(SystemExit) as info:
-        main()
-        raise SystemExit(0)
-    return int(info.value.code or 0)
 
 
 def test_run_on_kitti_writes_every_output(kitti_dir, tmp_path, monkeypatch, capsys):

@@ -4,24 +4,15 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 
 import cv2
 import numpy as np
 import pytest
+from cli_helpers import cli
 
-from frontal3d.cli import main
 from frontal3d.pipeline.outputs import read_tracks_csv
 
 RAW_TIMES = "raw_2011_09_26_drive_0005_meta/2011_09_26_drive_0005_sync/image_03/timestamps.txt"
-
-
-def cli(monkeypatch, *args: str) -> int:
-    monkeypatch.setattr(sys, "argv", ["frontal3d", *args])
-    with pytest.raises(SystemExit) as info:
-        main()
-        raise SystemExit(0)
-    return int(info.value.code or 0)
 
 
 def _run_json(out) -> dict:

@@ -3,21 +3,12 @@
 from __future__ import annotations
 
 import csv
-import sys
 
 import cv2
 import pytest
+from cli_helpers import cli
 
-from frontal3d.cli import main
 from frontal3d.pipeline.track2d import CSV_COLUMNS
-
-
-def cli(monkeypatch, *args: str) -> int:
-    monkeypatch.setattr(sys, "argv", ["frontal3d", *args])
-    with pytest.raises(SystemExit) as info:
-        main()
-        raise SystemExit(0)
-    return int(info.value.code or 0)
 
 
 @pytest.mark.data
