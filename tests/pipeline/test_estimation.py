@@ -306,3 +306,41 @@ def test_forward_velocity_prior_admits_oncoming_traffic():
     assert err[1.0] < 0.5 * err[0.0]
     with pytest.raises(InputDataError, match="oncoming_prior_fraction"):
         EstimatorConfig(oncoming_prior_fraction=-1.0)
+
+
+def test_scene_horizon_line_recovers_pitch_and_roll():
+    """Four cars of the class's prior height seen through a camera pitched 8 px down and rolled
+    0.02 px/px: the scene horizon line (its row at the principal column and its slope) converges to
+    the true line, and every track's depth follows from it."""
+    rng = np.random.default_rng(3)
+    bank = _bank("sdre", scene_horizon=True)
+    offset_px, slope = 8.0, 0.02
+    u = np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 1.0])
+    cars = [(-6.0, 18.0), (-2.0, 30.0), (2.5, 24.0), (6.0, 14.0)]  # (x m, z m), moving with the camera
+    rel = []
+    for k in range(60):
+        y = np.array([_obs(z, x, CAR_PRIOR_M) for x, z in cars])
+        y[:, 1] += offset_px + slope * (y[:, 0] - CX)
+        est = bank.update(k, [1, 2, 3, 4], y + rng.normal(0.0, 1.0, y.shape), ["car"] * 4, u)
+        if k >= 30:
+            rel.extend(np.abs(est.z_long_m - [z for _, z in cars]) / [z for _, z in cars])
+    row, s = bank.scene_line
+    assert abs(row - (CY + offset_px)) < 1.0
+    assert abs(s - slope) < 0.005
+    # the row's std shrinks well below the pitch prior's (the cars' heights are one draw each, so it
+    # does not shrink to zero) and the error is within it
+    assert np.sqrt(bank.scene_line_P[0, 0]) < 0.5 * bank.horizon_prior_std_px
+    assert np.mean(rel) < 0.03
+
+
+def test_scene_horizon_is_off_by_default_and_the_option_is_checked():
+    from frontal3d.cli._options import horizon_settings
+
+    assert EstimatorConfig().scene_horizon is False
+    assert horizon_settings(None) == {"estimate_horizon": True, "scene_horizon": False}
+    assert horizon_settings("scene") == {"estimate_horizon": True, "scene_horizon": True}
+    assert horizon_settings(None, no_horizon_state=True)["estimate_horizon"] is False
+    with pytest.raises(InputDataError, match="expected track, scene or fixed"):
+        horizon_settings("sky")
+    with pytest.raises(InputDataError, match="contradicts"):
+        horizon_settings("scene", no_horizon_state=True)

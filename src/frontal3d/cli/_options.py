@@ -9,7 +9,7 @@ import typer
 
 __all__ = ["ClassesOption", "DetectorOption", "Overwrite", "ScoreOption", "TentativeOption", "TilesOption",
            "cli_detector", "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg", "Timestamps",
-           "camera_argument", "pitch_rad"]  # fmt: skip
+           "camera_argument", "pitch_rad", "HorizonOption", "horizon_settings"]  # fmt: skip
 
 #: ``--overwrite``: replace an earlier run's outputs in ``--out`` (only those files).
 Overwrite = Annotated[bool, typer.Option(
@@ -108,3 +108,22 @@ def pitch_rad(pitch_deg: float | None) -> float | None:
     import math
 
     return None if pitch_deg is None else math.radians(pitch_deg)
+
+
+#: ``--horizon``: how the ground plane's horizon row is estimated.
+HorizonOption = Annotated[str | None, typer.Option(
+    "--horizon", help="The ground plane's horizon row: track (a state in each track, the default), scene "
+    "(one horizon line, pitch and roll, shared by all tracks and fed by their box heights through the "
+    "class height priors; docs/evaluation.md) or fixed (the camera file's / level).")]  # fmt: skip
+
+
+def horizon_settings(horizon: str | None, no_horizon_state: bool = False) -> dict[str, bool]:
+    """``EstimatorConfig`` fields of ``--horizon`` (``--no-horizon-state`` is ``--horizon fixed``)."""
+    from frontal3d.errors import InputDataError
+
+    if horizon is not None and no_horizon_state and horizon != "fixed":
+        raise InputDataError(f"--no-horizon-state contradicts --horizon {horizon}")
+    mode = "fixed" if no_horizon_state else (horizon or "track")
+    if mode not in ("track", "scene", "fixed"):
+        raise InputDataError(f"--horizon: expected track, scene or fixed, got {horizon!r}")
+    return {"estimate_horizon": mode != "fixed", "scene_horizon": mode == "scene"}

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from frontal3d.cli._options import Overwrite
+from frontal3d.cli._options import HorizonOption, Overwrite, horizon_settings
 from frontal3d.cli._runinfo import recorded
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
@@ -34,9 +34,10 @@ def demo(
         "--detector", help="Run the SSD detector on the rendered frames, not the simulated one.")] = False,
     detect_every: Annotated[int | None, typer.Option(
         "--detect-every", min=1, help="Detector period, frames (default 1; 5 with --detector).")] = None,
+    horizon: HorizonOption = None,
     no_horizon_state: Annotated[bool, typer.Option(
-        "--no-horizon-state", help="Keep the ground plane's horizon fixed (it is exact in the simulation) "
-        "instead of estimating it; not the default.")] = False,
+        "--no-horizon-state", help="Same as --horizon fixed: keep the ground plane's horizon fixed (it is "
+        "exact in the simulation) instead of estimating it; not the default.")] = False,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write annotated.mp4.")] = True,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
     overwrite: Overwrite = False,
@@ -76,7 +77,7 @@ def demo(
         opts = DemoOptions(out_dir=out, n_frames=frames, seed=seed, filters=filters, detector=detector,
                            detect_every=detect_every, video=video, plots=plots,
                            config=replace(EstimatorConfig(),
-                                          estimate_horizon=not no_horizon_state))  # fmt: skip
+                                          **horizon_settings(horizon, no_horizon_state)))  # fmt: skip
         with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
             with Progress(
                 TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(),

@@ -17,6 +17,7 @@ from frontal3d.cli._options import (
     Fx,
     Fy,
     HfovDeg,
+    HorizonOption,
     Overwrite,
     PitchDeg,
     ScoreOption,
@@ -25,6 +26,7 @@ from frontal3d.cli._options import (
     Timestamps,
     camera_argument,
     cli_detector,
+    horizon_settings,
     pitch_rad,
 )
 from frontal3d.cli._runinfo import RunRecord, recorded
@@ -81,9 +83,9 @@ def evaluate(
         "--ego-kitti-poses", help="Pose file (KITTI odometry format), one per frame.")] = None,
     no_ego: Annotated[bool, typer.Option(
         "--no-ego", help="No ego-motion: the object-velocity states carry the relative motion.")] = False,
+    horizon: HorizonOption = None,
     no_horizon_state: Annotated[bool, typer.Option(
-        "--no-horizon-state", help="Keep the ground plane's horizon fixed instead of estimating it.")] =
-        False,
+        "--no-horizon-state", help="Same as --horizon fixed.")] = False,
     ablation: Annotated[bool, typer.Option(
         "--ablation/--no-ablation", help="Also run contact alone, height alone and both.")] = True,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
@@ -114,7 +116,8 @@ def evaluate(
                   all_filters=all_filters, calib=camera_argument(calib, fx=fx, fy=fy, cx=cx, cy=cy,
                   hfov_deg=hfov_deg), vertical=vertical, cues=cues, camera_height=camera_height,
                   pitch_deg=pitch_deg, camera=camera, fps=fps, timestamps=timestamps, ego=ego,
-                  ego_kitti_poses=ego_kitti_poses, no_ego=no_ego, no_horizon_state=no_horizon_state,
+                  ego_kitti_poses=ego_kitti_poses, no_ego=no_ego, horizon=horizon,
+                  no_horizon_state=no_horizon_state,
                   ablation=ablation, detect_every=detect_every, detector=detector, classes=classes,
                   score=score, tiles=tiles, tentative_score=tentative_score, max_frames=max_frames,
                   video=video, plots=plots, overwrite=overwrite)  # fmt: skip
@@ -125,7 +128,8 @@ def _evaluate(
     filter_name: list[str] | None, all_filters: bool, calib: object, vertical: str, cues: str,
     camera_height: float | None, pitch_deg: float | None, camera: int | None, fps: float | None,
     timestamps: Path | None, ego: Path | None, ego_kitti_poses: Path | None, no_ego: bool,
-    no_horizon_state: bool, ablation: bool, detect_every: int, detector: str | None, classes: str | None,
+    horizon: str | None, no_horizon_state: bool, ablation: bool, detect_every: int, detector: str | None,
+    classes: str | None,
     score: float | None, tiles: int | None, tentative_score: float | None, max_frames: int | None,
     video: bool, plots: bool, overwrite: bool,
 ) -> None:
@@ -181,7 +185,7 @@ def _evaluate(
         "fitted" if cam is not None and cam.calibration is not None
         and cam.calibration.double_exponential is not None else "ground_plane")  # fmt: skip
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
-    config = replace(EstimatorConfig(), estimate_horizon=not no_horizon_state)
+    config = replace(EstimatorConfig(), **horizon_settings(horizon, no_horizon_state))
     model = src.vertical_model(kind)  # type: ignore[arg-type]
     rec.setup = describe_setup(src, model, config=config)
     rec.extra.update(ego_motion=ego_motion.source, truth=gt.source)

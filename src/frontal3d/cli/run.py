@@ -20,6 +20,7 @@ from frontal3d.cli._options import (
     Fx,
     Fy,
     HfovDeg,
+    HorizonOption,
     Overwrite,
     PitchDeg,
     ScoreOption,
@@ -28,6 +29,7 @@ from frontal3d.cli._options import (
     Timestamps,
     camera_argument,
     cli_detector,
+    horizon_settings,
     pitch_rad,
 )
 from frontal3d.cli._progress import frame_progress
@@ -110,6 +112,7 @@ def run(
     filter_name: Annotated[
         str, typer.Option("--filter", help=f"Estimator: {', '.join(FILTERS)}.")
     ] = "switched_sdre",
+    horizon: HorizonOption = None,
     detector: DetectorOption = None,
     classes: ClassesOption = None,
     score: ScoreOption = None,
@@ -162,7 +165,8 @@ def run(
     with recorded("run", locals()) as rec:
         _run(rec, source=source, out=out, calib=camera_argument(calib, fx=fx, fy=fy, cx=cx, cy=cy,
              hfov_deg=hfov_deg), vertical=vertical, ego=ego, ego_kitti_poses=ego_kitti_poses, no_ego=no_ego,
-             boxes=boxes, filter_name=filter_name, detector=detector, classes=classes, score=score,
+             boxes=boxes, filter_name=filter_name, horizon=horizon, detector=detector, classes=classes,
+             score=score,
              tiles=tiles, tentative_score=tentative_score, detect_every=detect_every, detect_mode=detect_mode,
              sync_detect=sync_detect, detect_latency=detect_latency, camera_height=camera_height,
              pitch_deg=pitch_deg, max_frames=max_frames, fps=fps, timestamps=timestamps, camera=camera,
@@ -171,7 +175,8 @@ def run(
 
 def _run(
     rec: RunRecord, *, source: Path, out: Path, calib: object, vertical: str, ego: Path | None,
-    ego_kitti_poses: Path | None, no_ego: bool, boxes: Path | None, filter_name: str, detector: str | None,
+    ego_kitti_poses: Path | None, no_ego: bool, boxes: Path | None, filter_name: str, horizon: str | None,
+    detector: str | None,
     classes: str | None, score: float | None, tiles: int | None, tentative_score: float | None,
     detect_every: int,
     detect_mode: str, sync_detect: bool, detect_latency: int | None, camera_height: float | None,
@@ -217,7 +222,7 @@ def _run(
         detector_text = f"{det_text}, every {detect_every} frames, {mode}"
     else:
         detector_text = f"none (tracks: {boxes})"
-    config = EstimatorConfig(filter=filter_name)
+    config = EstimatorConfig(filter=filter_name, **horizon_settings(horizon))
     rec.setup = describe_setup(src, model, config=config)
     rows = setup_rows(rec.setup)
     vertical_text = describe_vertical(model)

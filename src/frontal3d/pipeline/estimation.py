@@ -60,6 +60,16 @@ class EstimatorConfig:
         Vertical cues fused with the contact column.
     estimate_horizon : bool
         Estimate the horizon row online (ground-plane observation only).
+    scene_horizon : bool
+        With ``estimate_horizon`` and both cues: one horizon line for the whole scene (its row at
+        the principal column and its slope: the camera's pitch and roll over the road), a small
+        random-walk filter fed each frame by every track's contact row against its box height
+        through its class's height prior, instead of an independent horizon state in each track.
+        Each observed track's horizon state is set to the line at its column, with the line's
+        variance there, before its step (the track conditions on the scene).
+    roll_prior_std_rad : float
+        Prior std of the camera's roll over the road (rad), for the scene horizon's slope.
+        Default 0.035 rad (2°: a mounting not levelled, or a road with camber).
     switch_period_frames : int
         ``N_s`` of the switched SDRE filter, in frames.
     pixel_std_px : tuple of 3 float
@@ -104,6 +114,8 @@ class EstimatorConfig:
     filter: str = "switched_sdre"
     cues: tuple[str, ...] = ("contact", "height")
     estimate_horizon: bool = True
+    scene_horizon: bool = False
+    roll_prior_std_rad: float = 0.035
     switch_period_frames: int = 30
     pixel_std_px: tuple[float, float, float] = (1.5, 1.5, 1.5)
     accel_std_mps2: tuple[float, float] = (1.0, 2.0)
@@ -228,6 +240,14 @@ class TrackEstimatorBank:
             dt_s=dt_s, fx_px=fx_px, cx_px=cx_px, fy_px=fy_px, vertical=vertical,
             cues=self.config.cues, estimate_horizon=self.config.estimate_horizon,
         )
+        self._scene = (self.config.scene_horizon and self.model.has_horizon_state
+                       and "height" in self.config.cues)  # fmt: skip
+        # the scene's horizon line: [row at the principal column (px), slope (px/px)] and covariance
+        self.scene_line = np.array([float(getattr(vertical, "horizon_row_px", np.nan)), 0.0])
+        self.scene_line_P = np.diag([(fy_px * self.config.pitch_prior_std_rad) ** 2,
+                                     np.tan(self.config.roll_prior_std_rad) ** 2])  # fmt: skip
+        self._scene_frame = -1
+        self._n_scene = np.zeros(0, dtype=np.int64)
         m, c = self.model, self.config
         n = m.n_x
         self.ids = np.zeros(0, dtype=np.int64)
@@ -247,7 +267,7 @@ class TrackEstimatorBank:
         q[m.index["s3"]] = (0.0005**2) * dt_s
         if "h_obj" in m.index:
             q[m.index["h_obj"]] = c.height_walk_std_m**2 * dt_s
-        if "v_h" in m.index:
+        if "v_h" in m.index and not self._scene:  # with a scene horizon the line walks instead
             q[m.index["v_h"]] = (fy_px * c.pitch_walk_std_radps) ** 2 * dt_s
         self.Q = np.diag(q)
         std = dict(zip(("u", "v", "h"), c.pixel_std_px, strict=True))
@@ -263,8 +283,15 @@ class TrackEstimatorBank:
         return float(self.model.fy_px * self.config.pitch_prior_std_rad)
 
     # -- observation-model inversion ----------------------------------------------------------
-    def invert(self, y: NDArray, class_names: list[str], horizon_row_px: NDArray | None = None) -> tuple:
-        """Per-frame inversion: ``(s1, s3, s3_var, prior_h, prior_h_std)`` for observations ``y``."""
+    def invert(
+        self, y: NDArray, class_names: list[str], horizon_row_px: NDArray | None = None,
+        horizon_var_px2: NDArray | float = 0.0,
+    ) -> tuple:
+        """Per-frame inversion: ``(s1, s3, s3_var, prior_h, prior_h_std)`` for observations ``y``.
+
+        ``horizon_row_px`` (and its variance ``horizon_var_px2``): the horizon row per observation;
+        default the contact-row model's own, with the pitch prior's variance.
+        """
         m, c = self.model, self.config
         y = np.asarray(y, dtype=float)
         s1 = (y[:, 0] - m.cx_px) / m.fx_px
@@ -277,7 +304,7 @@ class TrackEstimatorBank:
             if isinstance(vert, GroundPlane):
                 s3c = vert.inverse_depth(y[:, col], horizon_row_px)
                 slope = vert.gain_px_m
-                extra = self.horizon_prior_std_px**2 if horizon_row_px is None else 0.0
+                extra = self.horizon_prior_std_px**2 if horizon_row_px is None else horizon_var_px2
                 var_c = (c.pixel_std_px[1] ** 2 + extra) / slope**2
             else:
                 s3c = vert.inverse_depth(y[:, col])
@@ -304,7 +331,11 @@ class TrackEstimatorBank:
 
     def _init_states(self, y: NDArray, u: NDArray, class_names: list[str]) -> tuple[NDArray, NDArray]:
         m, c = self.model, self.config
-        s1, s3, s3_var, h0, h_std = self.invert(y, class_names)
+        if self._scene:  # the scene's horizon line at each column, with its variance
+            hz, hz_var = self._scene_rows(np.asarray(y, dtype=float)[:, 0])
+            s1, s3, s3_var, h0, h_std = self.invert(y, class_names, hz, hz_var)
+        else:
+            s1, s3, s3_var, h0, h_std = self.invert(y, class_names)
         n = m.n_x
         x = np.zeros((len(s1), n))
         x[:, 0], x[:, 1] = s1, s3
@@ -320,7 +351,9 @@ class TrackEstimatorBank:
             x[:, i], P[:, i, i] = h0, h_std**2
         if "v_h" in m.index:
             i = m.index["v_h"]
-            x[:, i], P[:, i, i] = m.vertical.horizon_row_px, self.horizon_prior_std_px**2
+            if not self._scene:
+                hz, hz_var = m.vertical.horizon_row_px, self.horizon_prior_std_px**2
+            x[:, i], P[:, i, i] = hz, hz_var
         return x, P
 
     # -- one frame ----------------------------------------------------------------------------
@@ -393,6 +426,8 @@ class TrackEstimatorBank:
         if c.filter == "geometry":
             return self._geometry(ids, y, names, u)
 
+        if self._scene:
+            self._scene_predict(frame_index)
         # Frames no call was made for: open-loop steps with this frame's input (ends those that diverge).
         self._catch_up(frame_index, u)
         self._drop_stale(frame_index)
@@ -413,6 +448,8 @@ class TrackEstimatorBank:
         ids, y, rows, reinit = ids[have], y[have], rows[have], reinit[have]
         names = [n for n, h in zip(names, have, strict=True) if h]
 
+        if self._scene:
+            self._scene_anchor(rows, y[:, 0])
         res = self._step(self.x[rows], self.P[rows], y, u, self.k[rows], self.P0[rows])
         xf, Pf = res.x_now, res.P_now
         # Failed steps: re-initialise from this observation, or end the track when it cannot.
@@ -450,6 +487,12 @@ class TrackEstimatorBank:
             self.remove(ids[~keep])
         # Live tracks not observed in this frame: the open-loop step with this frame's input.
         self._coast(frame_index, u)
+        if self._scene:
+            pos = {int(t): i for i, t in enumerate(self.ids)}  # rows moved if tracks ended
+            live = np.array([pos.get(int(t), -1) for t in ids[keep]], dtype=np.int64)
+            kept = [n for n, k in zip(names, keep, strict=True) if k]
+            seen = live >= 0
+            self._scene_update(live[seen], y[keep][seen], [n for n, f in zip(kept, seen, strict=True) if f])
         return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep])
 
     @property
@@ -500,6 +543,61 @@ class TrackEstimatorBank:
         return REGISTERED_FILTERS[c.filter].step(
             m, x, P, y, uu, Q=self.Q, R=self.R, k=k, P0=P0, period=c.switch_period_frames, filtered=True
         )
+
+    def _scene_rows(self, u_px: NDArray) -> tuple[NDArray, NDArray]:
+        """The scene horizon line's row (px) and its variance (px²) at columns ``u_px``."""
+        a = np.stack([np.ones_like(u_px), u_px - self.model.cx_px], axis=-1)
+        return a @ self.scene_line, np.einsum("ni,ij,nj->n", a, self.scene_line_P, a)
+
+    def _scene_predict(self, frame_index: int) -> None:
+        """The scene horizon line's random walk up to ``frame_index``: pitch and roll walk alike."""
+        m, c = self.model, self.config
+        steps = max(frame_index - self._scene_frame, 0) if self._scene_frame >= 0 else 0
+        self._scene_frame = frame_index
+        q = (c.pitch_walk_std_radps**2) * m.dt_s * steps
+        self.scene_line_P = self.scene_line_P + np.diag([m.fy_px**2 * q, q])
+
+    def _scene_anchor(self, rows: NDArray, u_px: NDArray) -> None:
+        """Set the horizon state of ``rows`` to the scene line at their columns (conditioning on it)."""
+        iv = self.model.index["v_h"]
+        h, var = self._scene_rows(u_px)
+        self.x[rows, iv] = h
+        self.P[rows, iv, :] = 0.0
+        self.P[rows, :, iv] = 0.0
+        self.P[rows, iv, iv] = var
+
+    def _scene_update(self, rows: NDArray, y: NDArray, class_names: list[str]) -> None:
+        """Fuse this frame's horizon measurements of the observed tracks into the scene line.
+
+        A track with the contact point ``(u, v)`` and box height ``b`` of a class of height prior
+        ``(μ, σ)`` measures the horizon row at its column as ``v − (g / fy) b / μ`` (``g`` the
+        ground plane's gain); its variance carries the pixel noise and the height prior, the latter
+        times the number of frames the track has contributed (an object's height deviation is one
+        draw, not one per frame). Measurements beyond 3σ of the prediction are left out (a clipped
+        or occluded box).
+        """
+        m, c = self.model, self.config
+        if rows.size == 0:
+            return
+        prior = np.array([c.height_priors_m.get(n.lower(), c.height_priors_m[FALLBACK_CLASS])
+                          for n in class_names]).reshape(-1, 2)  # fmt: skip
+        u, v, b = y[:, 0], y[:, 1], y[:, 2]
+        k = m.vertical.gain_px_m / m.fy_px
+        z = v - k * b / prior[:, 0]
+        self._n_scene[rows] += 1
+        n = self._n_scene[rows]
+        sv, sb = c.pixel_std_px[1], c.pixel_std_px[2]
+        var = sv**2 + (k * sb / prior[:, 0]) ** 2 + n * (k * b * prior[:, 1] / prior[:, 0] ** 2) ** 2
+        pred, pvar = self._scene_rows(u)
+        ok = np.isfinite(z) & (b > 0) & ((z - pred) ** 2 <= 9.0 * (var + pvar))
+        if not ok.any():
+            return
+        a = np.stack([np.ones(int(ok.sum())), u[ok] - m.cx_px], axis=-1)
+        w = 1.0 / var[ok]
+        info = np.linalg.inv(self.scene_line_P) + (a.T * w) @ a
+        P_new = np.linalg.inv(info)
+        self.scene_line = P_new @ (np.linalg.solve(self.scene_line_P, self.scene_line) + (a.T * w) @ z[ok])
+        self.scene_line_P = 0.5 * (P_new + P_new.T)
 
     def _open_loop(self, x: NDArray, P: NDArray, u: NDArray, k: NDArray, P0: NDArray) -> FilterStep:
         """The registered filter's open-loop step (a frame without a measurement)."""
@@ -567,11 +665,12 @@ class TrackEstimatorBank:
         self.k = np.concatenate([self.k, np.zeros(ids.size, dtype=np.int64)])
         self.last_frame = np.concatenate([self.last_frame, np.full(ids.size, frame_index - 1)])
         self.last_seen = np.concatenate([self.last_seen, np.full(ids.size, frame_index)])
+        self._n_scene = np.concatenate([self._n_scene, np.zeros(ids.size, dtype=np.int64)])
 
     def remove(self, track_ids: ArrayLike) -> None:
         """Finalise ended tracks: drop their states."""
         keep = ~np.isin(self.ids, np.asarray(track_ids, dtype=np.int64))
-        for name in ("ids", "x", "P", "P0", "k", "last_frame", "last_seen"):
+        for name in ("ids", "x", "P", "P0", "k", "last_frame", "last_seen", "_n_scene"):
             setattr(self, name, getattr(self, name)[keep])
 
     # -- outputs ------------------------------------------------------------------------------
