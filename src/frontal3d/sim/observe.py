@@ -21,13 +21,19 @@ Faults of the simulated detector (:class:`DetectionNoise`), per vehicle and fram
 * **late births**: a vehicle is first detected a random number of frames after it becomes
   detectable (box at least ``min_height_px`` tall);
 * boxes are clipped to the image (the front end then leaves out boxes touching the lower border).
+
+The box of a detection is the vehicle's whole projected 3-D box (``boxes="projected"``, the
+default drive's, as a label box would be) or the box of its visible part (``boxes="visible"``:
+:func:`~frontal3d.sim.visibility_class.visible_part_boxes`, what a detector draws around a
+vehicle seen over another's roof or cut by the image border; an edge cut by the border stays on
+it whatever the jitter).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,9 +46,11 @@ from frontal3d.pipeline.observations import perception_observations
 from frontal3d.pipeline.types import ObservationBatch
 from frontal3d.sim.drive import VEHICLE_KINDS, Drive
 from frontal3d.sim.render import SceneRenderer, Visibility
+from frontal3d.sim.visibility_class import visible_part_boxes
 
 __all__ = [
     "CLASS_NAMES",
+    "BOX_KINDS",
     "DetectionNoise",
     "SimulatedDetections",
     "simulate_detections",
@@ -54,6 +62,8 @@ __all__ = [
 
 #: Class ids of the simulated detector.
 CLASS_NAMES: dict[int, str] = dict(enumerate(VEHICLE_KINDS))
+#: What a simulated detection's box covers: the whole projected 3-D box, or the visible part.
+BOX_KINDS: tuple[str, ...] = ("projected", "visible")
 
 
 @dataclass(frozen=True)
@@ -148,6 +158,7 @@ def simulate_detections(
     *,
     noise: DetectionNoise | None = None,
     seed: int = 0,
+    boxes: Literal["projected", "visible"] = "projected",
 ) -> SimulatedDetections:
     """Degrade the projected ground-truth boxes of every frame into detections.
 
@@ -160,6 +171,9 @@ def simulate_detections(
         Default :class:`DetectionNoise` ``()``.
     seed : int, default 0, keyword-only
         Seed of the faults (independent of the scenario's seed stream).
+    boxes : {"projected", "visible"}, keyword-only
+        The box a detection degrades: the whole projected 3-D box (clipped to the image) or the
+        box of the visible pixels (:data:`BOX_KINDS`, module docstring).
 
     Returns
     -------
@@ -167,12 +181,17 @@ def simulate_detections(
     """
     nz = noise or DetectionNoise()
     F, V = drive.n_frames, len(drive.vehicles)
+    W, H = drive.intrinsics.image_size
     if vis.visible_fraction.shape != (F, V):
         raise InputDataError(
             f"vis: expected visibility of shape {(F, V)} for this drive, got {vis.visible_fraction.shape}"
         )
+    if boxes not in BOX_KINDS:
+        raise InputDataError(f"boxes: expected one of {BOX_KINDS}, got {boxes!r}")
+    source = drive.box_xyxy_px if boxes == "projected" else visible_part_boxes(vis)
+    border_lo = np.array([-0.5, -0.5, -np.inf, -np.inf])
+    border_hi = np.array([np.inf, np.inf, W - 0.5, H - 0.5])
     rng = np.random.default_rng([int(seed), 77])
-    W, H = drive.intrinsics.image_size
     kind_id = {name: i for i, name in CLASS_NAMES.items()}
     jitter = np.zeros((V, 4))
     missed = np.zeros(V, dtype=bool)
@@ -190,7 +209,7 @@ def simulate_detections(
         u_miss = rng.random(V)
         boxes, scores, cls, idx = [], [], [], []
         for j in range(V):
-            full = drive.box_xyxy_px[k, j]
+            full = source[k, j]
             frac = float(vis.visible_fraction[k, j])
             if not np.isfinite(full).all() or frac <= 0.0:
                 eligible_since[j] = -1 if not born[j] else eligible_since[j]
@@ -221,6 +240,8 @@ def simulate_detections(
                 continue
             b = box + jitter[j] + nz.edge_std_px * e_white[j]
             b = np.clip(b, [-0.5, -0.5, -0.5, -0.5], [W - 0.5, H - 0.5, W - 0.5, H - 0.5])
+            if boxes == "visible":  # an edge cut by the image border stays there, as a detector's does
+                b = np.where(box <= border_lo, border_lo, np.where(box >= border_hi, border_hi, b))
             if b[2] - b[0] < 2.0 or b[3] - b[1] < 2.0:
                 continue
             boxes.append(b)
