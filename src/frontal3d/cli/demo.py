@@ -21,6 +21,10 @@ __all__ = ["register", "demo"]
 
 def demo(
     out: Annotated[Path, typer.Option("--out", help="Output folder (created).")] = Path("runs/demo"),
+    scenario: Annotated[str, typer.Option(
+        "--scenario", help="The drive: 'drive' (default; a curve, the swerving oncoming car) or 'queue' "
+        "(stop-and-go behind a lead car from 25 m to 3 m, cars seen over its roof, a truck, a cut-in).")]
+    = "drive",
     frames: Annotated[int | None, typer.Option(
         "--frames", min=2, help="Only the first N frames of the 300-frame (30 s, 10 Hz) drive.")] = None,
     seed: Annotated[int, typer.Option(
@@ -48,7 +52,9 @@ def demo(
     and towards six vehicles, among them the paper's case: an oncoming car swerving towards the
     host's lane from about 70 m to about 10 m. The frames are rendered, detections simulated from
     the projected truth (or the SSD detector run with --detector), tracked, and every filter is
-    scored per range bin. Writes OUT/tracks.csv, tracks.parquet, annotated.mp4, plots/,
+    scored per range bin and per visibility class (clear / hidden bottom / truncated, from the
+    renderer's geometry). --scenario queue drives in stop-and-go traffic instead, with visible-part
+    boxes. Writes OUT/tracks.csv, tracks.parquet, annotated.mp4, plots/,
     metrics.json, estimates.csv, truth.csv, error_vs_range.png, vs_truth/vehicle_NN.png and run.json.
     No data files and no network are needed.
     """
@@ -58,10 +64,17 @@ def demo(
 
         from frontal3d.errors import InputDataError
         from frontal3d.eval.demo import DemoOptions, run_demo
-        from frontal3d.eval.demo_report import demo_table, per_vehicle
+        from frontal3d.eval.demo_report import (
+            coverage,
+            coverage_table,
+            demo_table,
+            per_vehicle,
+            per_visibility,
+            visibility_table,
+        )
+        from frontal3d.eval.demo_scenarios import demo_scenario
         from frontal3d.eval.metrics import REFERENCE_LABELS, metrics_table
         from frontal3d.pipeline.estimation import EstimatorConfig
-        from frontal3d.sim.drive import default_scenario
 
         t0 = time.perf_counter()
         err = Console(stderr=True)
@@ -71,11 +84,12 @@ def demo(
         if bad:
             raise InputDataError(f"--filter: expected names from {', '.join(FILTERS)}, got {bad}")
         filters = tuple(dict.fromkeys(filter_name)) if filter_name else FILTERS
-        total = default_scenario(seed=seed).n_frames
+        spec = demo_scenario(scenario)
+        total = spec.build(seed=seed).n_frames
         if frames is not None and frames > total:
             raise InputDataError(f"--frames: the drive has {total} frames, got {frames}")
-        opts = DemoOptions(out_dir=out, n_frames=frames, seed=seed, filters=filters, detector=detector,
-                           detect_every=detect_every, video=video, plots=plots,
+        opts = DemoOptions(out_dir=out, scenario=spec.name, n_frames=frames, seed=seed, filters=filters,
+                           detector=detector, detect_every=detect_every, video=video, plots=plots,
                            config=replace(EstimatorConfig(),
                                           **horizon_settings(horizon, no_horizon_state)))  # fmt: skip
         with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
@@ -99,8 +113,8 @@ def demo(
             rec.setup = {"camera": cam, "source": "the synthetic drive's camera (exact, no distortion)",
                          "contact_row": doc["vertical_model"], "frame_times": {"fps": d["fps"]}}
             horizon = "estimated online" if doc["vertical_model"]["horizon_estimated_online"] else "fixed"
-            console.print(f"[bold]synthetic drive[/], seed {seed}: {d['n_frames']} frames at {d['fps']:g} "
-                          "Hz, "
+            console.print(f"[bold]synthetic drive[/] ({spec.name}), seed {seed}: {d['n_frames']} frames at "
+                          f"{d['fps']:g} Hz, "
                           f"{cam['width_px']}x{cam['height_px']} px, camera {cam['height_m']} m high, pitch "
                           f"{cam['pitch_rad']} rad; {doc['boxes']} boxes; ego-motion exact; horizon "
                           f"{horizon}",
@@ -116,15 +130,21 @@ def demo(
             for ref in others:
                 console.print(metrics_table([(f, ev.main(f).metrics[ref]) for f in ev.filters], by="label",
                                             title=f"overall vs the {REFERENCE_LABELS[ref]}"))
-            curly = d["curly_vehicle_id"]
+            truth = ev.truth.table
+            by_class = {f: per_visibility(ev.main(f).scored, truth) for f in ev.filters}
+            console.print(visibility_table(by_class, title="errors by visibility class "
+                                           f"(truth: {REFERENCE_LABELS[head]})"))
+            key = spec.key_vehicle_id
             rows = []
             for f in ev.filters:
-                pv = per_vehicle(ev.main(f)).get(curly)
+                pv = per_vehicle(ev.main(f)).get(key)
                 if pv is not None:
                     rows.append((f, pv))
             if rows:
-                title = f"the paper's case: vehicle {curly}, the swerving oncoming car"
-                console.print(metrics_table(rows, by="label", title=title))
+                console.print(metrics_table(rows, by="label", title=spec.key_vehicle_label))
+            names = {v["id"]: v["kind"] for v in d["vehicles"]}
+            console.print(coverage_table(coverage(ev.main(filters[0]).scored, truth), names,
+                                         title="scored frames with an estimate, per vehicle"))
             main = filters[0]
             s = ev.summary
             t = Table(title="frontal3d demo", show_header=False, title_justify="left")

@@ -113,6 +113,7 @@ def write_outputs(
     doc: Mapping[str, Any] | None = None,
     track_plots: str = "tracks/track_{id:03d}.png",
     object_names: Mapping[int, str] | None = None,
+    markdown_extra: str = "",
 ) -> dict[str, Path]:
     """Write ``metrics.json``, ``metrics.md``, ``estimates.csv`` and the figures into ``out_dir``.
 
@@ -133,6 +134,8 @@ def write_outputs(
         Path of an object's figure under ``out_dir``.
     object_names : mapping of int to str, optional, keyword-only
         Names of the truth objects, for the figures' titles (default their class).
+    markdown_extra : str, keyword-only
+        Markdown appended to ``metrics.md`` (the demo's tables by visibility class).
 
     Returns
     -------
@@ -154,7 +157,7 @@ def write_outputs(
     write_atomic(p, table.to_csv(index=False, float_format="%.6g"))
     written["estimates"] = p
     p = out / "metrics.md"
-    write_atomic(p, markdown_tables(ev))
+    write_atomic(p, markdown_tables(ev) + (f"\n{markdown_extra}" if markdown_extra else ""))
     written["markdown"] = p
     if not plots:
         return written
