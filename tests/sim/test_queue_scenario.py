@@ -18,8 +18,8 @@ def test_the_lead_car_is_closed_on_from_25_to_3_m(seed):
     t = d.truth_table()
     lead = t[t.track_id == QUEUE_LEAD_ID].set_index("frame")["z_nearest_m"]
     assert len(lead) == d.n_frames and abs(lead.iloc[0] - 25.0) < 0.3
-    assert 2.8 < lead.min() < 3.2 and lead.iloc[-1] < 3.2
-    assert (lead.iloc[-25:] < 3.3).all()  # it stays close for the last 2.5 s
+    assert 2.9 < lead.min() < 3.1 and lead.iloc[-1] < 3.1
+    assert (lead.iloc[-25:] < 3.2).all()  # it stays close for the last 2.5 s
     assert (np.diff(d.host_s_m) >= -1e-9).all() and np.ptp(d.host_s_m) > 40  # stop-and-go, never back
 
 
@@ -33,6 +33,16 @@ def test_no_two_vehicles_overlap(seed):
             apart_s = np.abs(mi.s(t) - mj.s(t)) > 0.5 * (li + lj) + 0.5
             apart_d = np.abs(mi.d(t) - mj.d(t)) > 0.5 * (wi + wj) + 0.1
             assert (apart_s | apart_d).all()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_vehicle_heads_along_the_road(seed):
+    # a standing vehicle keeps its heading (no lateral wander); the cut-in turns by at most 25 deg
+    scn = queue_scenario(seed=seed)
+    t = np.arange(scn.n_frames) / scn.fps
+    for v in scn.vehicles:
+        heading = np.degrees(np.abs(np.arctan2(v.motion.d_rate(t), v.motion.s_rate(t))))
+        assert heading.max() < (25.0 if v.vehicle_id == QUEUE_CUT_IN_ID else 1e-6), v.vehicle_id
 
 
 def test_the_cut_in_car_crosses_the_host_lane():

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from frontal3d.sim.drive_scenario import CameraRig, DriveScenario, VehicleSpec, default_intrinsics
-from frontal3d.sim.road import LANE_WIDTH_M, Motion, Ramp, Road, Weave
+from frontal3d.sim.road import LANE_WIDTH_M, Motion, Ramp, Road
 
 __all__ = ["QUEUE_LEAD_ID", "QUEUE_VAN_ID", "QUEUE_TRUCK_ID", "QUEUE_CUT_IN_ID", "queue_scenario"]
 
@@ -57,8 +57,9 @@ def queue_scenario(*, seed: int = 0, duration_s: float = 30.0, fps: float = 10.0
        there, and cuts out again into the left lane when the queue moves (9-12 s), then drives
        away.
 
-    The seed varies the sizes (+-4 %), colours and a slow lateral wander (+-0.1 m) of the
-    vehicles; the speeds and the layout stay, so the lead car always ends 3 m ahead.
+    The seed varies the sizes (+-4 %), colours and the offsets in their lanes (+-0.1 m) of the
+    vehicles (no wander: a vehicle standing still keeps its heading along the road); the speeds
+    and the layout stay, so the lead car always ends 3 m ahead.
 
     Parameters
     ----------
@@ -74,7 +75,7 @@ def queue_scenario(*, seed: int = 0, duration_s: float = 30.0, fps: float = 10.0
     L = LANE_WIDTH_M
     road = Road(knots_s_m=(0.0, 1.0), curvature_per_m=(0.0, 0.0), lane_directions=(1, 1, 1))
     host_ramps = (Ramp(2.0, 3.5, -6.0), Ramp(9.0, 3.0, 5.0), Ramp(15.0, 3.5, -5.0),
-                  Ramp(21.5, 2.0, 3.5), Ramp(24.63, 3.2, -3.5))  # fmt: skip
+                  Ramp(21.5, 2.0, 3.5), Ramp(24.26, 3.2, -3.5))  # fmt: skip
     host = Motion(s0_m=0.0, speed0_mps=6.0, speed_changes=host_ramps)
     lead_ramps = (Ramp(1.5, 3.0, -4.0), Ramp(8.0, 3.0, 4.0), Ramp(14.0, 3.0, -4.0),
                   Ramp(20.5, 2.0, 3.0), Ramp(23.0, 2.0, -3.0))  # fmt: skip
@@ -82,9 +83,10 @@ def queue_scenario(*, seed: int = 0, duration_s: float = 30.0, fps: float = 10.0
     def jit(scale: float) -> float:
         return float(rng.uniform(-scale, scale))
 
-    def wander(period: float) -> tuple[Weave, ...]:
-        return (Weave(t0_s=-5.0, t1_s=duration_s + 5.0, amplitude_m=0.1 * float(rng.uniform(0.5, 1.0)),
-                      period_s=period * float(rng.uniform(0.8, 1.2)), ramp_s=1.0),)  # fmt: skip
+    def off() -> float:
+        # a fixed offset in the lane, not a wander: a standing vehicle that moved sideways would turn
+        # across the road (its heading follows its velocity)
+        return jit(0.1)
 
     palette = [(40, 40, 180), (180, 130, 40), (200, 200, 200), (40, 120, 40), (30, 30, 30),
                (60, 160, 220), (150, 60, 110), (110, 110, 110)]  # fmt: skip
@@ -103,18 +105,18 @@ def queue_scenario(*, seed: int = 0, duration_s: float = 30.0, fps: float = 10.0
     s_van = s_lead + half[1] + 5.0 + half[2]
     vehicles = (
         veh(QUEUE_LEAD_ID, "car",
-            Motion(s_lead, 4.0, lead_ramps, d0_m=0.0, weaves=wander(9.0)),
+            Motion(s_lead, 4.0, lead_ramps, d0_m=off()),
             "lead car in the host's lane, closed on from 25 m to 3 m"),
         veh(QUEUE_VAN_ID, "van",
-            Motion(s_van, 4.0, _shifted(lead_ramps, -0.5), d0_m=0.2, weaves=wander(11.0)),
+            Motion(s_van, 4.0, _shifted(lead_ramps, -0.5), d0_m=0.2 + off()),
             "van ahead of the lead car, seen over its roof"),
         veh(3, "car",
-            Motion(s_van + 1.0, 4.0, _shifted(lead_ramps, 0.3), d0_m=L - 0.3, weaves=wander(10.0)),
+            Motion(s_van + 1.0, 4.0, _shifted(lead_ramps, 0.3), d0_m=L - 0.3 + off()),
             "car in the left lane beside the van, partly hidden beside the lead car"),
         veh(QUEUE_TRUCK_ID, "truck",
             Motion(_CAM_OFFSET_M + 4.0 + half[4], 5.5,
                    (Ramp(2.5, 3.0, -5.5), Ramp(7.0, 3.0, 5.5), Ramp(14.0, 3.0, -5.5),
-                    Ramp(19.0, 2.5, 4.0), Ramp(23.5, 3.0, -4.0)), d0_m=-L, weaves=wander(12.0)),
+                    Ramp(19.0, 2.5, 4.0), Ramp(23.5, 3.0, -4.0)), d0_m=-L + off()),
             "truck in the right lane beside the host, pulling ahead"),
         veh(QUEUE_CUT_IN_ID, "car",
             Motion(_CAM_OFFSET_M + 1.0 + half[5], 7.0,
