@@ -4,8 +4,10 @@
 four estimators in one batch; :func:`run_montecarlo` spreads a large study over worker processes
 or Ray; :mod:`frontal3d.sim.reports` writes ``summary.json``, plots and ``claims.md``.
 
-The synthetic drive of the demo: :func:`default_scenario` and :func:`simulate_drive` (exact truth),
-:class:`SceneRenderer` (OpenCV frames); :func:`frontal3d.eval.demo.run_demo` runs it through the
+The synthetic drive of the demo: :func:`default_scenario` (and the queue drive,
+:func:`frontal3d.sim.queue_scenario.queue_scenario`) and :func:`simulate_drive` (exact truth),
+:class:`SceneRenderer` (OpenCV frames), :mod:`frontal3d.sim.visibility_class` (what of each vehicle
+the camera sees: clear, hidden bottom, truncated); :func:`frontal3d.eval.demo.run_demo` runs it through the
 framework (not imported here, and the drive and renderer only on first use, to keep Monte Carlo
 workers light).
 """
