@@ -53,6 +53,26 @@ def test_json_round_trip_without_fitted_model(tmp_path):
         back.vertical_model("spline")  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize(("model", "coefficients"), [("radtan", (-0.28, 0.09, 0.001, -0.002, -0.01)),
+                                                     ("fisheye", (0.02, -0.004, 0.001, -0.0002))])
+def test_json_round_trip_with_distortion(tmp_path, model, coefficients):
+    """A calibration of distorted frames (e.g. self-calibrated on them) keeps their distortion."""
+    from frontal3d.camera import Distortion
+
+    intr = CameraIntrinsics(fx=910.0, fy=910.0, cx=640.0, cy=360.0, width_px=1280, height_px=720,
+                            distortion=Distortion(model=model, coefficients=coefficients))  # fmt: skip
+    cal = Calibration(intrinsics=intr, camera_height_m=1.3, pitch_rad=0.01)
+    p = save_calibration(cal, tmp_path / "d.json")
+    back = load_calibration(p)
+    assert back == cal and back.intrinsics.distortion == intr.distortion
+    assert load_camera_file(p).distortion == intr.distortion
+    doc = json.loads(p.read_text())
+    doc["intrinsics"]["distortion_model"] = "fish"
+    p.write_text(json.dumps(doc))
+    with pytest.raises(CalibrationError, match="distortion_model: expected radtan or fisheye"):
+        load_calibration(p)
+
+
 def _mutated(path, edit) -> None:  # noqa: ANN001
     doc = calibration_to_dict(_cal())
     doc = copy.deepcopy(doc)

@@ -18,7 +18,8 @@ the camera height ``H`` and the pitch ``θ`` (positive looking down).
 key. Schema (version 1)::
 
     {"format": "frontal3d-calibration", "version": 1,
-     "intrinsics": {"fx_px", "fy_px", "cx_px", "cy_px", "width_px", "height_px"},
+     "intrinsics": {"fx_px", "fy_px", "cx_px", "cy_px", "width_px", "height_px",
+                    "distortion"?: [k1, k2, p1, p2, k3...], "distortion_model"?: "radtan" | "fisheye"},
      "camera_height_m": float > 0,
      "ground_plane": {"pitch_rad": float, "horizon_row_px"?: float, "gain_px_m"?: float},
      "double_exponential": null | {"a1_px", "b1_per_m", "a2_px", "b2_per_m", "c0_px"},
@@ -26,7 +27,8 @@ key. Schema (version 1)::
      "source": str, "report"?: {...}}      # free-form fit report, not read back
 
 ``horizon_row_px`` and ``gain_px_m`` are derived from the pitch and written for readers; when
-present they must agree with it.
+present they must agree with it. ``distortion`` (OpenCV's coefficients of the recorded frames) is
+written when the intrinsics have lens distortion, e.g. a self-calibration of a distorted camera.
 
 The camera file of ``frontal3d run --calib`` is read by :func:`load_camera_file`, the one reader
 of every format it takes (dispatched by content): the calibration above, a plain intrinsics JSON,
@@ -46,7 +48,13 @@ from typing import Any, Literal
 
 from frontal3d.camera import CameraIntrinsics, Distortion
 from frontal3d.errors import CalibrationError, InputDataError
-from frontal3d.io.camera_checks import SIZE_TOLERANCE_PX, ResolvedCamera, check_keys, fit_to_frames
+from frontal3d.io.camera_checks import (
+    SIZE_TOLERANCE_PX,
+    ResolvedCamera,
+    check_keys,
+    distortion_from,
+    fit_to_frames,
+)
 from frontal3d.io.camera_formats import (
     ACCEPTED_FORMATS,
     read_filestorage,
@@ -180,12 +188,16 @@ def calibration_to_dict(cal: Calibration, *, report: Mapping[str, Any] | None = 
     intr = cal.intrinsics
     gp = cal.ground_plane
     de = cal.double_exponential
+    dist = {} if intr.distortion is None else {
+        "distortion": [float(c) for c in intr.distortion.coefficients],
+        "distortion_model": intr.distortion.model,
+    }  # fmt: skip
     out: dict[str, Any] = {
         "format": CALIBRATION_FORMAT,
         "version": CALIBRATION_VERSION,
         "intrinsics": {
             "fx_px": intr.fx, "fy_px": intr.fy, "cx_px": intr.cx, "cy_px": intr.cy,
-            "width_px": intr.width_px, "height_px": intr.height_px,
+            "width_px": intr.width_px, "height_px": intr.height_px, **dist,
         },
         "camera_height_m": cal.camera_height_m,
         "ground_plane": {
@@ -263,7 +275,8 @@ def _object(d: Mapping[str, Any], key: str, where: str, *, nullable: bool = Fals
 _CALIBRATION_KEYS = {
     "": ("format", "version", "intrinsics", "camera_height_m", "ground_plane", "double_exponential",
          "depth_range_m", "source", "report"),
-    "intrinsics": ("fx_px", "fy_px", "cx_px", "cy_px", "width_px", "height_px"),
+    "intrinsics": ("fx_px", "fy_px", "cx_px", "cy_px", "width_px", "height_px", "distortion",
+                   "distortion_model"),
     "ground_plane": ("pitch_rad", "horizon_row_px", "gain_px_m"),
     "double_exponential": ("a1_px", "b1_per_m", "a2_px", "b2_per_m", "c0_px"),
 }
@@ -307,8 +320,15 @@ def calibration_from_dict(doc: Any, *, where: str = "calibration") -> Calibratio
             f"{wi}: expected a positive image size of at most {_MAX_IMAGE_PX} px a side, got "
             f"{_show(w, 30)}x{_show(h, 30)} px"
         )
+    dist, model = intr_d.get("distortion"), intr_d.get("distortion_model")
+    if dist is not None and not isinstance(dist, list):
+        raise CalibrationError(f"{wi}.distortion: expected a list of numbers [k1, k2, p1, p2, k3], got "
+                               f"{_show(dist)}")  # fmt: skip
+    if model is not None and model not in ("radtan", "fisheye"):
+        raise CalibrationError(f"{wi}.distortion_model: expected radtan or fisheye, got {_show(model)}")
     intr = CameraIntrinsics(fx=fx, fy=fy, cx=_number(intr_d, "cx_px", wi),
-                            cy=_number(intr_d, "cy_px", wi), width_px=w, height_px=h)
+                            cy=_number(intr_d, "cy_px", wi), width_px=w, height_px=h,
+                            distortion=distortion_from(model, dist, f"{wi}.distortion"))  # fmt: skip
     height = _number(doc, "camera_height_m", where)
     if height <= 0:
         raise CalibrationError(f"{where}.camera_height_m: expected a positive height in m, got {height!r}")
