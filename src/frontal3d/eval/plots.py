@@ -16,12 +16,14 @@ from numpy.typing import ArrayLike
 
 from frontal3d.eval.metrics import RANGE_BINS_M, REFERENCE_LABELS, BinnedMetrics
 from frontal3d.models.observation import VerticalModel
+from frontal3d.models.self_calibration import SelfCalibration
 
 __all__ = [
     "plot_calibration_fit",
     "plot_track_estimates",
     "plot_error_vs_range",
     "plot_cue_ablation",
+    "plot_self_calibration",
 ]
 
 _COLORS = ("tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown")
@@ -260,5 +262,55 @@ def plot_cue_ablation(
     axes[0][0].set_ylabel("depth abs-rel (%)")
     axes[0][0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_self_calibration(res: SelfCalibration, path: str | Path, *, title: str = "self-calibration") -> Path:
+    """The self-calibration's pencil: contact row against box height per track, lines through the horizon.
+
+    Top: every box (px), coloured by track, with its track's fitted line ``v = v_h(u) + k b`` at the
+    principal column and the horizon row (dotted). Bottom: the camera height each track implies
+    (m) against its number of boxes, with the drive's estimate and its 95 % interval.
+
+    Parameters
+    ----------
+    res : SelfCalibration
+        From :func:`frontal3d.models.self_calibration.self_calibrate`.
+    path : str or pathlib.Path
+        PNG file to write.
+    title : str, keyword-only
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    plt = _pyplot()
+    fig, (ax, axh) = plt.subplots(2, 1, figsize=(7.5, 7.5), gridspec_kw={"height_ratios": [2, 1]})
+    s, tix = res.samples, res.track_index
+    cmap = plt.get_cmap("tab20")
+    bmax = float(np.max(s.box_height_px)) * 1.05
+    for t, row in res.tracks.iterrows():
+        m = tix == t
+        c = cmap(int(t) % 20)
+        ax.plot(s.box_height_px[m], s.contact_v_px[m], ".", ms=3, color=c)
+        ax.plot([0.0, bmax], [res.horizon_row_px, res.horizon_row_px + float(row["slope"]) * bmax], "-",
+                lw=0.8, color=c, alpha=0.7)  # fmt: skip
+    ax.axhline(res.horizon_row_px, ls=":", color="k", lw=1.0, label=f"horizon {res.horizon_row_px:.1f} px")
+    ax.set_xlim(0.0, bmax)
+    ax.invert_yaxis()
+    ax.set_xlabel("box height b (px)")
+    ax.set_ylabel("contact row v (px, down)")
+    ax.set_title(title)
+    ax.legend(loc="lower right", fontsize=8)
+    ok = np.isfinite(res.tracks["camera_height_m"].to_numpy(dtype=float))
+    axh.scatter(res.tracks["n_boxes"][ok], res.tracks["camera_height_m"][ok],
+                s=10 + 400 * res.tracks["weight"][ok], color="tab:blue", alpha=0.7)  # fmt: skip
+    lo, hi = res.camera_height_ci95_m
+    axh.axhline(res.camera_height_m, color="tab:red", lw=1.0, label=f"estimate {res.camera_height_m:.2f} m")
+    axh.axhspan(lo, hi, color="tab:red", alpha=0.15, label="95 % interval")
+    axh.set_xlabel("boxes in the track")
+    axh.set_ylabel("camera height implied (m)")
+    axh.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return _save(fig, path)
