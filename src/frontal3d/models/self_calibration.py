@@ -230,7 +230,7 @@ def fit_horizon_pencil(
     fit_roll: bool = True,
     huber_px: float = 2.0,
     max_iterations: int = 200,
-    tol_px: float = 1e-9,
+    tol_px: float = 1e-7,
 ) -> PencilFit:
     """Fit one horizon line and one slope per track: ``v = v_h + r (u − cx) + k[t] b`` (Huber loss).
 
