@@ -67,6 +67,6 @@ def test_framework_front_end_gives_the_mounting():
     res = self_calibrate(samples, fy_px=intr.fy, cy_px=intr.cy, cx_px=intr.cx,
                          options=SelfCalibrationOptions(n_bootstrap=50))  # fmt: skip
     true_vh = intr.cy - intr.fy * math.tan(math.radians(2.0))
-    assert abs(res.horizon_row_px - true_vh) < 2.0  # measured 0.75 px (1.25 px on a 300-frame drive)
+    assert abs(res.horizon_row_px - true_vh) < 2.0  # measured 0.75 px (0.25-1.25 px on 300-frame drives)
     assert abs(math.degrees(res.pitch_rad) - 2.0) < 0.15  # measured 0.056°
     assert abs(res.camera_height_m / 1.2 - 1.0) < 0.06  # measured 0.8 %
