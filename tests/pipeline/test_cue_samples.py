@@ -34,6 +34,15 @@ def test_boxes_cut_by_the_top_or_a_side_are_left_out():
     assert FULL_BOX_MARGIN_PX > 0
 
 
+def test_tentative_rows_are_left_out():
+    b = _batch(2, [[100.0, 50.0, 160.0, 90.0], [200.0, 50.0, 260.0, 95.0]])
+    tentative = ObservationBatch(frame_index=2, t_s=0.2, track_ids=b.track_ids, class_names=b.class_names,
+                                 contact_uv_px=b.contact_uv_px, box_height_px=b.box_height_px,
+                                 box_xyxy=b.box_xyxy, confirmed=np.array([True, False]))  # fmt: skip
+    assert cue_samples([tentative], image_size=(640, 480)).track_id.tolist() == [0]
+    assert cue_samples([b], image_size=(640, 480)).track_id.tolist() == [0, 1]
+
+
 def test_no_batches_give_no_samples():
     s = cue_samples([], image_size=(640, 480))
     assert len(s) == 0 and s.n_tracks == 0

@@ -43,7 +43,10 @@ def cue_samples(
     margin_px: float = FULL_BOX_MARGIN_PX,
     source: str = "",
 ) -> CueSamples:
-    """The contact rows and box heights of observation batches, boxes cut by a border left out.
+    """The contact points and box heights of observation batches, boxes cut by a border left out.
+
+    Tentative rows (``confirmed`` false: reported before their track's confirmation) are left out
+    too.
 
     Parameters
     ----------
@@ -79,6 +82,8 @@ def cue_samples(
         box = batch.box_xyxy
         keep = ((box[:, 1] >= margin_px) & (box[:, 0] >= margin_px) & (box[:, 2] <= w - 1.0 - margin_px)
                 & np.isfinite(batch.box_height_px) & (batch.box_height_px > 0))  # fmt: skip
+        if batch.confirmed is not None:
+            keep &= np.asarray(batch.confirmed, dtype=bool)
         frames.append(np.full(int(keep.sum()), batch.frame_index, np.int64))
         ids.append(batch.track_ids[keep])
         names.extend(c for c, k in zip(batch.class_names, keep, strict=True) if k)
