@@ -31,8 +31,9 @@ interval is the log-normal one of that error.
 
 Assumptions, and what breaks them: a flat road (a slope between the host and a vehicle moves its
 contact row as a pitch does; the fit gives the mean over the drive); the box bottom on the road
-and its top at the vehicle's height (a vehicle taller than the camera shows the top of its far
-face, a box a little short of ``fy h s3`` near the camera); ``cos θ ≈ 1`` in the box height; and
+and its top at the vehicle's height (the box of a vehicle lower than the camera reaches the top
+edge of its far end, a box a little taller than ``fy h s3`` near the camera; on the synthetic drive
+this moves the horizon by up to 0.5 px); ``cos θ ≈ 1`` in the box height; and
 vehicles whose heights are those of their classes on average: **the height scales with the priors'
 means**, so a van the detector calls a car (prior 1.52 m) makes the camera look lower by the ratio
 of their heights. Boxes of a partly occluded vehicle are too short and become outliers of the
