@@ -59,3 +59,40 @@ def test_self_calibrate_then_run_with_that_file(kitti_dir, tmp_path, monkeypatch
                "--camera-height-m", "1.65", "--out", str(given)) == 0  # fmt: skip
     g = load_calibration(given)
     assert g.camera_height_m == 1.65 and g.pitch_rad == pytest.approx(c.pitch_rad)
+
+
+def test_self_calibrate_an_image_folder_recovers_its_mounting(tmp_path, monkeypatch, capsys):
+    """An image folder with --fx and --fps, 2-D tracks of cars of the prior's mean height on a flat
+    road under a known mounting: the written file holds that pitch and height."""
+    import cv2
+    import numpy as np
+
+    from frontal3d.models.observation import GroundPlane
+
+    w, h, f = 640, 360, 500.0
+    height_m, pitch_rad = 1.3, 0.03
+    gp = GroundPlane(fy_px=f, cy_px=h / 2, camera_height_m=height_m, pitch_rad=pitch_rad)
+    frames = tmp_path / "images"
+    frames.mkdir()
+    n = 40
+    for k in range(n):
+        cv2.imwrite(str(frames / f"{k:06d}.png"), np.full((h, w, 3), 90, np.uint8))
+    rows = ["frame,track_id,class,x1_px,y1_px,x2_px,y2_px,score"]
+    tracks = [(-3.5, 9.0, 30.0), (0.0, 12.0, 40.0), (3.5, 25.0, 10.0), (-7.0, 15.0, 35.0)]  # x, z0, z1 (m)
+    for t, (x_m, z0, z1) in enumerate(tracks):
+        for k in range(n):
+            z = z0 + (z1 - z0) * k / (n - 1)
+            v = float(gp.gain_px_m) / z + float(gp.horizon_row_px)
+            u, b, half = w / 2 + f * x_m / z, f * 1.52 / z, f * 0.9 / z
+            rows.append(f"{k},{t},car,{u - half:.4f},{v - b:.4f},{u + half:.4f},{v:.4f},0.9")
+    boxes = tmp_path / "boxes.csv"
+    boxes.write_text("\n".join(rows) + "\n")
+    cal = tmp_path / "cam.json"
+    code = cli(monkeypatch, "calibrate", str(frames), "--fx", str(f), "--cx", str(w / 2), "--cy", str(h / 2),
+               "--fps", "10", "--boxes", str(boxes), "--bootstrap", "20", "--out", str(cal))  # fmt: skip
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    c = load_calibration(cal)
+    assert c.pitch_rad == pytest.approx(pitch_rad, abs=math.radians(0.01))
+    assert c.camera_height_m == pytest.approx(height_m, rel=0.005)
+    assert (c.intrinsics.width_px, c.intrinsics.height_px, c.intrinsics.fx) == (w, h, f)
