@@ -4,8 +4,9 @@ Two routes, one output (the camera file ``frontal3d run --calib`` reads):
 
 * ``frontal3d calibrate SOURCE --out FILE``: self-calibration without truth. SOURCE is anything
   ``run`` takes; its boxes come from ``run``'s own detector and Median-flow tracker (or ``--boxes``);
-  the horizon row, pitch, roll and camera height are fitted to the tracks' contact rows against
-  their box heights (:mod:`frontal3d.models.self_calibration`), with a bootstrap over tracks.
+  the horizon row, pitch (with ``--roll`` the roll) and camera height are fitted to the tracks'
+  contact rows against their box heights (:mod:`frontal3d.models.self_calibration`), with a
+  bootstrap over tracks.
 * ``frontal3d calibrate --kitti SEQDIR --out FILE``: the contact-row models fitted to a KITTI
   sequence's ground truth (:mod:`frontal3d.eval.calibration`).
 """
@@ -89,10 +90,10 @@ def calibrate(
 ) -> None:
     """Estimate the camera's pitch and height from a drive (SOURCE), or fit them to KITTI truth (--kitti).
 
-    SOURCE, without truth: the horizon row (pitch), the roll and the camera height are fitted to
-    the contact rows of the drive's tracks against their box heights, the height scaled by the
-    class height priors; the confidence is a bootstrap over tracks. --camera-height-m: the height
-    is known; the file takes it (the estimate is still reported).
+    SOURCE, without truth: the horizon row (pitch) and the camera height are fitted to the
+    contact rows of the drive's tracks against their box heights, the height scaled by the class
+    height priors (--roll: also the horizon's tilt); the confidence is a bootstrap over tracks.
+    --camera-height-m: the height is known; the file takes it (the estimate is still reported).
 
     --kitti: the double-exponential contact-row model and the pitch, fitted to the labels
     (--camera-height-m is the height assumed, default 1.65 m).
