@@ -61,6 +61,7 @@ def test_self_calibrate_then_run_with_that_file(kitti_dir, tmp_path, monkeypatch
     assert g.camera_height_m == 1.65 and g.pitch_rad == pytest.approx(c.pitch_rad)
 
 
+@pytest.mark.slow  # 40 frames read and tracked
 def test_self_calibrate_an_image_folder_recovers_its_mounting(tmp_path, monkeypatch, capsys):
     """An image folder with --fx and --fps, 2-D tracks of cars of the prior's mean height on a flat
     road under a known mounting: the written file holds that pitch and height."""

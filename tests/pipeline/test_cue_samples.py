@@ -53,6 +53,7 @@ def test_observations_without_their_boxes_are_refused():
         cue_samples([_batch(7, [[100.0, 50.0, 160.0, 90.0]], with_boxes=False)], image_size=(640, 480))
 
 
+@pytest.mark.slow  # a run over the 154 frames
 def test_kitti_truth_boxes_give_the_truth_fits_free_ground_line(kitti_dir):
     """Truth-free estimate on the labels' 2-D boxes vs the line v = g/Z + v_h fitted to their 3-D truth.
 
