@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from pipeline_helpers import DT
 
@@ -167,4 +168,11 @@ def test_kitti_truth_boxes_run_through_the_framework(kitti_dir, tmp_path):
     assert s.n_frames == seq.n_frames and s.n_rows == sum(len(x) for x in batches)
     assert len(b) < s.max_live_tracks  # ended tracks were removed
     df = read_tracks_csv(paths.csv)
-    assert df.drop(columns=list(TTC_COLUMNS)).notna().all().all() and (df.z_long_m > 0).all()
+    assert df.drop(columns=[*TTC_COLUMNS, "score"]).notna().all().all() and (df.z_long_m > 0).all()
+    assert df["score"].isna().all()  # truth boxes carry no score
+    # the box columns are the boxes fed, row by row
+    fed = pd.DataFrame({"frame": tracks.frame, "track_id": tracks.track_id, "x1": tracks.box_xyxy[:, 0],
+                        "y2": tracks.box_xyxy[:, 3]})  # fmt: skip
+    j = df.merge(fed, on=["frame", "track_id"], how="left")
+    assert np.allclose(j["box_x1_px"], j["x1"], atol=0.006)  # 2 decimals written
+    assert np.allclose(j["box_y2_px"], j["y2"], atol=0.006)

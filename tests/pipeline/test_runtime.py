@@ -57,6 +57,7 @@ def synthetic_source(
         yield ObservationBatch(
             frame_index=k, t_s=k * DT, track_ids=ids, class_names=("car",) * len(live),
             contact_uv_px=uv, box_height_px=h, box_xyxy=box, ended_track_ids=ended, image_bgr=img,
+            scores=0.5 + 0.1 * ids,
         )  # fmt: skip
         k += 1
 
@@ -116,6 +117,10 @@ def test_synthetic_run_writes_every_row_without_nan(tmp_path):
     assert last.loc[2, "z_long_m"] == pytest.approx(15.0 + 0.05 * 14, rel=0.05)
     np.testing.assert_allclose(df["u_px"], np.round(df["u_px"], 2))
     assert set(df["filter"]) == {"switched_sdre"} and set(df["class"]) == {"car"}
+    # the box and score columns are the batches' boxes and scores
+    np.testing.assert_allclose(df["score"], 0.5 + 0.1 * df["track_id"], atol=1e-9)
+    np.testing.assert_allclose(0.5 * (df["box_x1_px"] + df["box_x2_px"]), df["u_px"], atol=0.011)
+    np.testing.assert_allclose(df["box_y2_px"], df["v_px"], atol=0.006)
     pq = __import__("pandas").read_parquet(paths.parquet)
     assert list(pq.columns) == list(TRACK_COLUMNS) and len(pq) == len(df)
     np.testing.assert_allclose(pq["z_long_m"], df["z_long_m"], atol=1e-4)

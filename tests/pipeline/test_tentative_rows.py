@@ -42,6 +42,9 @@ def test_high_score_tentative_tracks_are_reported_with_confirmed_false():
     assert [b.confirmed.tolist() for b in early[:2]] == [[False], [False]]
     assert early[5].confirmed.tolist() == [True, True] and early[0].track_ids[0] in early[5].track_ids
     assert all(b.confirmed.all() for b in plain)
+    # each batch carries the tracker's score: its last detection's, also on the Median-flow frames
+    assert [b.scores.tolist() for b in early[:2]] == [[0.9], [0.9]]
+    assert sorted(plain[6].scores.tolist()) == [0.5, 0.9]
 
 
 def _result(confirmed) -> FrameResult:
@@ -57,27 +60,37 @@ def _result(confirmed) -> FrameResult:
                        reinit=np.zeros(n, bool), confirmed=np.array(confirmed))  # fmt: skip
 
 
-def test_csv_and_parquet_carry_the_flag_as_the_last_column(tmp_path):
+def test_csv_and_parquet_carry_the_flag_after_filter(tmp_path):
     import pyarrow.parquet as pq
 
-    assert TRACK_COLUMNS[-1] == "confirmed"
+    # confirmed after filter, then the box and score columns added later (readers by name keep working)
+    assert TRACK_COLUMNS[TRACK_COLUMNS.index("filter") + 1] == "confirmed"
+    assert TRACK_COLUMNS[-5:] == ("box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "score")
     csv, pqt = TracksCsvWriter(tmp_path / "t.csv"), TracksParquetWriter(tmp_path / "t.parquet")
     for w in (csv, pqt):
         w.write(_result([True, False]))
         w.close()
     lines = (tmp_path / "t.csv").read_text().splitlines()
-    assert (
-        lines[0].endswith(",filter,confirmed") and lines[1].endswith(",true") and lines[2].endswith(",false")
-    )
+    assert ",filter,confirmed," in lines[0] and ",true," in lines[1] and ",false," in lines[2]
     df = read_tracks_csv(tmp_path / "t.csv")
     assert df["confirmed"].dtype == bool and df["confirmed"].tolist() == [True, False]
+    assert df[["box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px"]].to_numpy().tolist() == [
+        [10.0, 20.0, 40.0, 60.0], [50.0, 20.0, 80.0, 60.0]]
+    assert df["score"].isna().all()  # the batch gave none
+    # a file written before the box and score columns is read, those columns NaN
+    n_old = TRACK_COLUMNS.index("confirmed") + 1
+    old = tmp_path / "old.csv"
+    old.write_text("\n".join(",".join(line.split(",")[:n_old]) for line in lines) + "\n")
+    df_old = read_tracks_csv(old)
+    assert tuple(df_old.columns) == TRACK_COLUMNS and df_old["box_x1_px"].isna().all()
+    pd.testing.assert_frame_equal(df_old.iloc[:, :n_old], df.iloc[:, :n_old])
     t = pq.read_table(tmp_path / "t.parquet")
     assert str(t.schema.field("confirmed").type) == "bool" and t.column("confirmed").to_pylist() == [
         True,
         False,
     ]
     bad = tmp_path / "bad.csv"
-    bad.write_text("\n".join([lines[0], lines[1][: -len("true")] + "maybe"]) + "\n")
+    bad.write_text("\n".join([lines[0], lines[1].replace(",true,", ",maybe,")]) + "\n")
     with pytest.raises(InputDataError, match="data row 1: confirmed: expected true or false, got 'maybe'"):
         read_tracks_csv(bad)
     with pytest.raises(InputDataError, match="confirmed must be 2 booleans"):

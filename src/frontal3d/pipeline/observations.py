@@ -124,6 +124,7 @@ def observation_batch(
     bottom_margin_px: float = BOTTOM_MARGIN_PX,
     confirmed: ArrayLike | None = None,
     camera: CameraIntrinsics | None = None,
+    scores: ArrayLike | None = None,
 ) -> ObservationBatch:
     """One frame's observations from its track boxes (the one builder every source uses).
 
@@ -188,6 +189,7 @@ def observation_batch(
         image_bgr=image_bgr,
         sources=None if sources is None else tuple(s for s, k in zip(sources, keep, strict=True) if k),
         confirmed=None if confirmed is None else np.asarray(confirmed, dtype=bool).reshape(-1)[keep],
+        scores=None if scores is None else np.asarray(scores, dtype=np.float64).reshape(-1)[keep],
     )
 
 
@@ -233,7 +235,8 @@ def perception_observations(
     Yields
     ------
     ObservationBatch
-        One per frame; ``sources`` are the tracker's (``"detector"`` or ``"tracker"``);
+        One per frame; ``scores`` the tracker's (the score of each track's last detection);
+        ``sources`` are the tracker's (``"detector"`` or ``"tracker"``);
         ``ended_track_ids`` are the tracker's
         (:attr:`~frontal3d.perception.tracking.TrackStates.ended_track_ids`: an id reported ended
         never comes back; a track that may still be re-identified is not ended yet).
@@ -275,6 +278,7 @@ def perception_observations(
                 image_bgr=frame.image_bgr if keep_images else None,
                 sources=[str(s) for s in st.source[sel]],
                 bottom_margin_px=bottom_margin_px, confirmed=st.confirmed[sel], camera=camera,
+                scores=st.score[sel],
             )  # fmt: skip
     finally:
         feed.close()  # a detector thread ahead ends with it
@@ -310,7 +314,7 @@ def tracked_box_observations(
     Yields
     ------
     ObservationBatch
-        One per frame, ``sources`` the boxes' ``tracks.source``.
+        One per frame, ``sources`` the boxes' ``tracks.source``, ``scores`` their ``tracks.score``.
 
     Raises
     ------
@@ -341,4 +345,5 @@ def tracked_box_observations(
             class_names=[tracks.class_name[i] for i in r], image_size=image_size,
             ended_track_ids=ends.get(k, none), image_bgr=image, sources=[tracks.source] * r.size,
             bottom_margin_px=bottom_margin_px, camera=camera,
+            scores=tracks.score[r] if tracks.score is not None else None,
         )  # fmt: skip

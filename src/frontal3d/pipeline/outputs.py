@@ -32,7 +32,20 @@ column         unit    meaning
 ``filter``     --      estimator (``switched_sdre``, ``sdre``, ``ekf``, ``geometry``)
 ``confirmed``  --      ``true``; ``false`` for a tentative track reported before its
                        confirmation (``tentative_min_score``; a Parquet boolean)
+``box_x1_px``  px      the track's box in this frame, left edge (as recorded: on the frames,
+                       not undistorted; empty when the observations came without boxes)
+``box_y1_px``  px      its top edge
+``box_x2_px``  px      its right edge
+``box_y2_px``  px      its bottom edge
+``score``      --      confidence of the box, 0..1: the score of the detection that last
+                       updated the track (on a frame where Median-flow moved the box, that of
+                       its latest detection); a ``--boxes`` file's ``score``; empty: unknown
+                       (truth boxes, a file without scores)
 =============  ======  ==============================================================
+
+The box and score columns come after ``confirmed`` (they were added later): a reader by column
+name keeps working, and :func:`read_tracks_csv` also reads a file written before them (the new
+columns then empty).
 
 With a distorted camera (:attr:`frontal3d.camera.CameraIntrinsics.distortion`) ``u_px, v_px`` are
 the contact point undistorted (the point the estimators observe, in the pinhole image of ``K``);
@@ -89,13 +102,16 @@ log = logging.getLogger(__name__)
 TRACK_COLUMNS: tuple[str, ...] = (
     "frame", "t_s", "track_id", "class", "u_px", "v_px", "z_long_m", "x_lat_m", "vz_mps",
     "vx_mps", "std_z_m", "std_x_m", "z_lo_m", "z_hi_m", "x_lo_m", "x_hi_m", "ttc_s", "ttc_lo_s",
-    "ttc_hi_s", "filter", "confirmed",
+    "ttc_hi_s", "filter", "confirmed", "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "score",
 )  # fmt: skip
+#: The columns of ``tracks.csv`` before the box and score columns were added (read as well).
+_OLDER_TRACK_COLUMNS: tuple[str, ...] = TRACK_COLUMNS[: TRACK_COLUMNS.index("confirmed") + 1]
 
 _FLOAT_DECIMALS = {
     "t_s": 6, "u_px": 2, "v_px": 2, "z_long_m": 4, "x_lat_m": 4, "vz_mps": 4, "vx_mps": 4,
     "std_z_m": 4, "std_x_m": 4, "z_lo_m": 4, "z_hi_m": 4, "x_lo_m": 4, "x_hi_m": 4, "ttc_s": 3,
-    "ttc_lo_s": 3, "ttc_hi_s": 3,
+    "ttc_lo_s": 3, "ttc_hi_s": 3, "box_x1_px": 2, "box_y1_px": 2, "box_x2_px": 2, "box_y2_px": 2,
+    "score": 4,
 }  # fmt: skip
 _INT_COLUMNS = ("frame", "track_id")
 _STR_COLUMNS = ("class", "filter")
@@ -110,10 +126,9 @@ def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
 #: The time-to-collision columns: empty (NaN) for an object that is not closing in the host's lane.
 TTC_COLUMNS: tuple[str, ...] = ("ttc_s", "ttc_lo_s", "ttc_hi_s")
 
-#: Columns of :meth:`ResultRecorder.table`: :data:`TRACK_COLUMNS`, the box (px) and ``reinit``.
-RECORD_COLUMNS: tuple[str, ...] = (
-    *TRACK_COLUMNS, "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "reinit", "cov_zx_m2",
-)  # fmt: skip
+#: Columns of :meth:`ResultRecorder.table`: :data:`TRACK_COLUMNS` (with the box, px), ``reinit`` and
+#: the covariance of ``z`` and ``x`` (m²).
+RECORD_COLUMNS: tuple[str, ...] = (*TRACK_COLUMNS, "reinit", "cov_zx_m2")
 
 
 class ResultRecorder:
@@ -136,14 +151,10 @@ class ResultRecorder:
         b = result.batch
         if self.keep_batches:
             self.batches.append(replace(b, image_bgr=None) if b.image_bgr is not None else b)
-        k = len(result)
-        if k == 0:
+        if len(result) == 0:
             return
-        box = b.box_xyxy[result.rows] if b.box_xyxy is not None else np.full((k, 4), np.nan)
         cols = result_columns(result)
-        cols.update({"box_x1_px": box[:, 0], "box_y1_px": box[:, 1], "box_x2_px": box[:, 2],
-                     "box_y2_px": box[:, 3], "reinit": result.reinit,
-                     "cov_zx_m2": result.cov_zx_m2})  # fmt: skip
+        cols.update({"reinit": result.reinit, "cov_zx_m2": result.cov_zx_m2})
         self._parts.append(cols)
 
     def close(self) -> None:
@@ -301,8 +312,8 @@ class TracksParquetWriter:
             never_null = _INT_COLUMNS + _STR_COLUMNS + _BOOL_COLUMNS
             fields.append(pa.field(c, arrays[-1].type, nullable=c not in never_null))
         meta = {b"frontal3d.units": b"t_s s; u_px,v_px px; z_long_m,x_lat_m,std_z_m,std_x_m,z_lo_m..x_hi_m "
-                                    b"m; vz_mps,vx_mps m/s; ttc_s..ttc_hi_s s; camera frame x right, "
-                                    b"z forward"}  # fmt: skip
+                                    b"m; vz_mps,vx_mps m/s; ttc_s..ttc_hi_s s; box_x1_px..box_y2_px px; "
+                                    b"score 0..1; camera frame x right, z forward"}  # fmt: skip
         table = pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
         tmp = self.path.with_name(self.path.name + ".partial")
         try:
@@ -617,17 +628,27 @@ def make_output_sinks(
 def read_tracks_csv(path: str | Path) -> pd.DataFrame:
     """Read a ``tracks.csv`` back (empty fields NaN; ``class``, ``filter`` str; ``confirmed`` bool).
 
+    A file written before the box and score columns (its header ending at ``confirmed``) is read
+    too: those columns are then NaN.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`TRACK_COLUMNS`.
+
     Raises
     ------
     InputDataError
-        When the file is missing, its header is not :data:`TRACK_COLUMNS` or a ``confirmed``
-        field is neither ``true`` nor ``false``.
+        When the file is missing, its header is neither :data:`TRACK_COLUMNS` nor the older one,
+        or a ``confirmed`` field is neither ``true`` nor ``false``.
     """
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"tracks CSV not found: {str(p)!r}")
     df = pd.read_csv(p, dtype={"class": str, "filter": str, "confirmed": str}, keep_default_na=False,
                      na_values={c: [""] for c in _FLOAT_DECIMALS})  # fmt: skip
+    if tuple(df.columns) == _OLDER_TRACK_COLUMNS:
+        df = df.reindex(columns=list(TRACK_COLUMNS))  # the new columns NaN (float64)
     if tuple(df.columns) != TRACK_COLUMNS:
         raise InputDataError(f"{p}: expected columns {list(TRACK_COLUMNS)}, found {list(df.columns)}")
     flags = df["confirmed"].str.strip().str.lower()

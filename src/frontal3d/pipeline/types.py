@@ -81,6 +81,10 @@ class ObservationBatch:
     confirmed : array_like of bool, shape (N,), optional
         Which tracks the tracker has confirmed; ``False`` marks a tentative track reported before
         its confirmation (``tentative_min_score``). Default: all confirmed.
+    scores : array_like, shape (N,), optional
+        Confidence of each track's box, 0..1: the score of the detection that last updated the
+        track (the tracker's), or the one a file of 2-D tracks gives; NaN where unknown (the
+        default: all unknown).
 
     Raises
     ------
@@ -100,6 +104,7 @@ class ObservationBatch:
     image_bgr: NDArray[np.uint8] | None = None
     sources: tuple[str, ...] | None = None
     confirmed: NDArray[np.bool_] | None = None
+    scores: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.track_ids)
@@ -170,6 +175,12 @@ class ObservationBatch:
                 f"{conf.dtype} of shape {conf.shape}"
             )
         object.__setattr__(self, "confirmed", readonly_copy(conf, bool))
+        sc = np.full(n, np.nan) if self.scores is None else np.asarray(self.scores, np.float64).reshape(-1)
+        if sc.shape != (n,):
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): {sc.size} scores for {n} tracks"
+            )
+        object.__setattr__(self, "scores", readonly_copy(sc, np.float64))
         if self.image_bgr is not None:
             img = self.image_bgr
             if not (isinstance(img, np.ndarray) and img.ndim == 3 and img.shape[2] == 3
@@ -288,9 +299,13 @@ class FrameResult:
         """The rows as columns, those of ``tracks.csv`` (NaN marks a missing value).
 
         ``frame, t_s, track_id, class, u_px, v_px, z_long_m, x_lat_m, vz_mps, vx_mps, std_z_m,
-        std_x_m, z_lo_m, z_hi_m, x_lo_m, x_hi_m, ttc_s, ttc_lo_s, ttc_hi_s, filter, confirmed``.
+        std_x_m, z_lo_m, z_hi_m, x_lo_m, x_hi_m, ttc_s, ttc_lo_s, ttc_hi_s, filter, confirmed,
+        box_x1_px, box_y1_px, box_x2_px, box_y2_px, score``: the box is the batch's ``box_xyxy``
+        as recorded (px; NaN when the batch has none), the score its ``scores``.
         """
         k = len(self)
+        b = self.batch
+        box = b.box_xyxy[self.rows] if b.box_xyxy is not None else np.full((k, 4), np.nan)
         return {
             "frame": np.full(k, self.frame_index, dtype=np.int64),
             "t_s": np.full(k, self.t_s, dtype=np.float64),
@@ -313,6 +328,11 @@ class FrameResult:
             "ttc_hi_s": self.ttc_hi_s,
             "filter": np.full(k, self.filter, dtype=object),
             "confirmed": np.asarray(self.confirmed, dtype=bool),
+            "box_x1_px": box[:, 0],
+            "box_y1_px": box[:, 1],
+            "box_x2_px": box[:, 2],
+            "box_y2_px": box[:, 3],
+            "score": np.asarray(b.scores, dtype=np.float64)[self.rows],
         }
 
     def to_dataframe(self) -> pd.DataFrame:
