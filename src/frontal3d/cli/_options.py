@@ -7,14 +7,26 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["ClassesOption", "DetectorOption", "Overwrite", "ScoreOption", "TentativeOption", "TilesOption",
-           "cli_detector", "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg", "Timestamps",
-           "camera_argument", "pitch_rad", "HorizonOption", "horizon_settings"]  # fmt: skip
+__all__ = ["ClassesOption", "DetectorOption", "FormatOption", "RerunOption", "Overwrite", "ScoreOption",
+           "TentativeOption", "TilesOption", "cli_detector", "Fx", "Fy", "Cx", "Cy", "HfovDeg",
+           "CameraHeightM", "PitchDeg", "Timestamps", "camera_argument", "checked_formats",
+           "pitch_rad", "HorizonOption", "horizon_settings"]  # fmt: skip
 
 #: ``--overwrite``: replace an earlier run's outputs in ``--out`` (only those files).
 Overwrite = Annotated[bool, typer.Option(
     "--overwrite", help="Replace the outputs of an earlier run in --out (only those files; others stay). "
     "Without it a folder holding them is refused.")]  # fmt: skip
+
+#: ``--format``: result formats beside tracks.csv (repeatable).
+FormatOption = Annotated[list[str] | None, typer.Option(
+    "--format", help="Also write the results as: kitti (KITTI tracking results with the 3-D location, "
+    "OUT/tracks_kitti.txt) or mot (MOTChallenge CSV, OUT/tracks_mot.txt); repeatable. What each field "
+    "holds: docs/framework.md.")]  # fmt: skip
+#: ``--rerun``: a Rerun recording of the run.
+RerunOption = Annotated[Path | None, typer.Option(
+    "--rerun", help="Also write a Rerun recording FILE.rrd (the frames with their boxes, the bird's-eye 3-D "
+    "positions with their 95 % intervals, each track's distances over time); extra frontal3d\\[viz]; open "
+    "it with `rerun FILE.rrd`.")]  # fmt: skip
 
 #: ``--detector``: which detector, with its model file(s).
 DetectorOption = Annotated[str | None, typer.Option(
@@ -40,6 +52,17 @@ TilesOption = Annotated[int | None, typer.Option(
     "--tiles", min=1, help="ssd only: windows side by side across the frame, each run at 300x300 (1: the "
     "whole frame; default round(aspect / 1.6): 2 for KITTI, 1 for 16:9). More find smaller objects, "
     "at one inference each.")]  # fmt: skip
+
+
+def checked_formats(formats: list[str] | tuple[str, ...] | None, rerun: Path | None) -> tuple[str, ...]:
+    """``--format`` names checked, and ``--rerun`` (a .rrd name, rerun-sdk there), before any file is made."""
+    from frontal3d.pipeline.formats import check_formats
+
+    if rerun is not None:
+        from frontal3d.pipeline.formats.rerun_recording import check_rerun_path
+
+        check_rerun_path(rerun)
+    return check_formats(formats or ())
 
 
 def cli_detector(

@@ -17,17 +17,20 @@ from frontal3d.cli._options import (
     Cx,
     Cy,
     DetectorOption,
+    FormatOption,
     Fx,
     Fy,
     HfovDeg,
     HorizonOption,
     Overwrite,
     PitchDeg,
+    RerunOption,
     ScoreOption,
     TentativeOption,
     TilesOption,
     Timestamps,
     camera_argument,
+    checked_formats,
     cli_detector,
     horizon_settings,
     pitch_rad,
@@ -70,10 +73,12 @@ def _summary_table(
     for item, value in setup:
         t.add_row(item, lit(value))
     t.add_row("ego-motion", lit(ego_source))
-    for name in ("csv", "parquet", "video", "plots_dir"):
+    for name in ("csv", "parquet", "video", "plots_dir", "rerun"):
         p = getattr(paths, name, None)
         if p is not None:
             t.add_row(name, lit(p))
+    for name, p in getattr(paths, "formats", {}).items():
+        t.add_row(f"format {name}", lit(p))
     return t
 
 
@@ -153,12 +158,15 @@ def run(
         typer.Option("--threads", min=1, help="OpenCV threads (the detector's inference); default all CPUs."),
     ] = None,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write per-track plots.")] = True,
+    formats: FormatOption = None,
+    rerun: RerunOption = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Estimate the longitudinal and lateral distance of the vehicles (or --classes) ahead.
 
     Writes OUT/tracks.csv (incrementally), OUT/tracks.parquet, OUT/annotated.mp4,
-    OUT/plots/track_NNNN.png and OUT/run.json (versions, options, the camera and mounting used, warnings).
+    OUT/plots/track_NNNN.png and OUT/run.json (versions, options, the camera and mounting used, warnings);
+    with --format, OUT/tracks_kitti.txt and OUT/tracks_mot.txt; with --rerun, a Rerun recording.
     Ctrl-C stops cleanly: the outputs hold every frame estimated so far. A run without tracks, or
     whose detector finds objects in under 5 % of its frames, warns (exit 0).
     """
@@ -170,7 +178,8 @@ def run(
              tiles=tiles, tentative_score=tentative_score, detect_every=detect_every, detect_mode=detect_mode,
              sync_detect=sync_detect, detect_latency=detect_latency, camera_height=camera_height,
              pitch_deg=pitch_deg, max_frames=max_frames, fps=fps, timestamps=timestamps, camera=camera,
-             video=video, threads=threads, plots=plots, overwrite=overwrite)  # fmt: skip
+             video=video, threads=threads, plots=plots, formats=tuple(formats or ()), rerun=rerun,
+             overwrite=overwrite)  # fmt: skip
 
 
 def _run(
@@ -181,7 +190,8 @@ def _run(
     detect_every: int,
     detect_mode: str, sync_detect: bool, detect_latency: int | None, camera_height: float | None,
     pitch_deg: float | None, max_frames: int | None, fps: float | None, timestamps: Path | None,
-    camera: int | None, video: bool, threads: int | None, plots: bool, overwrite: bool,
+    camera: int | None, video: bool, threads: int | None, plots: bool, formats: tuple[str, ...],
+    rerun: Path | None, overwrite: bool,
 ) -> None:
     """The body of :func:`run` (its options, the camera resolved)."""
     from frontal3d.errors import InputDataError
@@ -203,6 +213,7 @@ def _run(
         raise InputDataError(f"--detect-latency is for --detect-mode async, not {mode}")
     if vertical not in ("ground_plane", "fitted"):
         raise InputDataError(f"--vertical: expected ground_plane or fitted, got {vertical!r}")
+    formats = checked_formats(formats, rerun)
     from frontal3d.perception.detectors.base import set_opencv_threads
 
     set_opencv_threads(threads)
@@ -240,7 +251,7 @@ def _run(
                     vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
                     video=video, plots=plots, progress=progress, detect_mode=mode,  # type: ignore[arg-type]
                     detect_latency_frames=detect_latency, tracks=tracks, detector=det,  # type: ignore[arg-type]
-                    tentative_min_score=tentative_score,
+                    tentative_min_score=tentative_score, formats=formats, rerun=rerun,
                 )  # fmt: skip
             except PipelineError as exc:
                 table = _summary_table(exc.summary, None, ego_source=ego_motion.source,

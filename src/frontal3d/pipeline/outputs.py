@@ -66,18 +66,21 @@ import io
 import logging
 import math
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pandas as pd
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError
 from frontal3d.io.files import output_error
 from frontal3d.pipeline.annotate import AnnotatedVideoWriter, track_colour_bgr
 from frontal3d.pipeline.birdseye import BirdseyeView, TrailBuffer
+from frontal3d.pipeline.formats import format_sinks
 from frontal3d.pipeline.types import FrameResult, ObservationBatch, ResultSink
 
 __all__ = [
@@ -573,13 +576,19 @@ class DistanceVideoWriter:
 
 @dataclass(frozen=True)
 class OutputPaths:
-    """The files of a run's output folder (None: not written)."""
+    """The files of a run's output folder (None: not written).
+
+    ``formats`` maps each ``--format`` written to its file
+    (:data:`~frontal3d.pipeline.formats.FORMAT_FILES`); ``rerun`` is the Rerun recording.
+    """
 
     out_dir: Path
     csv: Path
     parquet: Path | None
     video: Path | None
     plots_dir: Path | None
+    formats: Mapping[str, Path] = field(default_factory=dict)
+    rerun: Path | None = None
 
 
 def make_output_sinks(
@@ -590,10 +599,16 @@ def make_output_sinks(
     plots: bool = True,
     video_scale: float | None = None,
     lane_half_width_m: float = 1.75,
+    formats: Sequence[str] = (),
+    camera: CameraIntrinsics | None = None,
+    kitti_t_cam_m: ArrayLike | None = None,
+    rerun: str | Path | None = None,
 ) -> tuple[list[ResultSink], OutputPaths]:
     """The standard writers of a run's output folder.
 
-    ``tracks.csv``, ``tracks.parquet``, ``annotated.mp4`` and ``plots/track_NNNN.png``.
+    ``tracks.csv``, ``tracks.parquet``, ``annotated.mp4`` and ``plots/track_NNNN.png``, and the
+    ``formats`` asked for (:mod:`frontal3d.pipeline.formats`: ``tracks_kitti.txt``,
+    ``tracks_mot.txt``) and the Rerun recording ``rerun``.
 
     Parameters
     ----------
@@ -604,6 +619,18 @@ def make_output_sinks(
     parquet, plots : bool, keyword-only
     video_scale, lane_half_width_m : float, optional, keyword-only
         See :class:`DistanceVideoWriter`.
+    formats : sequence of str, keyword-only
+        Names of :data:`frontal3d.pipeline.formats.FORMATS` (``"kitti"``, ``"mot"``).
+    camera : CameraIntrinsics, optional, keyword-only
+        The run's camera; needed with ``formats`` (their 3-D point).
+    kitti_t_cam_m : array_like, shape (3,), optional, keyword-only
+        For a KITTI sequence, the camera relative to KITTI's reference camera (the KITTI format
+        then writes its locations in that frame:
+        :func:`~frontal3d.pipeline.formats.kitti_tracking.kitti_tracking_writer`).
+    rerun : path, optional, keyword-only
+        A Rerun recording ``FILE.rrd`` (anywhere; needs ``rerun-sdk`` and ``camera``:
+        :class:`~frontal3d.pipeline.formats.rerun_recording.RerunRecordingWriter`); its frames are
+        logged when the batches carry their images.
 
     Returns
     -------
@@ -622,7 +649,18 @@ def make_output_sinks(
     plots_dir = d / "plots" if plots else None
     if plots_dir is not None:
         sinks.append(TrackPlotWriter(plots_dir))
-    return sinks, OutputPaths(d, d / "tracks.csv", pq_path, vid, plots_dir)
+    fmt_paths: dict[str, Path] = {}
+    if (formats or rerun is not None) and camera is None:
+        raise InputDataError("formats and rerun: need the run's camera (camera=), for the 3-D point")
+    if formats:
+        more, fmt_paths = format_sinks(d, formats, camera=camera, t_cam_m=kitti_t_cam_m)  # type: ignore[arg-type]
+        sinks.extend(more)
+    if rerun is not None:
+        from frontal3d.pipeline.formats.rerun_recording import RerunRecordingWriter
+
+        sinks.append(RerunRecordingWriter(rerun, camera=camera))  # type: ignore[arg-type]
+    return sinks, OutputPaths(d, d / "tracks.csv", pq_path, vid, plots_dir, formats=fmt_paths,
+                              rerun=None if rerun is None else Path(rerun))  # fmt: skip
 
 
 def read_tracks_csv(path: str | Path) -> pd.DataFrame:

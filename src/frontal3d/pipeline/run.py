@@ -124,6 +124,8 @@ def run_source(
     tentative_min_score: float | None = None,
     tracks: TrackedBoxes | None = None,
     sinks: Sequence[ResultSink] = (),
+    formats: Sequence[str] = (),
+    rerun: str | Path | None = None,
     stop_event: threading.Event | None = None,
     progress: Callable[[FrameResult], None] | None = None,
     handle_sigint: bool = True,
@@ -195,6 +197,14 @@ def run_source(
         Use these 2-D tracks (frame indices of the source) instead of the detector and tracker.
     sinks : sequence of ResultSink, keyword-only
         More sinks beside the standard outputs (e.g. a recorder of the results).
+    formats : sequence of str, keyword-only
+        Also write these result formats into ``out_dir`` (``--format``: ``"kitti"``,
+        ``"mot"``; :mod:`frontal3d.pipeline.formats`); a KITTI sequence's KITTI results carry
+        their locations in KITTI's reference frame.
+    rerun : path, optional, keyword-only
+        Also write a Rerun recording ``FILE.rrd`` (``--rerun``; ``rerun-sdk``, the
+        ``frontal3d[viz]`` extra; :mod:`frontal3d.pipeline.formats.rerun_recording`); the frames
+        are kept for it. Needs ``out_dir``.
     stop_event, progress, handle_sigint : keyword-only
         As :func:`run_pipeline`.
 
@@ -219,6 +229,8 @@ def run_source(
         raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
     if tracks is not None and detector is not None:
         raise InputDataError("detector: not used with tracks (the 2-D tracks replace the detector); give one")
+    if (formats or rerun is not None) and out_dir is None:
+        raise InputDataError("formats, rerun: written beside the run's outputs; give out_dir")
     if tentative_min_score is not None:
         if tracks is not None:
             raise InputDataError("tentative_min_score: the tracker's option, not used with tracks")
@@ -249,13 +261,17 @@ def run_source(
     std_sinks: list[ResultSink] = []
     paths: OutputPaths | None = None
     if out_dir is not None:
+        kitti_t = source.kitti.calib.translation_m(source.camera) if source.kitti is not None else None
         std_sinks, paths = make_output_sinks(out_dir, video_fps=1.0 / source.dt_s if video else None,
                                              parquet=parquet, plots=plots,
-                                             lane_half_width_m=bank.config.lane_half_width_m)  # fmt: skip
+                                             lane_half_width_m=bank.config.lane_half_width_m, formats=formats,
+                                             camera=source.intrinsics, kitti_t_cam_m=kitti_t,
+                                             rerun=rerun)  # fmt: skip
     all_sinks = [*std_sinks, *sinks]
     try:
         obs = _observations(source, tracker, tracks, max_frames=max_frames,
-                            keep_images=video and out_dir is not None, detect_ahead=detect_mode == "ahead",
+                            keep_images=(video or rerun is not None) and out_dir is not None,
+                            detect_ahead=detect_mode == "ahead",
                             tentative_min_score=tentative_min_score)  # fmt: skip
     except BaseException:
         for s in all_sinks:

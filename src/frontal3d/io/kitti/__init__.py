@@ -3,7 +3,8 @@
 One module per job; every public name is re-exported here (``from frontal3d.io.kitti import X``):
 
 - :mod:`~frontal3d.io.kitti.calib`: the tracking-format calibration (:class:`TrackingCalib`);
-- :mod:`~frontal3d.io.kitti.labels`: the tracking labels (:func:`read_labels`, :func:`select_labels`);
+- :mod:`~frontal3d.io.kitti.labels`: the tracking labels (:func:`read_labels`, :func:`select_labels`) and
+  tracking results (:func:`read_tracking_results`);
 - :mod:`~frontal3d.io.kitti.timestamps`: KITTI raw ``timestamps.txt`` (:func:`read_timestamps`);
 - :mod:`~frontal3d.io.kitti.sequence`: a sequence folder seen through one camera
   (:class:`KittiSequence`);
@@ -30,6 +31,7 @@ from frontal3d.io.kitti.labels import (
     LABEL_COLUMNS,
     VEHICLE_CLASSES,
     read_labels,
+    read_tracking_results,
     select_labels,
 )
 from frontal3d.io.kitti.sequence import KittiSequence
@@ -58,6 +60,7 @@ __all__ = [
     "KittiSequence",
     "read_tracking_calib",
     "read_labels",
+    "read_tracking_results",
     "select_labels",
     "read_timestamps",
     "read_timestamps_ns",

@@ -1,4 +1,8 @@
-"""Labels of the KITTI tracking format (``label_02/SSSS.txt``): reading and selecting them."""
+"""Labels of the KITTI tracking format (``label_02/SSSS.txt``): reading and selecting them; results too.
+
+A tracking *result* file is the label format with one more field, ``score``
+(:func:`read_tracking_results`; ``frontal3d run --format kitti`` writes one).
+"""
 
 from __future__ import annotations
 
@@ -13,7 +17,8 @@ from frontal3d.errors import InputDataError
 from frontal3d.io.kitti._checks import _check_file
 from frontal3d.validation import read_text
 
-__all__ = ["LABEL_COLUMNS", "DONTCARE_TRACK_ID", "VEHICLE_CLASSES", "read_labels", "select_labels"]
+__all__ = ["LABEL_COLUMNS", "RESULT_COLUMNS", "DONTCARE_TRACK_ID", "VEHICLE_CLASSES", "read_labels",
+           "read_tracking_results", "select_labels"]  # fmt: skip
 
 #: Columns of a KITTI tracking label file, in file order.
 LABEL_COLUMNS: tuple[str, ...] = (
@@ -35,6 +40,8 @@ LABEL_COLUMNS: tuple[str, ...] = (
     "z",
     "rotation_y",
 )
+#: Columns of a KITTI tracking result file: the label columns and the detection ``score``.
+RESULT_COLUMNS: tuple[str, ...] = (*LABEL_COLUMNS, "score")
 _INT_COLUMNS = ("frame", "track_id", "occluded")
 
 #: Track id of the ``DontCare`` regions in KITTI tracking labels.
@@ -43,9 +50,9 @@ DONTCARE_TRACK_ID = -1
 VEHICLE_CLASSES: tuple[str, ...] = ("Car", "Van")
 
 
-def _empty_labels() -> pd.DataFrame:
+def _empty_labels(columns: tuple[str, ...] = LABEL_COLUMNS) -> pd.DataFrame:
     data = {}
-    for col in LABEL_COLUMNS:
+    for col in columns:
         if col in _INT_COLUMNS:
             data[col] = pd.Series([], dtype=np.int64)
         elif col == "type":
@@ -77,19 +84,47 @@ def read_labels(path: str | Path) -> pd.DataFrame:
         If the file is missing or not text, or a line does not have 17 valid fields (integers
         that fit int64, finite numbers).
     """
-    p = _check_file(path, "labels")
+    return _read_fields(path, LABEL_COLUMNS, "labels")
+
+
+def read_tracking_results(path: str | Path) -> pd.DataFrame:
+    """Read a KITTI tracking result file: the label format with an 18th field, ``score``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        One object per line, 18 whitespace-separated fields
+        ``frame track_id type truncated occluded alpha x1 y1 x2 y2 h w l x y z rotation_y score``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`RESULT_COLUMNS`, typed as :func:`read_labels` (``score`` float64). Unknown
+        fields are as the file has them (KITTI writes ``-1``, ``-10`` for the angles).
+
+    Raises
+    ------
+    InputDataError
+        If the file is missing or not text, or a line does not have 18 valid fields.
+    """
+    return _read_fields(path, RESULT_COLUMNS, "tracking results")
+
+
+def _read_fields(path: str | Path, columns: tuple[str, ...], what: str) -> pd.DataFrame:
+    """The whitespace-separated lines of ``path``, one field per column of ``columns``."""
+    p = _check_file(path, what)
     rows: list[list[object]] = []
-    for lineno, line in enumerate(read_text(p, what="labels").splitlines(), start=1):
+    for lineno, line in enumerate(read_text(p, what=what).splitlines(), start=1):
         tokens = line.split()
         if not tokens:
             continue
-        if len(tokens) != len(LABEL_COLUMNS):
+        if len(tokens) != len(columns):
             raise InputDataError(
-                f"{p}:{lineno}: expected {len(LABEL_COLUMNS)} fields ({' '.join(LABEL_COLUMNS)}), "
+                f"{p}:{lineno}: expected {len(columns)} fields ({' '.join(columns)}), "
                 f"got {len(tokens)}: {line.strip()!r:.120}"
             )
         row: list[object] = []
-        for col, tok in zip(LABEL_COLUMNS, tokens, strict=True):
+        for col, tok in zip(columns, tokens, strict=True):
             if col == "type":
                 row.append(tok)
                 continue
@@ -107,8 +142,8 @@ def read_labels(path: str | Path) -> pd.DataFrame:
             row.append(value)
         rows.append(row)
     if not rows:
-        return _empty_labels()
-    df = pd.DataFrame(rows, columns=list(LABEL_COLUMNS))
+        return _empty_labels(columns)
+    df = pd.DataFrame(rows, columns=list(columns))
     for col in _INT_COLUMNS:
         df[col] = df[col].astype(np.int64)
     return df
