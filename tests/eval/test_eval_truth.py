@@ -87,3 +87,29 @@ def test_kitti_truth(kitti_dir):
     tb = gt.tracked_boxes()
     assert len(tb) < len(t)  # boxes clipped to nothing (behind or beside the image) are not fed
     assert (tb.box_xyxy[:, 2] > tb.box_xyxy[:, 0]).all()
+
+
+def test_kitti_dontcare_regions_move_to_the_camera(kitti_dir):
+    from types import SimpleNamespace
+
+    from frontal3d.eval.truth import KITTI_DONTCARE_NEAREST_M, kitti_dontcare_regions
+    from frontal3d.io.kitti import DONTCARE_TRACK_ID, KittiSequence
+
+    seq = KittiSequence.open(kitti_dir, camera=3)
+    dc = seq.labels[seq.labels["track_id"] == DONTCARE_TRACK_ID]
+    r3 = kitti_dontcare_regions(seq)
+    assert len(r3) == len(dc) == 378 and (r3["frame"].to_numpy() == dc["frame"].to_numpy()).all()
+    assert kitti_truth(seq).ignore_regions.equals(r3)
+    # camera 2 draws them: only scaled
+    cam2 = SimpleNamespace(labels=seq.labels, calib=seq.calib, camera=2, scale=seq.scale)
+    r2 = kitti_dontcare_regions(cam2)
+    np.testing.assert_allclose(r2[list(BOX_COLUMNS)], dc[["x1", "y1", "x2", "y2"]].to_numpy() * seq.scale)
+    # camera 3 sees the content left of where camera 2 does: widened left by the disparity at 10 m
+    P = seq.calib.P
+    disparity_px = (P[2][0, 3] - P[3][0, 3]) / KITTI_DONTCARE_NEAREST_M * seq.scale
+    assert disparity_px == pytest.approx(19.2, abs=0.1)  # 0.54 m baseline, 721 px focal length, halved
+    np.testing.assert_allclose(r3["box_x1_px"], r2["box_x1_px"] - disparity_px)
+    rest = ["box_y1_px", "box_x2_px", "box_y2_px"]
+    np.testing.assert_allclose(r3[rest], r2[rest])
+    # no labels: no regions
+    assert len(kitti_dontcare_regions(SimpleNamespace(labels=None))) == 0

@@ -123,9 +123,16 @@ def test_truth_box_metrics_json_is_valid(truth_box_run):
     for f in FILTERS:  # the Markdown tables carry the same numbers as metrics.json
         o = doc["results"][f]["overall"]
         assert f"| {f} | " in md and f"{100 * o['long_abs_rel']:.1f} / {o['lat_mae_m']:.2f} |" in md
-    # one table per reference, the intervals' and the TTC tables, the ablation
-    n_rows = (len(REFERENCES) + 2) * (1 + len(FILTERS)) + 1 + len(FILTERS) * len(CUE_SETS)
+    # the tracking quality, one table per reference, the intervals' and the TTC tables, the ablation
+    n_rows = 2 + (len(REFERENCES) + 2) * (1 + len(FILTERS)) + 1 + len(FILTERS) * len(CUE_SETS)
     assert md.count("\n| ") == n_rows
+    # tracking quality of the truth boxes: all scored boxes but the one the border rule drops, no
+    # false positive (the truck and occluded labels' boxes are ignored), no identity switch
+    t = doc["tracking"]
+    assert (t["n_truth"], t["n_matches"], t["n_misses"]) == (262, 261, 1)
+    assert t["n_false_positives"] == 0 and t["n_id_switches"] == 0 and t["n_ignored"] > 0
+    assert t["mota"] == pytest.approx(261 / 262) and t["library"].startswith("motmetrics ")
+    assert f"| {t['mota']:.3f} | {t['idf1']:.3f} |" in md.split("Tracking quality")[1]
     for f in FILTERS:
         t = doc["ttc"][f]
         assert f"| {f} | {t['n_truth']} | {t['n_estimated']} | " in md.split("Time to collision")[1]
@@ -204,6 +211,10 @@ def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
             "switched_sdre",
             "--no-ablation",
             "--no-plots",
+            "--format",
+            "kitti",
+            "--format",
+            "mot",
             "--out",
             str(out),
         ],
@@ -211,6 +222,10 @@ def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
     assert r.exit_code == 0, r.output
     doc = json.loads((out / "metrics.json").read_text())
     _check_schema(doc, ("switched_sdre",))
+    # the main run's formats are written too, one line per row of its tracks.csv
+    n_rows = len(pd.read_csv(out / "tracks.csv"))
+    for name in ("tracks_kitti.txt", "tracks_mot.txt"):
+        assert len((out / name).read_text().splitlines()) == n_rows > 0, name
     m = doc["matching"]
     # measured: 180 of the 262 scored labels matched (IoU >= 0.5); depth abs-rel vs the nearest
     # footprint point 12.4 %, lateral 0.86 m (vs the near-edge midpoint 13.1 %, 0.65 m)
@@ -218,6 +233,21 @@ def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
     assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.135
     assert doc["results_near"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.14
     assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.70
+    # tracking quality (measured: MOTA 0.053, IDF1 0.590, 190 track boxes in DontCare regions); the same
+    # numbers from the tracks.csv written (its box columns) and the KITTI truth: one path
+    from frontal3d.eval.mot import tracking_metrics
+    from frontal3d.eval.truth import kitti_truth
+    from frontal3d.io.kitti import KittiSequence
+
+    t = doc["tracking"]
+    assert t["mota"] > 0.02 and t["idf1"] > 0.55 and t["n_ignored_regions"] > 150
+    gt = kitti_truth(KittiSequence.open(kitti_dir))
+    again = tracking_metrics(pd.read_csv(out / "tracks.csv"), gt.table, scored=gt.table["scored"].to_numpy(),
+                             ignore_regions=gt.ignore_regions).to_dict()  # fmt: skip
+    for k in ("mota", "idf1", "hota", "motp"):
+        assert again[k] == pytest.approx(t[k], abs=2e-3) if t[k] is not None else again[k] is None, k
+    for k in ("n_matches", "n_false_positives", "n_misses", "n_id_switches", "n_ignored_regions"):
+        assert again[k] == t[k], k
     run = tmp_path / "run"
     r = runner.invoke(app, ["run", str(kitti_dir), "--out", str(run), "--no-video", "--no-plots"])
     assert r.exit_code == 0, r.output

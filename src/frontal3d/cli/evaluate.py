@@ -14,17 +14,20 @@ from frontal3d.cli._options import (
     Cx,
     Cy,
     DetectorOption,
+    FormatOption,
     Fx,
     Fy,
     HfovDeg,
     HorizonOption,
     Overwrite,
     PitchDeg,
+    RerunOption,
     ScoreOption,
     TentativeOption,
     TilesOption,
     Timestamps,
     camera_argument,
+    checked_formats,
     cli_detector,
     horizon_settings,
     pitch_rad,
@@ -101,15 +104,17 @@ def evaluate(
         None,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the run's annotated.mp4.")] = False,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
+    formats: FormatOption = None,
+    rerun: RerunOption = None,
     overwrite: Overwrite = False,
 ) -> None:
     """Score every filter per range bin: the `run` pipeline with the truth attached.
 
     Runs exactly what `frontal3d run` runs on SOURCE (and writes its tracks.csv/parquet into OUT),
     the other filters and cue sets on the same observations, matches the tracks to the truth and
-    writes OUT/metrics.json, metrics.md, estimates.csv, the figures and run.json (versions, options,
-    the camera and mounting used, warnings). --classes person,bicycle scores KITTI's Pedestrian and
-    Cyclist labels.
+    writes OUT/metrics.json, metrics.md (with the tracking quality: MOTA, IDF1...), estimates.csv, the
+    figures and run.json (versions, options, the camera and mounting used, warnings). --classes
+    person,bicycle scores KITTI's Pedestrian and Cyclist labels. --format and --rerun as for `run`.
     """
     with recorded("evaluate", locals()) as rec:
         _evaluate(rec, source=source, out=out, truth=truth, kitti=kitti, boxes=boxes, filter_name=filter_name,
@@ -120,7 +125,8 @@ def evaluate(
                   no_horizon_state=no_horizon_state,
                   ablation=ablation, detect_every=detect_every, detector=detector, classes=classes,
                   score=score, tiles=tiles, tentative_score=tentative_score, max_frames=max_frames,
-                  video=video, plots=plots, overwrite=overwrite)  # fmt: skip
+                  video=video, plots=plots, formats=tuple(formats or ()), rerun=rerun,
+                  overwrite=overwrite)  # fmt: skip
 
 
 def _evaluate(
@@ -131,7 +137,7 @@ def _evaluate(
     horizon: str | None, no_horizon_state: bool, ablation: bool, detect_every: int, detector: str | None,
     classes: str | None,
     score: float | None, tiles: int | None, tentative_score: float | None, max_frames: int | None,
-    video: bool, plots: bool, overwrite: bool,
+    video: bool, plots: bool, formats: tuple[str, ...], rerun: Path | None, overwrite: bool,
 ) -> None:
     """The body of :func:`evaluate` (its options, the camera resolved)."""
     from dataclasses import replace
@@ -140,7 +146,7 @@ def _evaluate(
     from frontal3d.errors import InputDataError
     from frontal3d.eval.evaluate import evaluate as run_evaluation
     from frontal3d.eval.metrics import REFERENCE_LABELS, metrics_table
-    from frontal3d.eval.report import write_outputs
+    from frontal3d.eval.report import tracking_line, write_outputs
     from frontal3d.eval.truth import kitti_truth, read_truth_csv
     from frontal3d.perception.detectors import parse_classes
     from frontal3d.pipeline.ego import resolve_ego
@@ -165,6 +171,7 @@ def _evaluate(
     if vertical not in ("auto", "fitted", "ground_plane"):
         raise InputDataError(f"--vertical: expected auto, fitted or ground_plane, got {vertical!r}")
     cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
+    formats = checked_formats(formats, rerun)
     given = [o for o, v in (("--detector", detector), ("--score", score), ("--tiles", tiles),
                             ("--tentative-score", tentative_score)) if v is not None]  # fmt: skip
     if box_source == "truth" and given:
@@ -201,7 +208,8 @@ def _evaluate(
                 src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
                 ablation=ablation, config=config, vertical=kind,  # type: ignore[arg-type]
                 out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
-                progress=progress, detector=det, tentative_min_score=tentative_score,
+                progress=progress, detector=det, tentative_min_score=tentative_score, formats=formats,
+                rerun=rerun,
             )  # fmt: skip
         written = write_outputs(ev, out, plots=plots)
         boxes_text = ev.boxes if det is None else f"{ev.boxes} ({det_text})"
@@ -214,6 +222,9 @@ def _evaluate(
             n_obs, n_lab = m["n_matched_scored"], m["n_scored_labels"]
             console.print(f"scored labels observed: {n_obs} of {n_lab} (recall {n_obs / n_lab:.2f})",
                           highlight=False)  # fmt: skip
+        track_text = tracking_line(ev)
+        if track_text is not None:
+            console.print(f"tracking: {lit(track_text)}", highlight=False)
         for item, value in setup_rows(rec.setup):
             console.print(f"{item}: {lit(value)}", highlight=False)
         head, *others = ev.references

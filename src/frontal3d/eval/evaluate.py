@@ -38,6 +38,7 @@ from frontal3d.errors import InputDataError
 from frontal3d.eval.consistency import BinnedConsistency, binned_consistency
 from frontal3d.eval.matching import match_by_contact, match_by_id, match_by_iou
 from frontal3d.eval.metrics import REFERENCE_LABELS, BinnedMetrics, json_float, score_references
+from frontal3d.eval.mot import TrackingMetrics, tracking_metrics
 from frontal3d.eval.truth import BOX_COLUMNS, GroundTruth
 from frontal3d.eval.ttc import TtcScores, truth_ttc, ttc_scores
 from frontal3d.models.observation import DoubleExponential, GroundPlane, VerticalModel
@@ -167,6 +168,9 @@ class Evaluation:
         The main run's summary.
     paths : OutputPaths or None
         The main run's standard outputs (``tracks.csv``...), when an output folder was given.
+    tracking : TrackingMetrics or None
+        The main run's tracking quality (MOTA, IDF1...: :func:`~frontal3d.eval.mot.tracking_metrics`,
+        its tracks against the truth's boxes); None when the truth has no boxes.
     """
 
     name: str
@@ -183,6 +187,7 @@ class Evaluation:
     t_s: NDArray[np.float64]
     summary: RunSummary
     paths: OutputPaths | None
+    tracking: TrackingMetrics | None = None
     _truth_ttc: pd.DataFrame | None = field(default=None, repr=False, compare=False)
 
     @property
@@ -241,6 +246,7 @@ class Evaluation:
             "estimator_config": config_doc(self.config),
             "matching": self.matching,
             "label_recall": self.label_recall,
+            "tracking": self.tracking.to_dict() if self.tracking is not None else None,
             "results": {f: self.main(f).headline.to_dict() for f in self.filters},
         }
         for ref in others:
@@ -336,6 +342,8 @@ def evaluate(
     tiles: int | None = None,
     tentative_min_score: float | None = None,
     max_frames: int | None = None,
+    formats: Sequence[str] = (),
+    rerun: str | Path | None = None,
     stop_event: threading.Event | None = None,
     progress: Callable[[FrameResult], None] | None = None,
     handle_sigint: bool = True,
@@ -369,6 +377,9 @@ def evaluate(
         with ``video``, the per-track plots with ``plots``).
     detect_every, detect_mode, detector, max_frames, stop_event, progress, handle_sigint : keyword-only
         As :func:`~frontal3d.pipeline.run.run_source` (``progress`` sees the main run's frames).
+    formats, rerun : keyword-only
+        The main run's result formats and Rerun recording (``--format``, ``--rerun``), as
+        :func:`~frontal3d.pipeline.run.run_source`; need ``out_dir``.
     classes, score_threshold, tiles, tentative_min_score : optional, keyword-only
         ``boxes="detector"`` only: the detector's and tracker's options, as
         :func:`~frontal3d.pipeline.run.run_source`
@@ -409,7 +420,7 @@ def evaluate(
         detect_every=detect_every, detect_mode=detect_mode, camera_height_m=camera_height_m,
         vertical=vertical, max_frames=max_frames, video=video, plots=plots, detector=detector, tracks=tracks,
         classes=classes, score_threshold=score_threshold, tiles=tiles, sinks=[recorder],
-        tentative_min_score=tentative_min_score,
+        tentative_min_score=tentative_min_score, formats=formats, rerun=rerun,
         stop_event=stop_event, progress=progress, handle_sigint=handle_sigint,
     )  # fmt: skip
     model = source.vertical_model(vertical, camera_height_m=camera_height_m)
@@ -453,7 +464,9 @@ def score_recorded(
     The second half of :func:`evaluate` (and of the demo): ``recorder`` holds the first filter's
     run (its batches and estimates); every other ``(filter, cue set)`` runs on those batches
     through :func:`~frontal3d.pipeline.runtime.run_pipeline` with a bank from ``bank_for``; the
-    observed tracks are matched to ``truth`` once and every run is scored on those matches.
+    observed tracks are matched to ``truth`` once and every run is scored on those matches. The
+    recorded run's tracks also get their tracking quality against the truth's boxes
+    (:func:`~frontal3d.eval.mot.tracking_metrics`, :attr:`Evaluation.tracking`).
 
     Parameters
     ----------
@@ -495,6 +508,10 @@ def score_recorded(
             results[(filt, cname)] = (rec.table(), bank.n_reinit, bank.n_dropped)
     obs = observation_table(recorder.batches)
     matches, counts = _match(obs, truth, boxes, project)
+    main_est = results[(filters[0], main_cues)][0]
+    tracking = (tracking_metrics(main_est, truth.table, scored=truth.table["scored"].to_numpy(bool),
+                                 iou_gate=MATCH_IOU, ignore_regions=truth.ignore_regions)
+                if truth.has_boxes else None)  # fmt: skip
     times = np.asarray(t_s, dtype=np.float64)
     t0 = float(times[0]) if times.size else 0.0
     runs: dict[tuple[str, str], RunResult] = {}
@@ -507,7 +524,7 @@ def score_recorded(
     return Evaluation(
         name=name, boxes=boxes_label or boxes, cues=main_cues, filters=tuple(filters), runs=runs, truth=truth,
         matching=counts, ego_source=ego.source, vertical=vertical, config=config, dt_s=float(dt_s),
-        t_s=times, summary=summary, paths=paths,
+        t_s=times, summary=summary, paths=paths, tracking=tracking,
     )  # fmt: skip
 
 

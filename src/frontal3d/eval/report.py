@@ -13,9 +13,10 @@ import pandas as pd
 from frontal3d.eval.consistency import Consistency
 from frontal3d.eval.evaluate import Evaluation
 from frontal3d.eval.metrics import REFERENCE_LABELS, BinnedMetrics
+from frontal3d.eval.mot import HOTA_INSTALL
 from frontal3d.io.files import write_atomic
 
-__all__ = ["markdown_tables", "write_outputs"]
+__all__ = ["markdown_tables", "tracking_line", "write_outputs"]
 
 
 def _cell(m: Any) -> str:
@@ -36,6 +37,7 @@ def markdown_tables(ev: Evaluation) -> str:
     if ev.label_recall is not None:
         lines += [f"Scored labels observed: {m['n_matched_scored']} of {m['n_scored_labels']} (recall "
                   f"{ev.label_recall:.2f}); scored: {ev.truth.selection}.", ""]  # fmt: skip
+    _tracking_table(ev, lines)
 
     def table(title: str, rows: list[tuple[str, BinnedMetrics]]) -> None:
         # bins by the true z of this table's reference: their counts are its own
@@ -59,6 +61,44 @@ def markdown_tables(ev: Evaluation) -> str:
         table(f"cue ablation, vs {head}",
               [(f"{f}, {c}", ev.runs[(f, c)].headline) for f in ev.filters for c in ev.ablation_cues()])
     return "\n".join(lines)
+
+
+def tracking_line(ev: Evaluation) -> str | None:
+    """The tracking quality in one line (``MOTA 0.996, IDF1 0.998, HOTA 0.81, ...``), None without it."""
+    t = ev.tracking
+    if t is None:
+        return None
+    hota = (f"HOTA {t.hota:.3f} (DetA {t.deta:.3f}, AssA {t.assa:.3f})" if t.hota is not None
+            else f"HOTA not computed ({HOTA_INSTALL})")  # fmt: skip
+    return ", ".join([
+        f"MOTA {t.mota:.3f}", f"IDF1 {t.idf1:.3f}", hota, f"MOTP (1 - IoU) {t.motp:.3f}",
+        f"precision {t.precision:.3f}", f"recall {t.recall:.3f}", f"{t.n_id_switches} id switches",
+        f"{t.n_false_positives} false positives", f"{t.n_misses} misses of {t.n_truth}",
+        f"{t.n_ignored + t.n_ignored_regions} track boxes ignored",
+    ]) + f" ({t.library})"  # fmt: skip
+
+
+def _tracking_table(ev: Evaluation, lines: list[str]) -> None:
+    """The main run's tracking quality (:mod:`frontal3d.eval.mot`)."""
+    t = ev.tracking
+    if t is None:
+        return
+    heads = ["MOTA", "IDF1", "HOTA", "DetA", "AssA", "IDP", "IDR", "MOTP (1 - IoU)", "precision", "recall",
+             "id switches", "fragmentations", "false positives", "misses", "truth boxes",
+             "MT / PT / ML"]  # fmt: skip
+    cells = [f"{v:.3f}" for v in (t.mota, t.idf1)]
+    cells += ["–" if v is None else f"{v:.3f}" for v in (t.hota, t.deta, t.assa)]
+    cells += [f"{v:.3f}" for v in (t.idp, t.idr, t.motp, t.precision, t.recall)]
+    counts = (t.n_id_switches, t.n_fragmentations, t.n_false_positives, t.n_misses, t.n_truth)
+    cells += [str(v) for v in counts]
+    cells.append(f"{t.mostly_tracked} / {t.partially_tracked} / {t.mostly_lost}")
+    lines.extend([f"**Tracking quality** ({t.library}; the {ev.filters[0]} run's tracks vs the scored truth "
+                  f"boxes, IoU >= {t.iou_gate:g} (HOTA: over its IoU thresholds 0.05..0.95); {t.n_ignored} "
+                  f"track boxes on unscored labels and {t.n_ignored_regions} in ignored regions (KITTI's "
+                  "DontCare) left out"
+                  + ("" if t.hota is not None else f"; HOTA not computed: {HOTA_INSTALL}") + ")", "",
+                  "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads),
+                  "| " + " | ".join(cells) + " |", ""])  # fmt: skip
 
 
 def _consistency_table(ev: Evaluation, lines: list[str]) -> None:

@@ -50,6 +50,8 @@ __all__ = [
     "KITTI_SCORED_CLASSES",
     "KITTI_BOX_CLASSES",
     "KITTI_MAX_OCCLUDED",
+    "KITTI_DONTCARE_NEAREST_M",
+    "kitti_dontcare_regions",
     "KITTI_TYPES",
     "KITTI_CLASS_NAMES",
     "GroundTruth",
@@ -100,12 +102,17 @@ class GroundTruth:
         Which rows are scored, in words (written into metrics.json).
     source : str
         Where the truth came from.
+    ignore_regions : pandas.DataFrame or None
+        Regions where a track box that matches no scored row is neither right nor wrong (KITTI's
+        ``DontCare`` regions, :func:`kitti_dontcare_regions`): columns ``frame`` and
+        :data:`BOX_COLUMNS` (px of the run's frames); None: none.
     """
 
     table: pd.DataFrame
     references: tuple[str, ...]
     selection: str
     source: str
+    ignore_regions: pd.DataFrame | None = None
 
     def __post_init__(self) -> None:
         need = ["frame", "track_id", "class", "scored", *BOX_COLUMNS]
@@ -182,6 +189,10 @@ def kitti_types_for(classes: Iterable[str]) -> tuple[tuple[str, ...], tuple[str,
     return tuple(dict.fromkeys(scored)), tuple(dict.fromkeys(boxes))
 
 
+#: The nearest depth (m) assumed for a KITTI ``DontCare`` region when moving it to another camera.
+KITTI_DONTCARE_NEAREST_M = 10.0
+
+
 def kitti_scored_mask(gt: pd.DataFrame, *, types: Sequence[str] = KITTI_SCORED_CLASSES) -> np.ndarray:
     """Rows of a :func:`frontal3d.io.kitti.ground_truth` table that are scored.
 
@@ -232,7 +243,47 @@ def kitti_truth(seq: object, *, classes: Iterable[str] | None = None) -> GroundT
     calib = getattr(seq, "calib_path", None)
     name = root.name if calib is None else f"{root.name}/{calib.stem}"
     camera = getattr(seq, "camera", "?")
-    return GroundTruth(table, refs, selection, f"KITTI labels of {name}, camera {camera}")
+    return GroundTruth(table, refs, selection, f"KITTI labels of {name}, camera {camera}",
+                       ignore_regions=kitti_dontcare_regions(seq))  # fmt: skip
+
+
+def kitti_dontcare_regions(seq: object, *, nearest_m: float = KITTI_DONTCARE_NEAREST_M) -> pd.DataFrame:
+    """KITTI's ``DontCare`` regions in the sequence's camera and pixels.
+
+    The regions are drawn in ``image_02``; a point at depth ``z`` moves to camera ``c`` by the
+    disparity ``(P2[0,3] - Pc[0,3]) / z`` (full-resolution px), and the regions have no depth. Each
+    is therefore widened toward that shift by the disparity at ``nearest_m`` (so it covers its
+    content at any depth from ``nearest_m`` on), then scaled to the images on disk.
+
+    Parameters
+    ----------
+    seq : frontal3d.io.kitti.KittiSequence
+        With labels (none: an empty table).
+    nearest_m : float, keyword-only
+        The nearest depth assumed for a region (m).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``frame`` and :data:`BOX_COLUMNS` (px), one row per region.
+    """
+    from frontal3d.io.kitti import select_labels
+
+    labels = getattr(seq, "labels", None)
+    if labels is None or not len(labels):
+        return pd.DataFrame({"frame": np.zeros(0, np.int64), **{c: np.zeros(0) for c in BOX_COLUMNS}})
+    dc = select_labels(labels, classes=(), include_dontcare=True)
+    scale = float(getattr(seq, "scale", 1.0))
+    P = seq.calib.P  # type: ignore[attr-defined]
+    shift = (P[2][0, 3] - P[int(seq.camera)][0, 3]) / nearest_m  # type: ignore[attr-defined]
+    xyxy = dc[["x1", "y1", "x2", "y2"]].to_numpy(np.float64).reshape(-1, 4).copy()
+    if shift > 0:  # the content moves left in camera c
+        xyxy[:, 0] -= shift
+    else:
+        xyxy[:, 2] -= shift
+    xyxy *= scale
+    return pd.DataFrame({"frame": dc["frame"].to_numpy(np.int64),
+                         **dict(zip(BOX_COLUMNS, xyxy.T, strict=True))})  # fmt: skip
 
 
 def read_truth_csv(path: str | Path, *, classes: Sequence[str] | None = None) -> GroundTruth:
