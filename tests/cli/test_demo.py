@@ -22,7 +22,7 @@ GOLDEN = json.loads((Path(__file__).parents[1] / "sim" / "golden_demo.json").rea
 EVALUATE_KEYS = {"sequence", "truth", "boxes", "cues", "selection", "truth_reference", "references",
                  "ego_motion", "vertical_model", "dt_s", "estimator_config", "matching", "label_recall",
                  "results", "results_near", "results_center", "results_low_corner", "consistency", "ttc",
-                 "counts", "pipeline"}  # fmt: skip
+                 "counts", "pipeline", "tracking"}  # fmt: skip
 
 
 @pytest.fixture
@@ -65,6 +65,10 @@ def test_short_demo_runs_offline_and_writes_every_output(offline, monkeypatch, c
     assert EVALUATE_KEYS | {"demo", "camera"} == set(doc)
     assert list(doc["results"]) == list(FILTERS) and doc["boxes"] == "simulated"
     assert doc["results"]["switched_sdre"]["overall"]["n"] > 20
+    # the tracking quality of the simulated detector's tracks (measured on 40 frames: MOTA 0.88, IDF1 0.93,
+    # no false positive, no identity switch)
+    t = doc["tracking"]
+    assert t["mota"] > 0.7 and t["idf1"] > 0.8 and t["n_id_switches"] == 0 and t["n_truth"] > 50
     assert [b["range_m"] for b in doc["results"]["sdre"]["bins"]][0] == [0.0, 10.0]
     for p in ("estimates.csv", "truth.csv", "error_vs_range.png", "metrics.md"):
         assert (out / p).is_file(), p
