@@ -16,7 +16,7 @@ from frontal3d.errors import InputDataError
 from frontal3d.io.kitti import KittiSequence, read_labels, read_timestamps
 from frontal3d.io.video import ImageFolderReader, KittiSequenceReader, VideoFileReader, open_frames
 from frontal3d.pipeline import PipelineError, make_bank, open_source, run_pipeline
-from frontal3d.pipeline.outputs import TTC_COLUMNS, make_output_sinks, read_tracks_csv
+from frontal3d.pipeline.outputs import TRACK_COLUMNS, TTC_COLUMNS, make_output_sinks, read_tracks_csv
 
 VIDEO_LOG = "frontal3d.io.video"
 
@@ -195,7 +195,11 @@ def test_run_with_times_that_repeat_or_go_backwards(tmp_path):
     s = run_pipeline(src, bank=make_bank(_intr(), dt_s=0.1), ego=none_egomotion([0.0]), sinks=sinks)
     assert s.status == "completed" and s.n_frames == 8
     df = read_tracks_csv(paths.csv)
-    assert len(df) == 8 and df.drop(columns=list(TTC_COLUMNS)).notna().all().all()
+    # the box and score columns are empty: these batches carry contact points only, no boxes
+    box_score = list(TRACK_COLUMNS[TRACK_COLUMNS.index("confirmed") + 1:])
+    assert box_score == ["box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "score"]
+    assert df[box_score].isna().all().all()
+    assert len(df) == 8 and df.drop(columns=[*TTC_COLUMNS, *box_score]).notna().all().all()
 
 
 def test_run_with_frame_indices_that_repeat_is_a_pipeline_error(tmp_path):
