@@ -158,3 +158,21 @@ def test_nothing_to_score_is_undefined_not_perfect():
         d = _score(tracks, empty).to_dict()
         assert d["mota"] is None and d["n_truth"] == 0
         assert d["hota"] is None  # NaN (or not computed) -> null in metrics.json
+
+
+def test_without_trackeval_hota_is_none_and_the_reports_say_how_to_get_it(monkeypatch):
+    import sys
+    from types import SimpleNamespace
+
+    from frontal3d.eval.report import _tracking_table, tracking_line
+
+    monkeypatch.setitem(sys.modules, "trackeval", None)  # as if not installed
+    truth = _two_objects(3)
+    m = _score(truth, truth)
+    assert m.hota is None and m.deta is None and m.mota == 1.0 and "trackeval" not in m.library
+    ev = SimpleNamespace(tracking=m, filters=("switched_sdre",))
+    line = tracking_line(ev)
+    assert line.startswith("MOTA 1.000, IDF1 1.000, HOTA not computed (pip install --no-deps")
+    lines: list[str] = []
+    _tracking_table(ev, lines)
+    assert lines[-2].startswith("| 1.000 | 1.000 | – | – | – |") and HOTA_INSTALL in lines[0]
