@@ -32,7 +32,20 @@ column         unit    meaning
 ``filter``     --      estimator (``switched_sdre``, ``sdre``, ``ekf``, ``geometry``)
 ``confirmed``  --      ``true``; ``false`` for a tentative track reported before its
                        confirmation (``tentative_min_score``; a Parquet boolean)
+``box_x1_px``  px      the track's box in this frame, left edge (as recorded: on the frames,
+                       not undistorted; empty when the observations came without boxes)
+``box_y1_px``  px      its top edge
+``box_x2_px``  px      its right edge
+``box_y2_px``  px      its bottom edge
+``score``      --      confidence of the box, 0..1: the score of the detection that last
+                       updated the track (on a frame where Median-flow moved the box, that of
+                       its latest detection); a ``--boxes`` file's ``score``; empty: unknown
+                       (truth boxes, a file without scores)
 =============  ======  ==============================================================
+
+The box and score columns come after ``confirmed`` (they were added later): a reader by column
+name keeps working, and :func:`read_tracks_csv` also reads a file written before them (the new
+columns then empty).
 
 With a distorted camera (:attr:`frontal3d.camera.CameraIntrinsics.distortion`) ``u_px, v_px`` are
 the contact point undistorted (the point the estimators observe, in the pinhole image of ``K``);
@@ -53,18 +66,21 @@ import io
 import logging
 import math
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pandas as pd
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError
 from frontal3d.io.files import output_error
 from frontal3d.pipeline.annotate import AnnotatedVideoWriter, track_colour_bgr
 from frontal3d.pipeline.birdseye import BirdseyeView, TrailBuffer
+from frontal3d.pipeline.formats import format_sinks
 from frontal3d.pipeline.types import FrameResult, ObservationBatch, ResultSink
 
 __all__ = [
@@ -89,13 +105,16 @@ log = logging.getLogger(__name__)
 TRACK_COLUMNS: tuple[str, ...] = (
     "frame", "t_s", "track_id", "class", "u_px", "v_px", "z_long_m", "x_lat_m", "vz_mps",
     "vx_mps", "std_z_m", "std_x_m", "z_lo_m", "z_hi_m", "x_lo_m", "x_hi_m", "ttc_s", "ttc_lo_s",
-    "ttc_hi_s", "filter", "confirmed",
+    "ttc_hi_s", "filter", "confirmed", "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "score",
 )  # fmt: skip
+#: The columns of ``tracks.csv`` before the box and score columns were added (read as well).
+_OLDER_TRACK_COLUMNS: tuple[str, ...] = TRACK_COLUMNS[: TRACK_COLUMNS.index("confirmed") + 1]
 
 _FLOAT_DECIMALS = {
     "t_s": 6, "u_px": 2, "v_px": 2, "z_long_m": 4, "x_lat_m": 4, "vz_mps": 4, "vx_mps": 4,
     "std_z_m": 4, "std_x_m": 4, "z_lo_m": 4, "z_hi_m": 4, "x_lo_m": 4, "x_hi_m": 4, "ttc_s": 3,
-    "ttc_lo_s": 3, "ttc_hi_s": 3,
+    "ttc_lo_s": 3, "ttc_hi_s": 3, "box_x1_px": 2, "box_y1_px": 2, "box_x2_px": 2, "box_y2_px": 2,
+    "score": 4,
 }  # fmt: skip
 _INT_COLUMNS = ("frame", "track_id")
 _STR_COLUMNS = ("class", "filter")
@@ -110,10 +129,9 @@ def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
 #: The time-to-collision columns: empty (NaN) for an object that is not closing in the host's lane.
 TTC_COLUMNS: tuple[str, ...] = ("ttc_s", "ttc_lo_s", "ttc_hi_s")
 
-#: Columns of :meth:`ResultRecorder.table`: :data:`TRACK_COLUMNS`, the box (px) and ``reinit``.
-RECORD_COLUMNS: tuple[str, ...] = (
-    *TRACK_COLUMNS, "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "reinit", "cov_zx_m2",
-)  # fmt: skip
+#: Columns of :meth:`ResultRecorder.table`: :data:`TRACK_COLUMNS` (with the box, px), ``reinit`` and
+#: the covariance of ``z`` and ``x`` (m²).
+RECORD_COLUMNS: tuple[str, ...] = (*TRACK_COLUMNS, "reinit", "cov_zx_m2")
 
 
 class ResultRecorder:
@@ -136,14 +154,10 @@ class ResultRecorder:
         b = result.batch
         if self.keep_batches:
             self.batches.append(replace(b, image_bgr=None) if b.image_bgr is not None else b)
-        k = len(result)
-        if k == 0:
+        if len(result) == 0:
             return
-        box = b.box_xyxy[result.rows] if b.box_xyxy is not None else np.full((k, 4), np.nan)
         cols = result_columns(result)
-        cols.update({"box_x1_px": box[:, 0], "box_y1_px": box[:, 1], "box_x2_px": box[:, 2],
-                     "box_y2_px": box[:, 3], "reinit": result.reinit,
-                     "cov_zx_m2": result.cov_zx_m2})  # fmt: skip
+        cols.update({"reinit": result.reinit, "cov_zx_m2": result.cov_zx_m2})
         self._parts.append(cols)
 
     def close(self) -> None:
@@ -301,8 +315,8 @@ class TracksParquetWriter:
             never_null = _INT_COLUMNS + _STR_COLUMNS + _BOOL_COLUMNS
             fields.append(pa.field(c, arrays[-1].type, nullable=c not in never_null))
         meta = {b"frontal3d.units": b"t_s s; u_px,v_px px; z_long_m,x_lat_m,std_z_m,std_x_m,z_lo_m..x_hi_m "
-                                    b"m; vz_mps,vx_mps m/s; ttc_s..ttc_hi_s s; camera frame x right, "
-                                    b"z forward"}  # fmt: skip
+                                    b"m; vz_mps,vx_mps m/s; ttc_s..ttc_hi_s s; box_x1_px..box_y2_px px; "
+                                    b"score 0..1; camera frame x right, z forward"}  # fmt: skip
         table = pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
         tmp = self.path.with_name(self.path.name + ".partial")
         try:
@@ -562,13 +576,19 @@ class DistanceVideoWriter:
 
 @dataclass(frozen=True)
 class OutputPaths:
-    """The files of a run's output folder (None: not written)."""
+    """The files of a run's output folder (None: not written).
+
+    ``formats`` maps each ``--format`` written to its file
+    (:data:`~frontal3d.pipeline.formats.FORMAT_FILES`); ``rerun`` is the Rerun recording.
+    """
 
     out_dir: Path
     csv: Path
     parquet: Path | None
     video: Path | None
     plots_dir: Path | None
+    formats: Mapping[str, Path] = field(default_factory=dict)
+    rerun: Path | None = None
 
 
 def make_output_sinks(
@@ -579,10 +599,16 @@ def make_output_sinks(
     plots: bool = True,
     video_scale: float | None = None,
     lane_half_width_m: float = 1.75,
+    formats: Sequence[str] = (),
+    camera: CameraIntrinsics | None = None,
+    kitti_t_cam_m: ArrayLike | None = None,
+    rerun: str | Path | None = None,
 ) -> tuple[list[ResultSink], OutputPaths]:
     """The standard writers of a run's output folder.
 
-    ``tracks.csv``, ``tracks.parquet``, ``annotated.mp4`` and ``plots/track_NNNN.png``.
+    ``tracks.csv``, ``tracks.parquet``, ``annotated.mp4`` and ``plots/track_NNNN.png``, and the
+    ``formats`` asked for (:mod:`frontal3d.pipeline.formats`: ``tracks_kitti.txt``,
+    ``tracks_mot.txt``) and the Rerun recording ``rerun``.
 
     Parameters
     ----------
@@ -593,6 +619,18 @@ def make_output_sinks(
     parquet, plots : bool, keyword-only
     video_scale, lane_half_width_m : float, optional, keyword-only
         See :class:`DistanceVideoWriter`.
+    formats : sequence of str, keyword-only
+        Names of :data:`frontal3d.pipeline.formats.FORMATS` (``"kitti"``, ``"mot"``).
+    camera : CameraIntrinsics, optional, keyword-only
+        The run's camera; needed with ``formats`` (their 3-D point).
+    kitti_t_cam_m : array_like, shape (3,), optional, keyword-only
+        For a KITTI sequence, the camera relative to KITTI's reference camera (the KITTI format
+        then writes its locations in that frame:
+        :func:`~frontal3d.pipeline.formats.kitti_tracking.kitti_tracking_writer`).
+    rerun : path, optional, keyword-only
+        A Rerun recording ``FILE.rrd`` (anywhere; needs ``rerun-sdk`` and ``camera``:
+        :class:`~frontal3d.pipeline.formats.rerun_recording.RerunRecordingWriter`); its frames are
+        logged when the batches carry their images.
 
     Returns
     -------
@@ -611,23 +649,44 @@ def make_output_sinks(
     plots_dir = d / "plots" if plots else None
     if plots_dir is not None:
         sinks.append(TrackPlotWriter(plots_dir))
-    return sinks, OutputPaths(d, d / "tracks.csv", pq_path, vid, plots_dir)
+    fmt_paths: dict[str, Path] = {}
+    if (formats or rerun is not None) and camera is None:
+        raise InputDataError("formats and rerun: need the run's camera (camera=), for the 3-D point")
+    if formats:
+        more, fmt_paths = format_sinks(d, formats, camera=camera, t_cam_m=kitti_t_cam_m)  # type: ignore[arg-type]
+        sinks.extend(more)
+    if rerun is not None:
+        from frontal3d.pipeline.formats.rerun_recording import RerunRecordingWriter
+
+        sinks.append(RerunRecordingWriter(rerun, camera=camera))  # type: ignore[arg-type]
+    return sinks, OutputPaths(d, d / "tracks.csv", pq_path, vid, plots_dir, formats=fmt_paths,
+                              rerun=None if rerun is None else Path(rerun))  # fmt: skip
 
 
 def read_tracks_csv(path: str | Path) -> pd.DataFrame:
     """Read a ``tracks.csv`` back (empty fields NaN; ``class``, ``filter`` str; ``confirmed`` bool).
 
+    A file written before the box and score columns (its header ending at ``confirmed``) is read
+    too: those columns are then NaN.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`TRACK_COLUMNS`.
+
     Raises
     ------
     InputDataError
-        When the file is missing, its header is not :data:`TRACK_COLUMNS` or a ``confirmed``
-        field is neither ``true`` nor ``false``.
+        When the file is missing, its header is neither :data:`TRACK_COLUMNS` nor the older one,
+        or a ``confirmed`` field is neither ``true`` nor ``false``.
     """
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"tracks CSV not found: {str(p)!r}")
     df = pd.read_csv(p, dtype={"class": str, "filter": str, "confirmed": str}, keep_default_na=False,
                      na_values={c: [""] for c in _FLOAT_DECIMALS})  # fmt: skip
+    if tuple(df.columns) == _OLDER_TRACK_COLUMNS:
+        df = df.reindex(columns=list(TRACK_COLUMNS))  # the new columns NaN (float64)
     if tuple(df.columns) != TRACK_COLUMNS:
         raise InputDataError(f"{p}: expected columns {list(TRACK_COLUMNS)}, found {list(df.columns)}")
     flags = df["confirmed"].str.strip().str.lower()
