@@ -32,7 +32,7 @@ def one_worker(small):
 
 def _same(a, b):
     assert a.summary()["filters"] == b.summary()["filters"]
-    assert a.summary()["switching_sweep"] == b.summary()["switching_sweep"]
+    assert a.summary().get("switching_sweep") == b.summary().get("switching_sweep")
     assert a.diverged == b.diverged
     for name in ("sum_err", "sum_sq_err", "sum_abs_err", "sum_cond", "n_valid"):
         np.testing.assert_array_equal(getattr(a.stats, name), getattr(b.stats, name), err_msg=name)
@@ -148,3 +148,77 @@ def test_the_lazy_exports_resolve():
     assert set(sim.__all__) <= set(dir(sim)) | {"default_scenario", "simulate_drive", "SceneRenderer"}
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         sim.nope  # noqa: B018
+
+
+@pytest.mark.parametrize(("runs", "chunk_size", "workers"), [
+    (50, 500, 2), (50, 500, 7), (16, 8, 2), (16, 8, 5), (501, 500, 4), (5, 500, 4), (3, 500, 8),
+    (1000, 500, 2),
+])  # fmt: skip
+def test_plan_gives_at_least_one_task_per_worker_and_every_run_once(runs, chunk_size, workers):
+    tasks = plan_chunks(runs, 7, chunk_size, min_tasks=workers)
+    assert len(tasks) >= min(workers, runs)
+    assert [t.index for t in tasks] == list(range(len(tasks)))
+    ends = [t.first_run + t.n_runs for t in tasks]
+    assert [t.first_run for t in tasks] == [0, *ends[:-1]]  # contiguous, in run order
+    assert sum(t.n_runs for t in tasks) == runs and min(t.n_runs for t in tasks) >= 1
+    # the seeds are those of the chunks: a part of chunk i has chunk i's seed and its runs in it
+    chunks = plan_chunks(runs, 7, chunk_size)
+    for t in tasks:
+        c = chunks[t.first_run // chunk_size]
+        assert t.seed.generate_state(2).tolist() == c.seed.generate_state(2).tolist()
+        n = t.n_runs if t.chunk_runs is None else t.chunk_runs
+        assert n == c.n_runs and c.first_run + t.offset == t.first_run
+        assert t.offset + t.n_runs <= n
+    if len(chunks) >= workers:  # enough chunks: the tasks are the chunks, unchanged
+        def key(c):
+            return (c.index, c.first_run, c.n_runs, c.chunk_runs, c.offset, tuple(c.seed.generate_state(2)))
+
+        assert [key(t) for t in tasks] == [key(c) for c in chunks]
+
+
+def test_the_parts_of_a_chunk_give_its_runs_as_the_whole_chunk(small):
+    # the draws of a run are those it has in its chunk, whichever part simulates it
+    sc = small.replace(duration_s=0.6, transient_s=0.1)
+    (whole,) = plan_chunks(6, 4, 500)
+    parts = plan_chunks(6, 4, 500, min_tasks=3)
+    assert len(parts) == 3 and {p.chunk_runs for p in parts} == {6}
+    one = run_chunk(sc, whole)
+    res = [run_chunk(sc, p) for p in parts]
+    folded = res[0].stats.merged(res[1].stats).merged(res[2].stats)
+    assert folded.n_runs == one.stats.n_runs == 6
+    np.testing.assert_array_equal(folded.n_valid, one.stats.n_valid)
+    for name in ("sum_err", "sum_sq_err", "sum_abs_err", "sum_cond"):
+        np.testing.assert_allclose(getattr(folded, name), getattr(one.stats, name), rtol=1e-12, atol=1e-15,
+                                   err_msg=name)  # fmt: skip
+    assert one.diverged == {c: sum(r.diverged[c] for r in res) for c in one.diverged}
+
+
+@pytest.fixture(scope="module")
+def fifty_local(small):
+    """50 runs in one chunk of the default size, two workers: two tasks (before, one)."""
+    return run_montecarlo(small.replace(duration_s=1.0), runs=50, seed=SEED, workers=2, show_progress=False)
+
+
+@pytest.mark.slow  # about 10 s
+def test_fewer_runs_than_a_chunk_are_still_spread_over_the_workers(small, fifty_local):
+    assert fifty_local.n_chunks == 1 and fifty_local.n_tasks == 2
+    assert fifty_local.summary()["n_tasks"] == 2
+    one = run_montecarlo(small.replace(duration_s=1.0), runs=50, seed=SEED, workers=1, show_progress=False)
+    assert one.n_tasks == 1
+    # the same runs with the same draws: equal to rounding (the sums over runs are grouped otherwise)
+    assert one.diverged == fifty_local.diverged
+    np.testing.assert_array_equal(one.stats.n_valid, fifty_local.stats.n_valid)
+    for name in ("sum_err", "sum_sq_err", "sum_abs_err"):
+        np.testing.assert_allclose(getattr(one.stats, name), getattr(fifty_local.stats, name), rtol=1e-10,
+                                   atol=1e-14, err_msg=name)  # fmt: skip
+
+
+@pytest.mark.slow  # about 30 s: a Ray cluster starts
+@pytest.mark.skipif(
+    importlib.util.find_spec("ray") is None, reason='ray is not installed (pip install "frontal3d[ray]")'
+)
+def test_ray_spreads_fewer_runs_than_a_chunk_and_equals_the_local_backend(small, fifty_local):
+    res = run_montecarlo(small.replace(duration_s=1.0), runs=50, seed=SEED, workers=2, backend="ray",
+                         show_progress=False)  # fmt: skip
+    assert res.backend == "ray" and res.n_tasks == 2
+    _same(fifty_local, res)

@@ -94,7 +94,8 @@ def montecarlo(
     ] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="Root seed (default: the scenario's).")] = None,
     workers: Annotated[
-        int, typer.Option("--workers", "-k", help="Worker processes / Ray CPUs.")
+        int, typer.Option("--workers", "-k", help="Worker processes / Ray CPUs (the runs are cut into at "
+                          "least this many tasks).")
     ] = os.cpu_count() or 1,
     backend: Annotated[str, typer.Option("--backend", help=f"One of {', '.join(BACKENDS)}.")] = "local",
     ray_address: Annotated[

@@ -1,32 +1,36 @@
-"""Monte Carlo studies: runs batched through the estimators, chunks spread over workers.
+"""Monte Carlo studies: runs batched through the estimators, tasks spread over workers.
 
-The runs are cut into chunks of ``chunk_size`` runs. A chunk is ONE batch of
+The runs are cut into chunks of ``chunk_size`` runs. Chunk ``i`` draws its randomness from
+``np.random.SeedSequence(seed).spawn(n_chunks)[i]``, so every run's draws depend on ``seed`` and
+``chunk_size`` only, never on the number of workers or the backend. A task is ONE batch of
 :func:`~frontal3d.sim.study.simulate_chunk`: every estimator takes one vectorised step per sample
-over all runs of the chunk. Chunk ``i`` draws its randomness from
-``np.random.SeedSequence(seed).spawn(n_chunks)[i]``, so the numbers depend on ``seed`` and
-``chunk_size`` only, never on the number of workers or the backend. Memory stays bounded: a
-chunk returns running sums of ``e``, ``e²`` and ``|e|`` per (sample, estimator, state), not
-trajectories, and the chunks are folded in index order (which also makes the floating-point sums
-identical whatever order the workers finish in).
+over all runs of the task. A task is a whole chunk when there are at least ``workers`` chunks;
+otherwise each chunk is cut into parts so that there are at least ``workers`` tasks (or one per
+run, with fewer runs than workers), and a part simulates its runs with the draws they have in the
+whole chunk (:func:`plan_chunks`). Memory stays bounded: a task returns running sums of ``e``,
+``e²`` and ``|e|`` per (sample, estimator, state), not trajectories, and the tasks are folded in
+index order, which makes the floating-point sums identical whatever order the workers finish in and
+whichever backend runs them. With a different number of workers the runs and their draws are the
+same; the sums over runs are then added in another grouping when the tasks differ (equal to
+rounding, ~1e-16 relative, not bit for bit).
 
-Backends:
+Backends (:mod:`frontal3d.parallel`):
 
 ``local``
     ``concurrent.futures.ProcessPoolExecutor`` with ``workers`` processes (``spawn`` start
-    method); ``workers = 1`` runs the chunks in this process.
+    method); ``workers = 1`` runs the tasks in this process.
 ``ray``
-    The same chunk function as Ray tasks (``pip install "frontal3d[ray]"``). Without an address
+    The same task function as Ray tasks (``pip install "frontal3d[ray]"``). Without an address
     a local Ray is started with ``ray.init(num_cpus=workers, include_dashboard=False)`` and shut
     down afterwards; with ``ray_address`` the driver connects to that cluster.
 """
 
 from __future__ import annotations
 
+import functools
 import math
-import multiprocessing
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,7 +38,8 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from frontal3d.errors import DependencyError, InputDataError
+from frontal3d.errors import InputDataError
+from frontal3d.parallel import BACKENDS, check_backend, parallel_map
 from frontal3d.sim.scenario import Scenario
 from frontal3d.sim.study import DEFAULT_COND_EVERY, RunningStats, diverged_times, simulate_chunk
 from frontal3d.sim.summary import summarize
@@ -54,18 +59,35 @@ __all__ = [
 #: about that of 100 runs' arithmetic, so larger chunks are faster; 500 gives one chunk per worker
 #: for 1000 runs on 2 cores. It is part of the seed (see the module docstring): keep it fixed.
 DEFAULT_CHUNK_SIZE = 500
-#: Execution backends.
-BACKENDS = ("local", "ray")
 
 
 @dataclass(frozen=True)
 class Chunk:
-    """One chunk of a Monte Carlo study: ``n_runs`` runs seeded by ``seed``."""
+    """One task of a Monte Carlo study: ``n_runs`` runs of a chunk seeded by ``seed``.
+
+    Attributes
+    ----------
+    index : int
+        Position of the task in the plan (the fold order).
+    first_run : int
+        Index of the task's first run in the study.
+    n_runs : int
+        Runs the task simulates.
+    seed : numpy.random.SeedSequence
+        Seed of the chunk the runs belong to.
+    chunk_runs : int or None
+        Runs of that chunk (its draws are made for all of them); None: ``n_runs`` (the task is
+        the whole chunk).
+    offset : int
+        Position of the task's first run in its chunk.
+    """
 
     index: int
     first_run: int
     n_runs: int
     seed: np.random.SeedSequence
+    chunk_runs: int | None = None
+    offset: int = 0
 
 
 @dataclass
@@ -98,6 +120,9 @@ class MonteCarloResult:
     sweep_periods : tuple of int
         Switching periods of the sweep columns.
     chunk_size, n_chunks, workers : int
+        ``n_chunks`` seeded chunks of ``chunk_size`` runs (the last may be smaller).
+    n_tasks : int
+        Batches run (one per chunk, or parts of chunks so that there are at least ``workers``).
     backend : str
     wall_s : float
         Wall time (s), including worker start-up.
@@ -111,6 +136,7 @@ class MonteCarloResult:
     sweep_periods: tuple[int, ...]
     chunk_size: int
     n_chunks: int
+    n_tasks: int
     workers: int
     backend: str
     wall_s: float
@@ -130,6 +156,7 @@ class MonteCarloResult:
                 "workers": self.workers,
                 "chunk_size": self.chunk_size,
                 "n_chunks": self.n_chunks,
+                "n_tasks": self.n_tasks,
                 "vc_scale": None if self.scenario.vc_scale is None else self.scenario.vc_scale.tolist(),
                 "vc_scale_range": None
                 if self.scenario.vc_scale_range is None
@@ -140,8 +167,8 @@ class MonteCarloResult:
         )
 
 
-def plan_chunks(runs: int, seed: int, chunk_size: int) -> list[Chunk]:
-    """Cut ``runs`` runs into chunks of at most ``chunk_size`` and give each its seed.
+def plan_chunks(runs: int, seed: int, chunk_size: int, *, min_tasks: int = 1) -> list[Chunk]:
+    """Cut ``runs`` runs into chunks of at most ``chunk_size``, give each its seed, cut into tasks.
 
     Parameters
     ----------
@@ -151,21 +178,39 @@ def plan_chunks(runs: int, seed: int, chunk_size: int) -> list[Chunk]:
         Root seed; chunk ``i`` gets ``SeedSequence(seed).spawn(n_chunks)[i]``.
     chunk_size : int
         Runs per chunk (>= 1); the last chunk may be smaller.
+    min_tasks : int, default 1
+        Fewest tasks wanted (the workers). With fewer chunks, each chunk of ``n`` runs is cut
+        into ``ceil(n / (runs // min_tasks))`` near-equal parts: at least ``min_tasks`` tasks,
+        or ``runs`` tasks of one run when ``runs < min_tasks``.
 
     Returns
     -------
     list of Chunk
+        The tasks in run order; each chunk's parts share its seed.
     """
     if runs < 1:
         raise InputDataError(f"runs: expected >= 1, got {runs}")
     if chunk_size < 1:
         raise InputDataError(f"chunk_size: expected >= 1, got {chunk_size}")
+    if min_tasks < 1:
+        raise InputDataError(f"min_tasks: expected >= 1, got {min_tasks}")
     n_chunks = math.ceil(runs / chunk_size)
     seeds = np.random.SeedSequence(seed).spawn(n_chunks)
-    return [
-        Chunk(index=i, first_run=i * chunk_size, n_runs=min(chunk_size, runs - i * chunk_size), seed=seeds[i])
-        for i in range(n_chunks)
-    ]
+    sizes = [min(chunk_size, runs - i * chunk_size) for i in range(n_chunks)]
+    if n_chunks >= min_tasks:
+        return [Chunk(index=i, first_run=i * chunk_size, n_runs=n, seed=seeds[i])
+                for i, n in enumerate(sizes)]  # fmt: skip
+    per_task = max(1, runs // min_tasks)
+    tasks: list[Chunk] = []
+    for i, n in enumerate(sizes):
+        parts = math.ceil(n / per_task)
+        offset = 0
+        for k in range(parts):
+            m = n // parts + (k < n % parts)
+            tasks.append(Chunk(index=len(tasks), first_run=i * chunk_size + offset, n_runs=m, seed=seeds[i],
+                               chunk_runs=n, offset=offset))  # fmt: skip
+            offset += m
+    return tasks
 
 
 def run_chunk(
@@ -195,11 +240,13 @@ def run_chunk(
     """
     t0 = time.perf_counter()
     report = None if progress_queue is None else (lambda n: progress_queue.put((chunk.index, n)))
+    whole = chunk.chunk_runs is None
     res = simulate_chunk(
         scenario,
-        chunk.n_runs,
+        chunk.n_runs if whole else chunk.chunk_runs,  # type: ignore[arg-type]
         chunk.seed,
         sweep_periods=sweep_periods,
+        select=None if whole else range(chunk.offset, chunk.offset + chunk.n_runs),
         cond_every=cond_every,
         progress=report,
     )
@@ -212,74 +259,6 @@ def run_chunk(
         wall_s=time.perf_counter() - t0,
         diverged_at_s=at,
     )
-
-
-class _Direct:
-    """A stand-in queue for in-process chunks: ``put`` calls the progress callback at once."""
-
-    def __init__(self, callback: Callable[[int, int], None]) -> None:
-        self.callback = callback
-
-    def put(self, item: tuple[int, int]) -> None:
-        self.callback(*item)
-
-
-def _local_results(
-    scenario: Scenario,
-    chunks: list[Chunk],
-    workers: int,
-    kwargs: dict[str, Any],
-    on_samples: Callable[[int, int], None],
-) -> Iterator[ChunkResult]:
-    if workers == 1:
-        for ch in chunks:
-            yield run_chunk(scenario, ch, progress_queue=_Direct(on_samples), **kwargs)
-        return
-    ctx = multiprocessing.get_context("spawn")
-    with (
-        ctx.Manager() as manager,
-        ProcessPoolExecutor(max_workers=min(workers, len(chunks)), mp_context=ctx) as pool,
-    ):
-        queue = manager.Queue()
-        not_done = {pool.submit(run_chunk, scenario, ch, progress_queue=queue, **kwargs) for ch in chunks}
-
-        def drain() -> None:
-            while not queue.empty():
-                on_samples(*queue.get_nowait())
-
-        while not_done:
-            done, not_done = wait(not_done, timeout=0.25, return_when=FIRST_COMPLETED)
-            drain()
-            for fut in done:
-                yield fut.result()
-
-
-def _ray_results(
-    scenario: Scenario, chunks: list[Chunk], workers: int, address: str | None, kwargs: dict[str, Any]
-) -> Iterator[ChunkResult]:
-    try:
-        import ray
-    except ImportError as exc:
-        raise DependencyError(
-            'the ray backend needs Ray: pip install "frontal3d[ray]" (or use --backend local)'
-        ) from exc
-    started = False
-    if not ray.is_initialized():
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        started = True
-    try:
-        task = ray.remote(num_cpus=1)(run_chunk)
-        scen_ref = ray.put(scenario)
-        pending = [task.remote(scen_ref, ch, **kwargs) for ch in chunks]
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(done[0])
-    finally:
-        if started:
-            ray.shutdown()
 
 
 def run_montecarlo(
@@ -310,7 +289,8 @@ def run_montecarlo(
     chunk_size : int, default :data:`DEFAULT_CHUNK_SIZE`
         Runs per chunk; with ``seed`` it fixes the numbers.
     workers : int, default 1
-        Worker processes (local) or Ray CPUs (ray, without an address).
+        Worker processes (local) or Ray CPUs (ray, without an address); the runs are cut into at
+        least this many tasks (:func:`plan_chunks`), the same for both backends.
     backend : {"local", "ray"}, default "local"
     ray_address : str, optional
         Address of a running Ray cluster (ray backend only).
@@ -337,14 +317,7 @@ def run_montecarlo(
     DependencyError
         When the ray backend is asked for and Ray is not installed.
     """
-    if backend not in BACKENDS:
-        raise InputDataError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
-    if workers < 1:
-        raise InputDataError(f"workers: expected >= 1, got {workers}")
-    if ray_address and backend != "ray":
-        raise InputDataError(
-            f"ray_address {ray_address!r} given, but backend is {backend!r} (use --backend ray)"
-        )
+    check_backend(backend, workers, ray_address)
     for p in sweep_periods:
         if int(p) != p or p < 1:
             raise InputDataError(f"sweep period: expected a positive integer number of steps, got {p!r}")
@@ -353,7 +326,8 @@ def run_montecarlo(
     if seed < 0:
         raise InputDataError(f"seed: expected a non-negative integer, got {seed}")
     scenario = scenario.replace(runs=runs, seed=seed)
-    chunks = plan_chunks(runs, seed, chunk_size)
+    chunks = plan_chunks(runs, seed, chunk_size, min_tasks=workers)
+    n_seed_chunks = math.ceil(runs / chunk_size)
     kwargs = {"sweep_periods": tuple(int(p) for p in sweep_periods), "cond_every": cond_every}
     t0 = time.perf_counter()
     folded: RunningStats | None = None
@@ -366,7 +340,7 @@ def run_montecarlo(
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
-        TextColumn("{task.fields[done]}/{task.fields[n]} chunks of {task.fields[size]} runs"),
+        TextColumn("{task.fields[done]}/{task.fields[n]} tasks of {task.fields[size]} runs"),
         TimeElapsedColumn(),
         console=console or Console(stderr=True),
         disable=not show_progress,
@@ -375,20 +349,21 @@ def run_montecarlo(
         task = progress.add_task(
             f"{scenario.name} ({backend}, {workers} worker(s))",
             total=len(chunks),
-            size=chunk_size,
+            size=max(c.n_runs for c in chunks),
             done=0,
             n=len(chunks),
         )
 
-        def on_samples(index: int, n: int) -> None:
+        def on_samples(item: tuple[int, int]) -> None:
+            index, n = item
             samples[index] = min(samples[index] + n, n_steps)
             progress.update(task, completed=sum(samples.values()) / n_steps)
 
-        if backend == "local":
-            results = _local_results(scenario, chunks, workers, kwargs, on_samples)
-        else:
-            results = _ray_results(scenario, chunks, workers, ray_address, kwargs)
-        for res in results:
+        job = functools.partial(run_chunk, scenario, **kwargs)
+        results = parallel_map(job, chunks, workers=workers, backend=backend, ray_address=ray_address,
+                               on_progress=on_samples if backend == "local" else None)  # fmt: skip
+        for _, res in results:
+            assert isinstance(res, ChunkResult)
             pending[res.index] = res
             if on_chunk is not None:
                 on_chunk(res)
@@ -415,7 +390,8 @@ def run_montecarlo(
         diverged_at_s=diverged_at,
         sweep_periods=tuple(kwargs["sweep_periods"]),
         chunk_size=chunk_size,
-        n_chunks=len(chunks),
+        n_chunks=n_seed_chunks,
+        n_tasks=len(chunks),
         workers=workers,
         backend=backend,
         wall_s=time.perf_counter() - t0,

@@ -409,6 +409,7 @@ def simulate_chunk(
     seed: np.random.SeedSequence | int,
     *,
     sweep_periods: Sequence[int] = (),
+    select: Sequence[int] | None = None,
     record_trajectories: bool = False,
     cond_every: int = DEFAULT_COND_EVERY,
     progress: Callable[[int], None] | None = None,
@@ -423,8 +424,10 @@ def simulate_chunk(
 
     Parameters
     ----------
-    scenario, n_runs, seed, sweep_periods, record_trajectories, cond_every, progress
-        As for :func:`simulate_batch`.
+    scenario, n_runs, seed, sweep_periods, select, record_trajectories, cond_every, progress
+        As for :func:`simulate_batch`: with ``select``, only those runs of the ``n_runs``-run batch
+        are simulated, each with the draws it has in the whole batch (a Monte Carlo task that is
+        a part of a chunk).
 
     Returns
     -------
@@ -440,6 +443,7 @@ def simulate_chunk(
         n_runs,
         seed,
         sweep_periods=sweep_periods,
+        select=select,
         record_trajectories=record_trajectories,
         cond_every=cond_every,
         inputs=inputs,
@@ -447,7 +451,8 @@ def simulate_chunk(
     )
     if not first.diverged.any():
         return first
-    runs = np.flatnonzero(first.diverged.any(axis=0))
+    local = np.flatnonzero(first.diverged.any(axis=0))  # positions among the simulated runs
+    runs = local if select is None else np.asarray(select, dtype=np.int64)[local]
     last = int(first.diverged_at[first.diverged].max())
     replay = simulate_batch(
         scenario,
@@ -455,12 +460,12 @@ def simulate_chunk(
         seed,
         sweep_periods=sweep_periods,
         select=runs,
-        exclude=~first.diverged[:, runs],
+        exclude=~first.diverged[:, local],
         n_steps=last,
         cond_every=cond_every,
         inputs=inputs,
     )
-    if not np.array_equal(replay.diverged_at, first.diverged_at[:, runs]):
+    if not np.array_equal(replay.diverged_at, first.diverged_at[:, local]):
         raise NumericalError(
             "the replay of the diverged runs did not reproduce their divergence; the study is not "
             "deterministic (please report this)"
