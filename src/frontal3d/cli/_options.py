@@ -9,12 +9,29 @@ import typer
 
 __all__ = ["ClassesOption", "DetectorOption", "Overwrite", "ScoreOption", "TentativeOption", "TilesOption",
            "cli_detector", "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg", "Timestamps",
-           "camera_argument", "pitch_rad", "HorizonOption", "horizon_settings"]  # fmt: skip
+           "camera_argument", "pitch_rad", "HorizonOption", "horizon_settings", "DrivesOption",
+           "BackendOption", "WorkersOption", "RayAddressOption"]  # fmt: skip
 
 #: ``--overwrite``: replace an earlier run's outputs in ``--out`` (only those files).
 Overwrite = Annotated[bool, typer.Option(
     "--overwrite", help="Replace the outputs of an earlier run in --out (only those files; others stay). "
     "Without it a folder holding them is refused.")]  # fmt: skip
+
+#: ``--drives``: many drives instead of SOURCE (frontal3d.pipeline.drives).
+DrivesOption = Annotated[Path | None, typer.Option(
+    "--drives", help="Many drives instead of SOURCE: a .txt list file (one SOURCE per line, # comments) or "
+    "a folder whose sub-folders and videos are the drives; each writes OUT/NAME/, plus OUT/drives.csv "
+    "and drives.md. Exit code 1 if a drive failed (the others complete).")]  # fmt: skip
+#: ``--backend``: where the drives run.
+BackendOption = Annotated[str, typer.Option(
+    "--backend", help="With --drives: local (worker processes) or ray (Ray tasks; extra frontal3d\\[ray]).")]
+#: ``--workers``: drives run at once.
+WorkersOption = Annotated[int, typer.Option(
+    "--workers", min=1, help="With --drives: drives run at once (processes, or the CPUs of a local Ray).")]
+#: ``--ray-address``: a Ray cluster to run the drives on.
+RayAddressOption = Annotated[str | None, typer.Option(
+    "--ray-address", help="With --drives --backend ray: connect to this Ray cluster (its nodes must see "
+    "the same paths).")]  # fmt: skip
 
 #: ``--detector``: which detector, with its model file(s).
 DetectorOption = Annotated[str | None, typer.Option(

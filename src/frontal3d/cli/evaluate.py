@@ -10,20 +10,24 @@ import typer
 from rich.console import Console
 
 from frontal3d.cli._options import (
+    BackendOption,
     CameraHeightM,
     Cx,
     Cy,
     DetectorOption,
+    DrivesOption,
     Fx,
     Fy,
     HfovDeg,
     HorizonOption,
     Overwrite,
     PitchDeg,
+    RayAddressOption,
     ScoreOption,
     TentativeOption,
     TilesOption,
     Timestamps,
+    WorkersOption,
     camera_argument,
     cli_detector,
     horizon_settings,
@@ -102,6 +106,10 @@ def evaluate(
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the run's annotated.mp4.")] = False,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
     overwrite: Overwrite = False,
+    drives: DrivesOption = None,
+    backend: BackendOption = "local",
+    workers: WorkersOption = 1,
+    ray_address: RayAddressOption = None,
 ) -> None:
     """Score every filter per range bin: the `run` pipeline with the truth attached.
 
@@ -109,9 +117,29 @@ def evaluate(
     the other filters and cue sets on the same observations, matches the tracks to the truth and
     writes OUT/metrics.json, metrics.md, estimates.csv, the figures and run.json (versions, options,
     the camera and mounting used, warnings). --classes person,bicycle scores KITTI's Pedestrian and
-    Cyclist labels.
+    Cyclist labels. With --drives (a .txt list or a folder of KITTI sequence folders, each with its
+    labels) each drive is such an evaluation into OUT/NAME/, in parallel (--workers, --backend), with
+    the combined OUT/drives.csv and drives.md (the overall abs-rel error per filter).
     """
     with recorded("evaluate", locals()) as rec:
+        if drives is not None:
+            from frontal3d.cli._drives import run_drives
+            from frontal3d.errors import InputDataError
+
+            given = [o for o, v in (("SOURCE", source), ("--kitti", kitti), ("--truth", truth))
+                     if v is not None]  # fmt: skip
+            if given:
+                raise InputDataError(f"{', '.join(given)}: not with --drives (each drive is a SOURCE; its "
+                                     "truth: a KITTI sequence folder's labels)")  # fmt: skip
+            run_drives(rec, "evaluate", drives=drives, out=out, backend=backend, workers=workers,
+                       ray_address=ray_address, overwrite=overwrite)  # fmt: skip
+            return
+        given = [o for o, v in (("--backend", backend != "local"), ("--workers", workers != 1),
+                                ("--ray-address", ray_address is not None)) if v]  # fmt: skip
+        if given:
+            from frontal3d.errors import InputDataError
+
+            raise InputDataError(f"{', '.join(given)}: options of --drives (many drives), not of one SOURCE")
         _evaluate(rec, source=source, out=out, truth=truth, kitti=kitti, boxes=boxes, filter_name=filter_name,
                   all_filters=all_filters, calib=camera_argument(calib, fx=fx, fy=fy, cx=cx, cy=cy,
                   hfov_deg=hfov_deg), vertical=vertical, cues=cues, camera_height=camera_height,

@@ -12,21 +12,25 @@ from rich.console import Console
 from rich.table import Table
 
 from frontal3d.cli._options import (
+    BackendOption,
     CameraHeightM,
     ClassesOption,
     Cx,
     Cy,
     DetectorOption,
+    DrivesOption,
     Fx,
     Fy,
     HfovDeg,
     HorizonOption,
     Overwrite,
     PitchDeg,
+    RayAddressOption,
     ScoreOption,
     TentativeOption,
     TilesOption,
     Timestamps,
+    WorkersOption,
     camera_argument,
     cli_detector,
     horizon_settings,
@@ -78,8 +82,9 @@ def _summary_table(
 
 
 def run(
-    source: Annotated[Path, typer.Argument(help="KITTI sequence folder, video file or image folder.")],
-    out: Annotated[Path, typer.Option("--out", help="Output folder (created).")],
+    source: Annotated[Path | None, typer.Argument(
+        help="KITTI sequence folder, video file or image folder (or --drives for many).")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Output folder (created).")] = None,
     calib: Annotated[
         Path | None,
         typer.Option("--calib", help="Camera file (docs/camera_files.md): the JSON of `frontal3d calibrate`, "
@@ -154,15 +159,29 @@ def run(
     ] = None,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write per-track plots.")] = True,
     overwrite: Overwrite = False,
+    drives: DrivesOption = None,
+    backend: BackendOption = "local",
+    workers: WorkersOption = 1,
+    ray_address: RayAddressOption = None,
 ) -> None:
     """Estimate the longitudinal and lateral distance of the vehicles (or --classes) ahead.
 
     Writes OUT/tracks.csv (incrementally), OUT/tracks.parquet, OUT/annotated.mp4,
     OUT/plots/track_NNNN.png and OUT/run.json (versions, options, the camera and mounting used, warnings).
     Ctrl-C stops cleanly: the outputs hold every frame estimated so far. A run without tracks, or
-    whose detector finds objects in under 5 % of its frames, warns (exit 0).
+    whose detector finds objects in under 5 % of its frames, warns (exit 0). With --drives (a .txt list
+    or a folder of drives) each drive is such a run into OUT/NAME/, in parallel (--workers, --backend),
+    with the combined OUT/drives.csv and drives.md.
     """
     with recorded("run", locals()) as rec:
+        out = _many_or_one(source, out, drives, backend=backend, workers=workers, ray_address=ray_address)
+        if drives is not None:
+            from frontal3d.cli._drives import run_drives
+
+            run_drives(rec, "run", drives=drives, out=out, backend=backend, workers=workers,
+                       ray_address=ray_address, overwrite=overwrite)  # fmt: skip
+            return
+        assert source is not None
         _run(rec, source=source, out=out, calib=camera_argument(calib, fx=fx, fy=fy, cx=cx, cy=cy,
              hfov_deg=hfov_deg), vertical=vertical, ego=ego, ego_kitti_poses=ego_kitti_poses, no_ego=no_ego,
              boxes=boxes, filter_name=filter_name, horizon=horizon, detector=detector, classes=classes,
@@ -171,6 +190,39 @@ def run(
              sync_detect=sync_detect, detect_latency=detect_latency, camera_height=camera_height,
              pitch_deg=pitch_deg, max_frames=max_frames, fps=fps, timestamps=timestamps, camera=camera,
              video=video, threads=threads, plots=plots, overwrite=overwrite)  # fmt: skip
+
+
+def _pipeline_doc(summary: object) -> dict[str, object]:
+    """What the run did, for run.json (the ``pipeline`` block of evaluate's metrics.json)."""
+    def num(v: float) -> float | None:
+        return float(v) if math.isfinite(v) else None
+
+    s = summary
+    return {"status": s.status, "n_frames": s.n_frames, "n_tracks": s.n_tracks,  # type: ignore[attr-defined]
+            "n_rows": s.n_rows, "fps": num(s.fps),  # type: ignore[attr-defined]
+            "estimator_us_per_object_step": num(s.estimator_us_per_object_step),  # type: ignore[attr-defined]
+            "wall_s": num(s.wall_s)}  # type: ignore[attr-defined]  # fmt: skip
+
+
+def _many_or_one(source: Path | None, out: Path | None, drives: Path | None, *, backend: str, workers: int,
+                 ray_address: str | None) -> Path:
+    """Check SOURCE against --drives and the options of many drives; the output folder."""
+    from frontal3d.errors import InputDataError
+
+    if source is None and drives is None:
+        raise typer.BadParameter("give SOURCE (one drive) or --drives LIST.txt|FOLDER (many)",
+                                 param_hint="'source'")  # fmt: skip
+    if source is not None and drives is not None:
+        raise InputDataError(f"give SOURCE or --drives, not both (got {str(source)!r} and --drives "
+                             f"{str(drives)!r})")  # fmt: skip
+    if out is None:
+        raise typer.BadParameter("--out DIR is required", param_hint="'--out'")
+    if drives is None:
+        given = [o for o, v in (("--backend", backend != "local"), ("--workers", workers != 1),
+                                ("--ray-address", ray_address is not None)) if v]  # fmt: skip
+        if given:
+            raise InputDataError(f"{', '.join(given)}: options of --drives (many drives), not of one SOURCE")
+    return out
 
 
 def _run(
@@ -243,11 +295,13 @@ def _run(
                     tentative_min_score=tentative_score,
                 )  # fmt: skip
             except PipelineError as exc:
+                rec.extra["pipeline"] = _pipeline_doc(exc.summary)
                 table = _summary_table(exc.summary, None, ego_source=ego_motion.source,
                                        filter_name=filter_name, vertical=vertical_text,
                                        detector=detector_text, setup=rows)  # fmt: skip
                 err.print(table)
                 raise
+        rec.extra["pipeline"] = _pipeline_doc(summary)
         console = Console()
         console.print(_summary_table(summary, paths, ego_source=ego_motion.source, filter_name=filter_name,
                                      vertical=vertical_text, detector=detector_text, setup=rows))  # fmt: skip

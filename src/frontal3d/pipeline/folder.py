@@ -35,6 +35,7 @@ OUTPUT_NAMES: tuple[str, ...] = (
     "metrics.md", "estimates.csv", "truth.csv", "error_vs_range.png", "ablation.png", "tracks",
     "vs_truth", "tracks_2d.csv", "tracks_2d.mp4", "summary.json", "claims.md", "states.png", "errors.png",
     "mc_mean_error.png", "mc_error_variance.png", "p_condition.png", "switching_sweep.png", "run.json",
+    "drives.csv", "drives.md",
 )  # fmt: skip
 #: The lock file of a folder a run is writing into.
 LOCK_NAME = ".frontal3d.lock"
