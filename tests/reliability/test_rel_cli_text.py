@@ -33,7 +33,8 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     ([], "Missing command. (try 'frontal3d --help')"),
     (["run", "--detect-every", "0", "x", "--out", "o"], "Invalid value for '--detect-every'"),
     (["demo", "--frames", "1"], "Invalid value for '--frames'"),
-    (["run"], "Missing argument 'source'"),
+    (["run", "--out", "o"], "Invalid value for 'source': missing: give SOURCE (one drive) or --drives"),
+    (["run", "x"], "Missing option '--out'"),
 ])  # fmt: skip
 def test_usage_errors_are_one_line_exit_2_without_click(tmp_path, args, fragment):
     r = _cli(*args, cwd=tmp_path)

@@ -82,9 +82,10 @@ def _summary_table(
 
 
 def run(
+    out: Annotated[Path, typer.Option("--out", help="Output folder (created); with --drives, the folder of "
+                                      "the drives' folders and of drives.csv.")],
     source: Annotated[Path | None, typer.Argument(
         help="KITTI sequence folder, video file or image folder (or --drives for many).")] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Output folder (created).")] = None,
     calib: Annotated[
         Path | None,
         typer.Option("--calib", help="Camera file (docs/camera_files.md): the JSON of `frontal3d calibrate`, "
@@ -174,7 +175,7 @@ def run(
     with the combined OUT/drives.csv and drives.md.
     """
     with recorded("run", locals()) as rec:
-        out = _many_or_one(source, out, drives, backend=backend, workers=workers, ray_address=ray_address)
+        _many_or_one(source, drives, backend=backend, workers=workers, ray_address=ray_address)
         if drives is not None:
             from frontal3d.cli._drives import run_drives
 
@@ -204,25 +205,22 @@ def _pipeline_doc(summary: object) -> dict[str, object]:
             "wall_s": num(s.wall_s)}  # type: ignore[attr-defined]  # fmt: skip
 
 
-def _many_or_one(source: Path | None, out: Path | None, drives: Path | None, *, backend: str, workers: int,
-                 ray_address: str | None) -> Path:
-    """Check SOURCE against --drives and the options of many drives; the output folder."""
+def _many_or_one(source: Path | None, drives: Path | None, *, backend: str, workers: int,
+                 ray_address: str | None) -> None:
+    """Check SOURCE against --drives, and the options of many drives against one SOURCE."""
     from frontal3d.errors import InputDataError
 
     if source is None and drives is None:
-        raise typer.BadParameter("give SOURCE (one drive) or --drives LIST.txt|FOLDER (many)",
+        raise typer.BadParameter("missing: give SOURCE (one drive) or --drives LIST.txt|FOLDER (many)",
                                  param_hint="'source'")  # fmt: skip
     if source is not None and drives is not None:
         raise InputDataError(f"give SOURCE or --drives, not both (got {str(source)!r} and --drives "
                              f"{str(drives)!r})")  # fmt: skip
-    if out is None:
-        raise typer.BadParameter("--out DIR is required", param_hint="'--out'")
     if drives is None:
         given = [o for o, v in (("--backend", backend != "local"), ("--workers", workers != 1),
                                 ("--ray-address", ray_address is not None)) if v]  # fmt: skip
         if given:
             raise InputDataError(f"{', '.join(given)}: options of --drives (many drives), not of one SOURCE")
-    return out
 
 
 def _run(
