@@ -108,8 +108,8 @@ def parallel_map(
         no queue: they are called as ``fn(item)``).
     return_exceptions : bool, default False
         Yield an item's exception as its result instead of raising it (the other items go on).
-        A local worker process that dies (e.g. killed) gives its item's
-        ``concurrent.futures.process.BrokenProcessPool``.
+        A local worker process that dies (e.g. killed) breaks the pool: every item not finished
+        by then gives ``concurrent.futures.process.BrokenProcessPool``.
 
     Yields
     ------

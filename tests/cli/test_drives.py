@@ -106,14 +106,14 @@ def test_a_missing_drive_fails_cleanly_and_the_other_completes(synthetic, tmp_pa
 
 def test_an_earlier_table_is_refused_without_overwrite(synthetic, tmp_path, monkeypatch, capsys):
     root, opts = synthetic
-    out = tmp_path / "out"
+    out = root / "runs"  # inside the folder of drives: not a drive itself
     args = ["run", "--drives", str(root), "--out", str(out), *opts]
     assert cli(monkeypatch, *args) == 0
     capsys.readouterr()
     assert cli(monkeypatch, *args) == 2
     assert "holds the outputs of an earlier run" in capsys.readouterr().err
     assert cli(monkeypatch, *args, "--overwrite") == 0  # passed on to every drive too
-    assert _table(out)["b"]["status"] == "completed"
+    assert [(k, r["status"]) for k, r in _table(out).items()] == [("a", "completed"), ("b", "completed")]
 
 
 @pytest.mark.parametrize(("args", "fragment"), [

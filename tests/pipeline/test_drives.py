@@ -33,6 +33,8 @@ def test_a_folder_of_drives_is_its_sub_folders_and_videos_by_name(tmp_path):
     drives = list_drives(tmp_path)
     assert [d.name for d in drives] == ["a_drive", "b_drive", "c"]
     assert [d.source for d in drives] == [tmp_path / "a_drive", tmp_path / "b_drive", tmp_path / "c.MP4"]
+    # the output folder inside the folder of drives is no drive
+    assert [d.name for d in list_drives(tmp_path, exclude=tmp_path / "b_drive")] == ["a_drive", "c"]
 
 
 def test_one_drive_given_as_drives_is_refused_with_what_to_do(tmp_path):

@@ -211,8 +211,8 @@ def run_drives(
         interrupted.
     """
     check_backend(backend, workers, ray_address)
-    items = list_drives(drives)
     out = Path(out).absolute()
+    items = list_drives(drives, exclude=out)
     argv = sys.argv[1:]
     jobs = [DriveJob(drive=d, command=command, out_dir=out / d.name, log_path=out / f"{d.name}.log",
                      cwd=os.getcwd(),
@@ -234,6 +234,8 @@ def run_drives(
                                        error=f"worker failed: {type(res).__name__}: {res}")  # fmt: skip
                 outcomes[i] = res
                 err.print(_line(res, out), highlight=False)
+                if res.status == "interrupted":  # Ctrl-C reached the drive's command: stop them all
+                    raise KeyboardInterrupt
         finally:
             done = [outcomes.get(i) or DriveOutcome(name=j.drive.name, source=str(j.drive.source),
                                                     status="not run")

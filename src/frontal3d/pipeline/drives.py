@@ -110,13 +110,16 @@ def _named(sources: Sequence[Path]) -> list[Drive]:
     return drives
 
 
-def list_drives(path: str | Path) -> list[Drive]:
+def list_drives(path: str | Path, *, exclude: str | Path | None = None) -> list[Drive]:
     """The drives of a ``--drives`` list file or folder (see the module docstring).
 
     Parameters
     ----------
     path : path
         A ``.txt`` list file, or a folder whose sub-folders and videos are the drives.
+    exclude : path, optional, keyword-only
+        A sub-folder of a folder of drives that is not a drive: the output folder, when it is
+        inside the folder of drives.
 
     Returns
     -------
@@ -148,7 +151,8 @@ def list_drives(path: str | Path) -> list[Drive]:
     if is_kitti_sequence_dir(p):
         raise InputDataError(f"--drives {str(p)!r} is a KITTI sequence folder, one drive: give it as SOURCE "
                              "(--drives takes a folder whose sub-folders and videos are drives)")  # fmt: skip
-    children = sorted(c for c in p.iterdir() if not c.name.startswith("."))
+    skip = None if exclude is None else Path(exclude).resolve()
+    children = sorted(c for c in p.iterdir() if not c.name.startswith(".") and c.resolve() != skip)
     if any(c.is_file() and c.suffix.lower() in IMAGE_SUFFIXES for c in children):
         raise InputDataError(f"--drives {str(p)!r} holds images: it is an image folder, one drive: give it "
                              "as SOURCE (--drives takes a folder whose sub-folders and videos are "
