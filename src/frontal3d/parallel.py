@@ -22,6 +22,7 @@ This module imports only the standard library (Ray on use): a spawned worker pay
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -145,9 +146,10 @@ def _local_map(
             yield i, _outcome(lambda item=item: _call(fn, item, queue), return_exceptions)
         return
     ctx = multiprocessing.get_context("spawn")
-    with ctx.Manager() as manager, ProcessPoolExecutor(max_workers=min(workers, len(items)),
-                                                       mp_context=ctx) as pool:  # fmt: skip
-        queue = None if on_progress is None else manager.Queue()
+    # the progress queue's manager is one more process: started only when progress is wanted
+    manager = ctx.Manager() if on_progress is not None else contextlib.nullcontext()
+    with manager, ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=ctx) as pool:
+        queue = None if on_progress is None else manager.Queue()  # type: ignore[union-attr]
         futures = {pool.submit(_call, fn, item, queue): i for i, item in enumerate(items)}
         not_done = set(futures)
 
