@@ -12,7 +12,7 @@ whole chunk (:func:`plan_chunks`). Memory stays bounded: a task returns running 
 index order, which makes the floating-point sums identical whatever order the workers finish in and
 whichever backend runs them. With a different number of workers the runs and their draws are the
 same; the sums over runs are then added in another grouping when the tasks differ (equal to
-rounding, ~1e-16 relative, not bit for bit).
+floating-point rounding, not bit for bit; a test checks 1e-10 relative).
 
 Backends (:mod:`frontal3d.parallel`):
 
