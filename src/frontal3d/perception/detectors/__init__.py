@@ -110,8 +110,9 @@ def build_detector(
     classes: Sequence[str] = VEHICLE_CLASSES,
     score_threshold: float | None = None,
     tiles: int | None = None,
+    enhance: str | None = None,
 ) -> Detector:
-    """Build a detector from a spec (what ``--detector``, ``--classes``, ``--score``, ``--tiles`` give).
+    """Build a detector from a spec (``--detector``, ``--classes``, ``--score``, ``--tiles``, ``--enhance``).
 
     Parameters
     ----------
@@ -126,6 +127,10 @@ def build_detector(
     tiles : int, optional, keyword-only
         ``ssd`` only: windows side by side across the frame, each run at 300x300 (1: the whole
         frame in one pass); default ``round(aspect / 1.6)`` (2 for a KITTI frame, 1 for 16:9).
+    enhance : str, optional, keyword-only
+        Detector input conditioning, one of ``none`` (default), ``auto`` (dehaze hazy frames only),
+        ``clahe``, ``gamma``, ``stretch``, ``dehaze``: the detector is then wrapped in a
+        :class:`~frontal3d.perception.detectors.conditioned.ConditionedDetector` (docs/adverse.md).
 
     Returns
     -------
@@ -135,11 +140,21 @@ def build_detector(
     ------
     InputDataError
         A malformed spec, a model file that does not exist, an unknown class, a score outside
-        ``[0, 1]``, ``tiles`` for another kind than ``ssd`` or below 1.
+        ``[0, 1]``, ``tiles`` for another kind than ``ssd`` or below 1, an unknown ``enhance``.
     DependencyError
         The detector's optional package is not installed (the message names the extra:
         ``pip install 'frontal3d[onnx]'``, ``pip install 'frontal3d[ultralytics]'``).
     """
+    from frontal3d.perception.detectors.conditioned import ConditionedDetector, parse_enhance
+
+    mode = parse_enhance(enhance)
+    det = _build(spec, classes=classes, score_threshold=score_threshold, tiles=tiles)
+    return det if mode == "none" else ConditionedDetector(det, mode)
+
+
+def _build(
+    spec: str | DetectorSpec, *, classes: Sequence[str], score_threshold: float | None, tiles: int | None
+) -> Detector:
     parsed = spec if isinstance(spec, DetectorSpec) else parse_detector_spec(spec)
     for what, path in (("model file", parsed.weights), ("Darknet cfg", parsed.config),
                        ("Darknet names file", parsed.names)):  # fmt: skip
