@@ -70,7 +70,8 @@ def test_rising_map_values():
         (lambda img: add_haze(img[:, :, 0], 0.5), ShapeError, "uint8 BGR image"),
         (lambda img: uniform_transmission(img.shape, 0), InputDataError, r"t: expected a transmission"),
         (lambda img: rising_transmission(img.shape, horizon_row_px=39), InputDataError, "horizon_row_px"),
-        (lambda img: rising_transmission(img.shape, horizon_row_px=5, t_bottom=2), InputDataError, "t_bott"),
+        (lambda img: rising_transmission(img.shape, horizon_row_px=5, t_bottom=2), InputDataError,
+         "t_bottom"),
     ],
 )
 def test_bad_input_is_one_clear_error(clear, call, error, match):

@@ -8,8 +8,8 @@ from typing import Annotated
 import typer
 
 __all__ = ["ClassesOption", "DetectorOption", "Overwrite", "ScoreOption", "TentativeOption", "TilesOption",
-           "cli_detector", "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg", "Timestamps",
-           "camera_argument", "pitch_rad", "HorizonOption", "horizon_settings"]  # fmt: skip
+           "EnhanceOption", "cli_detector", "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg",
+           "Timestamps", "camera_argument", "pitch_rad", "HorizonOption", "horizon_settings"]  # fmt: skip
 
 #: ``--overwrite``: replace an earlier run's outputs in ``--out`` (only those files).
 Overwrite = Annotated[bool, typer.Option(
@@ -40,12 +40,18 @@ TilesOption = Annotated[int | None, typer.Option(
     "--tiles", min=1, help="ssd only: windows side by side across the frame, each run at 300x300 (1: the "
     "whole frame; default round(aspect / 1.6): 2 for KITTI, 1 for 16:9). More find smaller objects, "
     "at one inference each.")]  # fmt: skip
+#: ``--enhance``: the detector's input conditioning (haze, low contrast).
+EnhanceOption = Annotated[str | None, typer.Option(
+    "--enhance", help="Detector input conditioning: none (default), auto (dehaze the frames the dark-channel "
+    "statistic finds hazy, others untouched), clahe, gamma, stretch or dehaze (dark channel prior). The "
+    "tracker and outputs keep the original frames; docs/adverse.md.")]  # fmt: skip
 
 
 def cli_detector(
-    detector: str | None, classes: str | None, score: float | None, tiles: int | None
+    detector: str | None, classes: str | None, score: float | None, tiles: int | None,
+    enhance: str | None = None,
 ) -> tuple[object, str]:
-    """The detector of ``--detector``, ``--classes``, ``--score``, ``--tiles``, and its description.
+    """The detector of ``--detector``, ``--classes``, ``--score``, ``--tiles``, ``--enhance``, and its text.
 
     Returns
     -------
@@ -57,10 +63,12 @@ def cli_detector(
 
     spec = parse_detector_spec(detector or "ssd")
     wanted = VEHICLE_CLASSES if classes is None else parse_classes(classes)
-    det = build_detector(spec, classes=wanted, score_threshold=score, tiles=tiles)
+    det = build_detector(spec, classes=wanted, score_threshold=score, tiles=tiles, enhance=enhance)
     names = ",".join(dict.fromkeys(getattr(det, "class_names", {}).values())) or ",".join(wanted)
     thr = getattr(det, "score_threshold", None)
-    text = f"{detector or 'ssd'} ({names}" + ("" if thr is None else f"; score >= {thr:g}") + ")"
+    mode = getattr(det, "mode", None)
+    text = (f"{detector or 'ssd'} ({names}" + ("" if thr is None else f"; score >= {thr:g}")
+            + ("" if mode is None else f"; enhance {mode}") + ")")  # fmt: skip
     return det, text
 
 

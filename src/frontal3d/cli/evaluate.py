@@ -14,6 +14,7 @@ from frontal3d.cli._options import (
     Cx,
     Cy,
     DetectorOption,
+    EnhanceOption,
     Fx,
     Fy,
     HfovDeg,
@@ -96,6 +97,7 @@ def evaluate(
         "--classes person,bicycle); a truth CSV's rows of those classes.")] = None,
     score: ScoreOption = None,
     tiles: TilesOption = None,
+    enhance: EnhanceOption = None,
     tentative_score: TentativeOption = None,
     max_frames: Annotated[int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")] =
         None,
@@ -119,7 +121,8 @@ def evaluate(
                   ego_kitti_poses=ego_kitti_poses, no_ego=no_ego, horizon=horizon,
                   no_horizon_state=no_horizon_state,
                   ablation=ablation, detect_every=detect_every, detector=detector, classes=classes,
-                  score=score, tiles=tiles, tentative_score=tentative_score, max_frames=max_frames,
+                  score=score, tiles=tiles, enhance=enhance, tentative_score=tentative_score,
+                  max_frames=max_frames,
                   video=video, plots=plots, overwrite=overwrite)  # fmt: skip
 
 
@@ -130,7 +133,8 @@ def _evaluate(
     timestamps: Path | None, ego: Path | None, ego_kitti_poses: Path | None, no_ego: bool,
     horizon: str | None, no_horizon_state: bool, ablation: bool, detect_every: int, detector: str | None,
     classes: str | None,
-    score: float | None, tiles: int | None, tentative_score: float | None, max_frames: int | None,
+    score: float | None, tiles: int | None, enhance: str | None, tentative_score: float | None,
+    max_frames: int | None,
     video: bool, plots: bool, overwrite: bool,
 ) -> None:
     """The body of :func:`evaluate` (its options, the camera resolved)."""
@@ -166,7 +170,8 @@ def _evaluate(
         raise InputDataError(f"--vertical: expected auto, fitted or ground_plane, got {vertical!r}")
     cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
     given = [o for o, v in (("--detector", detector), ("--score", score), ("--tiles", tiles),
-                            ("--tentative-score", tentative_score)) if v is not None]  # fmt: skip
+                            ("--enhance", enhance), ("--tentative-score", tentative_score))
+             if v is not None]  # fmt: skip
     if box_source == "truth" and given:
         raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes truth (the "
                              "truth's boxes replace the detector; --classes chooses the classes "
@@ -192,7 +197,7 @@ def _evaluate(
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
     det = None
     if box_source == "detector":
-        det, det_text = cli_detector(detector, classes, score, tiles)
+        det, det_text = cli_detector(detector, classes, score, tiles, enhance)
     with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
         if note:  # after the folder is claimed: a refused --out is the only line
             logging.getLogger("frontal3d.cli").warning("%s", note)  # -q hides it

@@ -17,6 +17,7 @@ from frontal3d.cli._options import (
     Cx,
     Cy,
     DetectorOption,
+    EnhanceOption,
     Fx,
     Fy,
     HfovDeg,
@@ -117,6 +118,7 @@ def run(
     classes: ClassesOption = None,
     score: ScoreOption = None,
     tiles: TilesOption = None,
+    enhance: EnhanceOption = None,
     tentative_score: TentativeOption = None,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
     detect_mode: Annotated[
@@ -167,7 +169,8 @@ def run(
              hfov_deg=hfov_deg), vertical=vertical, ego=ego, ego_kitti_poses=ego_kitti_poses, no_ego=no_ego,
              boxes=boxes, filter_name=filter_name, horizon=horizon, detector=detector, classes=classes,
              score=score,
-             tiles=tiles, tentative_score=tentative_score, detect_every=detect_every, detect_mode=detect_mode,
+             tiles=tiles, enhance=enhance, tentative_score=tentative_score, detect_every=detect_every,
+             detect_mode=detect_mode,
              sync_detect=sync_detect, detect_latency=detect_latency, camera_height=camera_height,
              pitch_deg=pitch_deg, max_frames=max_frames, fps=fps, timestamps=timestamps, camera=camera,
              video=video, threads=threads, plots=plots, overwrite=overwrite)  # fmt: skip
@@ -177,8 +180,8 @@ def _run(
     rec: RunRecord, *, source: Path, out: Path, calib: object, vertical: str, ego: Path | None,
     ego_kitti_poses: Path | None, no_ego: bool, boxes: Path | None, filter_name: str, horizon: str | None,
     detector: str | None,
-    classes: str | None, score: float | None, tiles: int | None, tentative_score: float | None,
-    detect_every: int,
+    classes: str | None, score: float | None, tiles: int | None, enhance: str | None,
+    tentative_score: float | None, detect_every: int,
     detect_mode: str, sync_detect: bool, detect_latency: int | None, camera_height: float | None,
     pitch_deg: float | None, max_frames: int | None, fps: float | None, timestamps: Path | None,
     camera: int | None, video: bool, threads: int | None, plots: bool, overwrite: bool,
@@ -207,7 +210,8 @@ def _run(
 
     set_opencv_threads(threads)
     given = [o for o, v in (("--detector", detector), ("--classes", classes), ("--score", score),
-                            ("--tiles", tiles), ("--tentative-score", tentative_score))
+                            ("--tiles", tiles), ("--enhance", enhance),
+                            ("--tentative-score", tentative_score))
              if v is not None]  # fmt: skip
     if boxes is not None and given:
         raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes (the 2-D tracks "
@@ -218,7 +222,7 @@ def _run(
     model = src.vertical_model(vertical)  # type: ignore[arg-type]
     det = None
     if tracks is None:
-        det, det_text = cli_detector(detector, classes, score, tiles)
+        det, det_text = cli_detector(detector, classes, score, tiles, enhance)
         detector_text = f"{det_text}, every {detect_every} frames, {mode}"
     else:
         detector_text = f"none (tracks: {boxes})"

@@ -15,6 +15,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from frontal3d.cli._options import (
     ClassesOption,
     DetectorOption,
+    EnhanceOption,
     Overwrite,
     ScoreOption,
     TilesOption,
@@ -40,6 +41,7 @@ def track(
     classes: ClassesOption = None,
     score: ScoreOption = None,
     tiles: TilesOption = None,
+    enhance: EnhanceOption = None,
     weights: Annotated[
         Path | None, typer.Option("--weights", hidden=True, help="Older form of --detector KIND:PATH.")
     ] = None,
@@ -89,7 +91,8 @@ def track(
         from frontal3d.perception.detectors.base import set_opencv_threads
 
         set_opencv_threads(threads)
-        det, _ = cli_detector(spec, classes, score if score is not None else score_threshold, tiles)
+        det, _ = cli_detector(spec, classes, score if score is not None else score_threshold, tiles,
+                              enhance)
         frames = open_frames(source, fps=fps, max_frames=max_frames, timestamps=timestamps)
         rec.setup = {"source": {"path": str(source), "frames": frames.n_frames},
                      "frame_times": {"source": getattr(frames, "timing", ""), "fps": frames.fps}}

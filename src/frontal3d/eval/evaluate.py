@@ -334,6 +334,7 @@ def evaluate(
     classes: Sequence[str] | None = None,
     score_threshold: float | None = None,
     tiles: int | None = None,
+    enhance: str | None = None,
     tentative_min_score: float | None = None,
     max_frames: int | None = None,
     stop_event: threading.Event | None = None,
@@ -369,7 +370,7 @@ def evaluate(
         with ``video``, the per-track plots with ``plots``).
     detect_every, detect_mode, detector, max_frames, stop_event, progress, handle_sigint : keyword-only
         As :func:`~frontal3d.pipeline.run.run_source` (``progress`` sees the main run's frames).
-    classes, score_threshold, tiles, tentative_min_score : optional, keyword-only
+    classes, score_threshold, tiles, enhance, tentative_min_score : optional, keyword-only
         ``boxes="detector"`` only: the detector's and tracker's options, as
         :func:`~frontal3d.pipeline.run.run_source`
         (the classes the truth scores are chosen when it is built:
@@ -397,7 +398,7 @@ def evaluate(
     main_cues = tuple(cue_set_name(cues).split("+"))
     base = config or EstimatorConfig()
     options = {"detector": detector, "classes": classes, "score_threshold": score_threshold, "tiles": tiles,
-               "tentative_min_score": tentative_min_score}  # fmt: skip
+               "enhance": enhance, "tentative_min_score": tentative_min_score}  # fmt: skip
     given = [k for k, v in options.items() if v is not None]
     if boxes == "truth" and given:
         raise InputDataError(f"{', '.join(given)}: detector options, not used with boxes='truth' (the "
@@ -408,7 +409,7 @@ def evaluate(
         source, ego=ego, out_dir=out_dir, config=replace(base, filter=filters[0], cues=main_cues),
         detect_every=detect_every, detect_mode=detect_mode, camera_height_m=camera_height_m,
         vertical=vertical, max_frames=max_frames, video=video, plots=plots, detector=detector, tracks=tracks,
-        classes=classes, score_threshold=score_threshold, tiles=tiles, sinks=[recorder],
+        classes=classes, score_threshold=score_threshold, tiles=tiles, enhance=enhance, sinks=[recorder],
         tentative_min_score=tentative_min_score,
         stop_event=stop_event, progress=progress, handle_sigint=handle_sigint,
     )  # fmt: skip

@@ -168,6 +168,7 @@ def estimate_distances(
     classes: Sequence[str] | None = None,
     score_threshold: float | None = None,
     tiles: int | None = None,
+    enhance: str | None = None,
 ) -> pd.DataFrame:
     """Run the ``frontal3d run`` pipeline on a source and return its rows instead of writing files.
 
@@ -181,7 +182,7 @@ def estimate_distances(
         sequence's poses, else none).
     config, tracks, detect_every, vertical, camera_height_m, max_frames, detector : keyword-only
         As :func:`~frontal3d.pipeline.run.run_source`.
-    classes, score_threshold, tiles : optional, keyword-only
+    classes, score_threshold, tiles, enhance : optional, keyword-only
         The detector spec's options, as :func:`~frontal3d.pipeline.run.run_source` (e.g.
         ``classes=("car", "person", "bicycle")``).
 
@@ -196,6 +197,6 @@ def estimate_distances(
     rec = ResultRecorder()
     run_source(source, ego=ego, out_dir=None, config=config, tracks=tracks, detect_every=detect_every,
                vertical=vertical, camera_height_m=camera_height_m, max_frames=max_frames, detector=detector,
-               classes=classes, score_threshold=score_threshold, tiles=tiles, sinks=[rec],
+               classes=classes, score_threshold=score_threshold, tiles=tiles, enhance=enhance, sinks=[rec],
                handle_sigint=False)  # fmt: skip
     return rec.table()[list(TRACK_COLUMNS)]

@@ -121,6 +121,7 @@ def run_source(
     classes: Sequence[str] | None = None,
     score_threshold: float | None = None,
     tiles: int | None = None,
+    enhance: str | None = None,
     tentative_min_score: float | None = None,
     tracks: TrackedBoxes | None = None,
     sinks: Sequence[ResultSink] = (),
@@ -186,6 +187,10 @@ def run_source(
     tiles : int, optional, keyword-only
         With the ``ssd`` spec (or none): detector windows across the frame (``--tiles``; default
         2 for a KITTI frame, 1 for 16:9).
+    enhance : str, optional, keyword-only
+        With a spec (or none): the detector's input conditioning (``--enhance``: ``none`` (default),
+        ``auto``, ``clahe``, ``gamma``, ``stretch``, ``dehaze``;
+        :mod:`frontal3d.perception.detectors.conditioned`, docs/adverse.md).
     tentative_min_score : float, optional, keyword-only
         Also report the tentative tracks (one detector hit so far) whose detection scored at least
         this, from their first frame, with ``confirmed = False`` (``--tentative-score``); default
@@ -210,7 +215,7 @@ def run_source(
     PipelineError
         When decoding, detection or tracking failed (outputs hold the frames estimated before).
     InputDataError
-        A detector or its options (``classes``, ``score_threshold``, ``tiles``) with ``tracks``,
+        A detector or its options (``classes``, ``score_threshold``, ``tiles``, ``enhance``) with ``tracks``,
         those options with a built detector, or an invalid spec or option.
     """
     if max_frames is not None and (int(max_frames) != max_frames or max_frames < 1):
@@ -226,7 +231,7 @@ def run_source(
             raise InputDataError(
                 f"tentative_min_score: expected a score in [0, 1], got {tentative_min_score!r}"
             )
-    options = {"classes": classes, "score_threshold": score_threshold, "tiles": tiles}
+    options = {"classes": classes, "score_threshold": score_threshold, "tiles": tiles, "enhance": enhance}
     given = [k for k, v in options.items() if v is not None]
     if given and (tracks is not None or not (detector is None or isinstance(detector, str))):
         what = "tracks (the 2-D tracks replace the detector)" if tracks is not None else "a built detector"
@@ -242,7 +247,7 @@ def run_source(
         if detector is None or isinstance(detector, str):
             wanted = VEHICLE_CLASSES if classes is None else classes
             detector = build_detector(detector or "ssd", classes=wanted, score_threshold=score_threshold,
-                                      tiles=tiles)  # fmt: skip
+                                      tiles=tiles, enhance=enhance)  # fmt: skip
         tracker = MultiObjectTracker(detector, detect_every=detect_every,
                                      detect_mode="async" if detect_mode == "async" else "sync",
                                      detect_latency_frames=detect_latency_frames)  # fmt: skip

@@ -122,6 +122,7 @@ def run_tracking(
     classes: Sequence[str] | None = None,
     score_threshold: float | None = None,
     tiles: int | None = None,
+    enhance: str | None = None,
     detect_every: int = 5,
     max_frames: int | None = None,
     fps: float | None = None,
@@ -146,9 +147,10 @@ def run_tracking(
         A detector or a spec (``"ssd"``, ``"onnx:PATH"``, ``"darknet:CFG,WEIGHTS"``,
         ``"ultralytics:PATH"``, :func:`~frontal3d.perception.detectors.build_detector`); default the
         shipped :class:`~frontal3d.perception.detectors.ssd_mobilenet.SsdMobilenetDetector`.
-    classes, score_threshold, tiles : optional
+    classes, score_threshold, tiles, enhance : optional
         With a spec (or none): the classes detected (default ``("car", "bus", "truck")``), the
-        minimum confidence and the SSD's windows, as :func:`~frontal3d.pipeline.run.run_source`.
+        minimum confidence, the SSD's windows and the detector's input conditioning, as
+        :func:`~frontal3d.pipeline.run.run_source`.
     detect_every : int, default 5
         Detector period in frames; Median-flow in between.
     max_frames : int, optional
@@ -183,10 +185,10 @@ def run_tracking(
         from frontal3d.perception.detectors.base import VEHICLE_CLASSES
 
         detector = build_detector(detector or "ssd", classes=VEHICLE_CLASSES if classes is None else classes,
-                                  score_threshold=score_threshold, tiles=tiles)  # fmt: skip
-    elif classes is not None or score_threshold is not None or tiles is not None:
-        raise InputDataError("classes, score_threshold, tiles: options of a detector spec, not used with a "
-                             "built detector; give them to its constructor instead")  # fmt: skip
+                                  score_threshold=score_threshold, tiles=tiles, enhance=enhance)  # fmt: skip
+    elif classes is not None or score_threshold is not None or tiles is not None or enhance is not None:
+        raise InputDataError("classes, score_threshold, tiles, enhance: options of a detector spec, not used "
+                             "with a built detector; give them to its constructor instead")  # fmt: skip
     if detect_mode not in ("ahead", "async", "sync"):
         raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
     tracker = MultiObjectTracker(detector, detect_every=detect_every, flow=flow,
