@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -9,6 +10,7 @@ from frontal3d.errors import InputDataError
 from frontal3d.perception.detections import Detections
 from frontal3d.perception.detectors import build_detector
 from frontal3d.perception.detectors.conditioned import (
+    AUTO_DARK_THRESHOLD,
     AUTO_HAZE_THRESHOLD,
     ENHANCE_MODES,
     ConditionedDetector,
@@ -17,7 +19,7 @@ from frontal3d.perception.detectors.conditioned import (
     haze_statistic,
     parse_enhance,
 )
-from frontal3d.perception.detectors.conditioning import clahe_luminance, dehaze_dark_channel
+from frontal3d.perception.detectors.conditioning import clahe_luminance, dehaze_dark_channel, gamma_correct
 from frontal3d.sim.haze import add_haze, rising_transmission
 
 
@@ -56,16 +58,23 @@ def test_the_inner_detector_sees_the_conditioned_frame(scene, mode, op):
     assert det.class_names == {3: "car"} and det.score_threshold == 0.4
 
 
-def test_auto_dehazes_hazy_frames_only(scene):
+def test_auto_dehazes_hazy_frames_and_brightens_dark_ones(scene):
     hazy = add_haze(scene, 0.4)
+    dark = (scene // 2).astype(np.uint8)  # mean luminance ~0.3, still clear (dark channel ~0)
     assert haze_statistic(scene) < AUTO_HAZE_THRESHOLD < haze_statistic(hazy)
+    assert cv2.cvtColor(scene, cv2.COLOR_BGR2GRAY).mean() / 255 > AUTO_DARK_THRESHOLD
     assert choose_operation(hazy, "auto") == "dehaze" and choose_operation(scene, "auto") == "none"
+    assert choose_operation(dark, "auto") == "gamma"
+    assert choose_operation(hazy, "clahe") == "clahe"
     inner = Recorder()
     det = ConditionedDetector(inner, "auto")
-    det.detect(scene)
-    det.detect(hazy)
+    for frame in (scene, hazy, dark):
+        det.detect(frame)
     assert inner.seen[0] is scene
     assert np.array_equal(inner.seen[1], dehaze_dark_channel(hazy))
+    assert np.array_equal(inner.seen[2], gamma_correct(dark))
+    grey = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY).mean() for f in (dark, inner.seen[2])]
+    assert grey[1] > grey[0]
 
 
 def test_build_detector_wraps_only_when_asked():
@@ -93,14 +102,15 @@ def test_modes_parse():
 
 @pytest.mark.data
 def test_switch_on_kitti_frames(kitti_frames):
-    """Every 3rd frame of KITTI 0000: the clear ones stay as they are, every hazy one (uniform
-    t = 0.3..0.6 and t rising 0.2 -> 0.6, A = 200) is dehazed. Measured on all 154 frames: the
-    statistic is 0.098-0.204 clear, >= 0.373 hazy (t = 0.6 the highest transmission)."""
+    """Every 3rd frame of KITTI 0000: the clear ones (under-exposed: mean luminance 0.3-0.4) get
+    the gamma step, every hazy one (uniform t = 0.3..0.6 and t rising 0.2 -> 0.6, A = 200) is
+    dehazed. Measured on all 154 frames: the haze statistic is 0.098-0.204 clear, >= 0.373 hazy
+    (t = 0.6 the highest transmission)."""
     frames = kitti_frames[::3]
     rising = rising_transmission(frames[0].shape, horizon_row_px=86.427)
     clear = [haze_statistic(f) for f in frames]
     assert max(clear) < AUTO_HAZE_THRESHOLD
-    assert all(choose_operation(f, "auto") == "none" for f in frames)
+    assert all(choose_operation(f, "auto") == "gamma" for f in frames)
     for t in (0.3, 0.4, 0.5, 0.6, rising):
         hazy = [add_haze(f, t) for f in frames]
         assert min(haze_statistic(h) for h in hazy) > AUTO_HAZE_THRESHOLD

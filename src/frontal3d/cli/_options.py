@@ -42,8 +42,8 @@ TilesOption = Annotated[int | None, typer.Option(
     "at one inference each.")]  # fmt: skip
 #: ``--enhance``: the detector's input conditioning (haze, low contrast).
 EnhanceOption = Annotated[str | None, typer.Option(
-    "--enhance", help="Detector input conditioning: none (default), auto (dehaze the frames the dark-channel "
-    "statistic finds hazy, others untouched), clahe, gamma, stretch or dehaze (dark channel prior). The "
+    "--enhance", help="Detector input conditioning: none (default), auto (dehaze a frame the dark-channel "
+    "statistic finds hazy, brighten a dark one), clahe, gamma, stretch or dehaze (dark channel prior). The "
     "tracker and outputs keep the original frames; docs/adverse.md.")]  # fmt: skip
 
 

@@ -5,17 +5,23 @@ frame given to the inner detector is first passed through one operation of
 :mod:`frontal3d.perception.detectors.conditioning`; the boxes come back in the frame's px (the
 operations keep the frame's size). The tracker and every output still use the original frame.
 
-``"auto"`` measures the frame's haze statistic, the median of its dark channel over 255
-(:func:`haze_statistic`), and applies ``"dehaze"`` above :data:`AUTO_HAZE_THRESHOLD`, nothing
-below. On KITTI 0000 (``bench/bench_adverse.py``, docs/adverse.md) the statistic is 0.10-0.20 on
-the 154 clear frames and 0.37-0.65 under the synthetic haze of transmission 0.2-0.6 with
-airlight 200; the threshold is the midpoint of that gap.
+``"auto"`` measures two statistics of the frame (:func:`choose_operation`): above
+:data:`AUTO_HAZE_THRESHOLD` of the haze statistic (the median of the dark channel over 255,
+:func:`haze_statistic`) it applies ``"dehaze"``; otherwise, when the mean luminance is below
+:data:`AUTO_DARK_THRESHOLD` (an under-exposed frame), ``"gamma"`` (which then brightens it to a mean
+of mid grey); otherwise nothing. On KITTI 0000 (``bench/bench_adverse.py``, docs/adverse.md) the
+haze statistic is 0.10-0.20 on the 154 clear frames and 0.37-0.65 under the synthetic haze of
+transmission 0.2-0.6 with airlight 200; the threshold is the midpoint of that gap. There dehazing
+raised the track recall under haze (t = 0.4: 0.68 -> 0.81; t rising 0.2 -> 0.6: 0.59 -> 0.82) but
+lowered it on the clear frames (0.80 -> 0.78), where the gamma step raised it (0.80 -> 0.92; the
+clear frames' mean luminance is 0.3-0.4).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -30,14 +36,17 @@ from frontal3d.perception.detectors.conditioning import (
     stretch_contrast,
 )
 
-__all__ = ["AUTO_HAZE_THRESHOLD", "ENHANCE_MODES", "ConditionedDetector", "choose_operation",
-           "condition_frame", "haze_statistic", "parse_enhance"]  # fmt: skip
+__all__ = ["AUTO_DARK_THRESHOLD", "AUTO_HAZE_THRESHOLD", "ENHANCE_MODES", "ConditionedDetector",
+           "choose_operation", "condition_frame", "haze_statistic", "parse_enhance"]  # fmt: skip
 
 #: The names ``--enhance`` takes.
 ENHANCE_MODES: tuple[str, ...] = ("none", "auto", "clahe", "gamma", "stretch", "dehaze")
 #: ``"auto"`` dehazes a frame whose :func:`haze_statistic` exceeds this (measured gap on KITTI
 #: 0000: clear <= 0.204, hazy >= 0.373).
 AUTO_HAZE_THRESHOLD = 0.29
+#: ``"auto"`` applies the gamma step to a frame that is not hazy and whose mean luminance (over
+#: 255) is below this: the step then brightens it (it would darken a brighter frame).
+AUTO_DARK_THRESHOLD = 0.5
 
 _OPERATIONS: dict[str, Callable[[NDArray[np.uint8]], NDArray[np.uint8]]] = {
     "clahe": clahe_luminance,
@@ -71,10 +80,18 @@ def haze_statistic(frame_bgr: NDArray[np.uint8]) -> float:
 
 
 def choose_operation(frame_bgr: NDArray[np.uint8], mode: str) -> str:
-    """The operation ``mode`` applies to this frame (``"auto"`` resolved: ``"dehaze"`` or ``"none"``)."""
+    """The operation ``mode`` applies to this frame.
+
+    ``"auto"`` is resolved to ``"dehaze"`` (haze statistic above :data:`AUTO_HAZE_THRESHOLD`),
+    ``"gamma"`` (mean luminance below :data:`AUTO_DARK_THRESHOLD`) or ``"none"``; any other mode is
+    returned as it is.
+    """
     if mode != "auto":
         return mode
-    return "dehaze" if haze_statistic(frame_bgr) > AUTO_HAZE_THRESHOLD else "none"
+    if haze_statistic(frame_bgr) > AUTO_HAZE_THRESHOLD:
+        return "dehaze"
+    mean = float(np.mean(cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2GRAY))) / 255.0
+    return "gamma" if mean < AUTO_DARK_THRESHOLD else "none"
 
 
 def condition_frame(frame_bgr: NDArray[np.uint8], mode: str) -> NDArray[np.uint8]:
@@ -85,7 +102,7 @@ def condition_frame(frame_bgr: NDArray[np.uint8], mode: str) -> NDArray[np.uint8
     frame_bgr : numpy.ndarray of uint8, shape (H, W, 3)
         The frame (not modified).
     mode : str
-        ``"none"`` returns the frame itself; ``"auto"`` dehazes hazy frames only
+        ``"none"`` returns the frame itself; ``"auto"`` dehazes a hazy frame, brightens a dark one
         (:func:`choose_operation`).
 
     Returns
