@@ -3,8 +3,9 @@
 Conditions (:mod:`frontal3d.sim.haze`, airlight A = 200): the clean frames; uniform transmission
 t = 0.3, 0.4, 0.5, 0.6; and t rising from 0.2 at the horizon row (the principal point's row, 86.4
 px) to 0.6 at the image bottom. Conditionings (:mod:`frontal3d.perception.detectors.conditioned`):
-none, clahe, gamma, stretch, dehaze, auto; and ``tiles3`` / ``dehaze+tiles3``: the SSD on 3
-windows instead of 2 (``--tiles 3``: each window upscaled more to the 300x300 input).
+none, clahe, gamma, stretch, dehaze, auto; ``tiles3``: the SSD on 3 windows instead of 2
+(``--tiles 3``: each window upscaled more to the 300x300 input); ``dehaze+gamma``: dehazing, then
+the gamma step (names joined by ``+`` are applied left to right).
 
 Each cell is one run of the tracker of ``bench/bench_perception.py`` (SSD every 5 frames plus
 Median-flow, ``detect_mode="sync"``) over the hazy frames (the tracker sees the hazy frames; only
@@ -43,7 +44,7 @@ from frontal3d.perception.tracking import MultiObjectTracker  # noqa: E402
 from frontal3d.sim.haze import DEFAULT_AIRLIGHT, add_haze, rising_transmission, uniform_transmission  # noqa: E402
 
 CONDITIONS = ("clean", "t0.3", "t0.4", "t0.5", "t0.6", "rise0.2-0.6")
-CONDITIONINGS = ("none", "clahe", "gamma", "stretch", "dehaze", "auto", "tiles3", "dehaze+tiles3")
+CONDITIONINGS = ("none", "clahe", "gamma", "stretch", "dehaze", "auto", "tiles3", "dehaze+gamma")
 
 
 def hazy_frames(frames: list[np.ndarray], condition: str, horizon_row_px: float) -> list[np.ndarray]:
