@@ -23,6 +23,9 @@ VARIANTS = {
     "contact, fixed horizon": dict(vertical=GP, cues=("contact",), estimate_horizon=False),
     "height only": dict(vertical=GP, cues=("height",), estimate_horizon=True),
     "fitted, both cues": dict(vertical=DE, cues=("height", "contact"), estimate_horizon=True),
+    "all cues, horizon state": dict(vertical=GP, cues=("contact", "height", "width"), estimate_horizon=True),
+    "fitted, all cues": dict(vertical=DE, cues=("width", "contact", "height"), estimate_horizon=True),
+    "width only": dict(vertical=GP, cues=("width",), estimate_horizon=True),
 }
 
 
@@ -36,6 +39,8 @@ def _state(m: PlanarCarModel, s1: float, z: float, q1: float, q3: float, h: floa
     x[m.index["s1"]], x[m.index["s3"]], x[m.index["q1"]], x[m.index["q3"]] = s1, 1.0 / z, q1, q3
     if "h_obj" in m.index:
         x[m.index["h_obj"]] = h
+    if "w_obj" in m.index:
+        x[m.index["w_obj"]] = 0.6 + 0.8 * h  # 1.2-3.8 m over the drawn heights
     if "v_h" in m.index:
         x[m.index["v_h"]] = vh
     return x
@@ -238,3 +243,20 @@ def test_contact_alone_cannot_separate_depth_from_the_horizon_at_constant_range(
     x0 = _state(m, 0.05, 30.0, 0.0, 10.0)
     sv = _scaled_singular_values(m, _observability(m, x0, _input(0.0, 10.0, 0.0), 40), x0)
     assert sv[-1] < 1e-9
+
+
+def test_rows_of_each_cue_set_and_the_values_they_predict():
+    m = _model("all cues, horizon state")
+    assert m.rows == ("u", "v", "h", "vt", "w", "ul", "ur")
+    assert m.index == {"s1": 0, "s3": 1, "q1": 2, "q3": 3, "h_obj": 4, "w_obj": 5, "v_h": 6}
+    assert _model("contact+height, horizon state").rows == ("u", "v", "h")  # no width: today's rows
+    assert _model("width only").rows == ("u", "w", "ul", "ur")
+    z, x_lat, h, w, vh = 12.5, -1.25, 1.5, 1.8, 88.0
+    x = _state(m, x_lat / z, z, 0.0, 0.0, h=h, vh=vh)
+    x[m.index["w_obj"]] = w
+    y = dict(zip(m.rows, m.measure(x, _input(0, 0, 0)), strict=True))
+    uc = FX * x_lat / z + CX
+    bottom = GP.gain_px_m / z + vh  # the ground plane row with the horizon state
+    hp, wp = FY * h / z, FX * w / z
+    np.testing.assert_allclose([y["u"], y["v"], y["h"], y["vt"]], [uc, bottom, hp, bottom - hp])
+    np.testing.assert_allclose([y["w"], y["ul"], y["ur"]], [wp, uc - wp / 2, uc + wp / 2])

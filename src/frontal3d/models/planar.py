@@ -12,7 +12,8 @@ index  name        meaning
 2      ``q1``      object velocity along camera x (m/s), random walk
 3      ``q3``      object velocity along camera z (m/s), random walk
 4      ``h_obj``   object height (m), random walk — only with the ``"height"`` cue
-4/5    ``v_h``     horizon row (px), random walk — only with the ``"contact"`` cue on a
+next   ``w_obj``   object width (m), random walk — only with the ``"width"`` cue
+last   ``v_h``     horizon row (px), random walk — only with the ``"contact"`` cue on a
                    :class:`~frontal3d.models.observation.GroundPlane` and ``estimate_horizon``
 =====  ==========  ===========================================================
 
@@ -28,8 +29,28 @@ SDC factorisation of the dynamics: ``A[0] = [1 − dt w2 s1, dt (v3 s1 − v1), 
 ``A[1] = [0, 1 + dt (v3 s3 − w2 s1), 0, −dt s3²]``, ``B[0, w2] = −dt``. The lateral parallax term
 sits in the ``s3`` column so depth is observable from lateral camera motion as well.
 
-Measurement ``y = [u_px, v_px?, h_px?]`` (contact column, contact row, box height) in that order,
-depending on ``cues``. For the measurement we use the SDC factorisation whose ``C`` is the local
+Measurement rows (:attr:`PlanarCarModel.rows`), in this order, those of the enabled ``cues``:
+
+=========  ==========================================  =========================================
+row        model (px)                                  cue
+=========  ==========================================  =========================================
+``u``      ``fx s1 + cx`` (box centre column)          always
+``v``      contact row ``v(s3)`` (+ ``v_h`` offset)    ``"contact"``
+``h``      box height ``fy h_obj s3``                  ``"height"``
+``vt``     top (roof) row ``v(s3) − fy h_obj s3``      ``"contact"``, ``"height"``, ``"width"``
+``w``      box width ``fx w_obj s3``                   ``"width"``
+``ul``     left edge ``fx (s1 − w_obj s3 / 2) + cx``   ``"width"``
+``ur``     right edge ``fx (s1 + w_obj s3 / 2) + cx``  ``"width"``
+=========  ==========================================  =========================================
+
+Not every row is observed in every frame: the caller decides per observation which rows are
+valid (a box cut by the image border, a bottom hidden by a nearer object) and masks the others
+(:class:`frontal3d.models.masked.MaskedRows`). The redundant rows (``vt`` beside ``v`` and ``h``,
+``ul``/``ur`` beside ``u`` and ``w``) exist for those frames and are not meant to be valid together
+with the rows they duplicate. The rows of a cut box (``vt``, ``ul``, ``ur``) come with the width cue,
+so a model without it has the rows ``[u, v?, h?]`` of the contact and height cues alone.
+
+For the measurement we use the SDC factorisation whose ``C`` is the local
 Jacobian and whose known-input column carries the rest (``D(x)·1 = h(x) − C(x) x``; Remark 1
 allows it): it keeps every state in ``C`` (so ``h_obj`` and ``s3`` are both observable through
 ``h = fy h_obj s3``) and gives the correct sensitivity. Constant offsets (``cx``, a fixed horizon)
@@ -46,10 +67,21 @@ from numpy.typing import NDArray
 from frontal3d.errors import CalibrationError
 from frontal3d.models.observation import GroundPlane, VerticalModel
 
-__all__ = ["PlanarCarModel", "CUES"]
+__all__ = ["PlanarCarModel", "CUES", "ROWS", "measurement_rows"]
 
-CUES = ("contact", "height")
+CUES = ("contact", "height", "width")
+#: Every measurement row a model may have, in the order :attr:`PlanarCarModel.rows` keeps.
+ROWS = ("u", "v", "h", "vt", "w", "ul", "ur")
 _W2, _V1, _V3, _ONE = 4, 0, 2, 6
+
+
+def measurement_rows(cues: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """The measurement rows (:data:`ROWS` names, in order) of a model with these ``cues``."""
+    cs = set(cues)
+    rows = ["u"] + (["v"] if "contact" in cs else []) + (["h"] if "height" in cs else [])
+    rows += ["vt"] if {"contact", "height", "width"} <= cs else []
+    rows += ["w", "ul", "ur"] if "width" in cs else []
+    return tuple(rows)
 
 
 @dataclass(frozen=True)
@@ -67,8 +99,8 @@ class PlanarCarModel:
     vertical : VerticalModel
         Contact-row model (:class:`~frontal3d.models.observation.GroundPlane` or
         :class:`~frontal3d.models.observation.DoubleExponential`).
-    cues : tuple of {"contact", "height"}, default both
-        Which vertical cues are measured.
+    cues : tuple of {"contact", "height", "width"}, default ("contact", "height")
+        Which cues are measured (the rows of the module docstring).
     estimate_horizon : bool, default True
         With a ground plane, estimate the horizon row as a state (absorbs pitch and road slope).
     """
@@ -78,12 +110,13 @@ class PlanarCarModel:
     cx_px: float
     fy_px: float
     vertical: VerticalModel
-    cues: tuple[str, ...] = CUES
+    cues: tuple[str, ...] = ("contact", "height")
     estimate_horizon: bool = True
     n_x: int = field(init=False)
     n_u: int = field(init=False, default=7)
     n_y: int = field(init=False)
     index: dict = field(init=False, repr=False)
+    rows: tuple[str, ...] = field(init=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt_s) and self.dt_s > 0):
@@ -100,11 +133,15 @@ class PlanarCarModel:
         index = {"s1": 0, "s3": 1, "q1": 2, "q3": 3}
         if "height" in cues:
             index["h_obj"] = len(index)
+        if "width" in cues:
+            index["w_obj"] = len(index)
         if self.has_horizon_state:
             index["v_h"] = len(index)
+        rows = measurement_rows(cues)
         object.__setattr__(self, "index", index)
+        object.__setattr__(self, "rows", rows)
         object.__setattr__(self, "n_x", len(index))
-        object.__setattr__(self, "n_y", 1 + len(cues))
+        object.__setattr__(self, "n_y", len(rows))
 
     @property
     def has_horizon_state(self) -> bool:
@@ -175,30 +212,47 @@ class PlanarCarModel:
         return v, self.vertical.row_slope(s3)
 
     def measure(self, x: NDArray, u: NDArray) -> NDArray:
-        """``[u_px, v_px?, h_px?]`` of state ``x``."""
+        """The rows :attr:`rows` of state ``x`` (px), stacked on the last axis."""
         x = np.asarray(x, dtype=float)
         batch = self._batch(x, u)
-        cols = [np.broadcast_to(self.fx_px * x[..., 0] + self.cx_px, batch)]
+        s1, s3 = x[..., 0], x[..., 1]
+        uc = self.fx_px * s1 + self.cx_px
+        vals: dict[str, NDArray] = {"u": uc}
         if "contact" in self.cues:
-            cols.append(np.broadcast_to(self._rows(x)[0], batch))
+            vals["v"] = self._rows(x)[0]
         if "height" in self.cues:
-            cols.append(np.broadcast_to(self.fy_px * x[..., self.index["h_obj"]] * x[..., 1], batch))
-        return np.stack(cols, axis=-1)
+            vals["h"] = self.fy_px * x[..., self.index["h_obj"]] * s3
+        if "vt" in self.rows:
+            vals["vt"] = vals["v"] - vals["h"]
+        if "width" in self.cues:
+            half = 0.5 * self.fx_px * x[..., self.index["w_obj"]] * s3
+            vals.update(w=2.0 * half, ul=uc - half, ur=uc + half)
+        return np.stack([np.broadcast_to(vals[r], batch) for r in self.rows], axis=-1)
 
     def measure_jacobian(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
         x = np.asarray(x, dtype=float)
         H = np.zeros(self._batch(x, u) + (self.n_y, self.n_x))
-        H[..., 0, 0] = self.fx_px
-        r = 1
+        r = {name: i for i, name in enumerate(self.rows)}
+        s3 = x[..., 1]
+        H[..., r["u"], 0] = self.fx_px
         if "contact" in self.cues:
-            H[..., r, 1] = self._rows(x)[1]
+            H[..., r["v"], 1] = self._rows(x)[1]
             if self.has_horizon_state:
-                H[..., r, self.index["v_h"]] = 1.0
-            r += 1
+                H[..., r["v"], self.index["v_h"]] = 1.0
         if "height" in self.cues:
             ih = self.index["h_obj"]
-            H[..., r, 1] = self.fy_px * x[..., ih]
-            H[..., r, ih] = self.fy_px * x[..., 1]
+            H[..., r["h"], 1] = self.fy_px * x[..., ih]
+            H[..., r["h"], ih] = self.fy_px * s3
+        if "vt" in r:
+            H[..., r["vt"], :] = H[..., r["v"], :] - H[..., r["h"], :]
+        if "width" in self.cues:
+            iw = self.index["w_obj"]
+            dw_ds3, dw_dw = self.fx_px * x[..., iw], self.fx_px * s3
+            H[..., r["w"], 1], H[..., r["w"], iw] = dw_ds3, dw_dw
+            for name, sign in (("ul", -0.5), ("ur", 0.5)):
+                H[..., r[name], 0] = self.fx_px
+                H[..., r[name], 1] = sign * dw_ds3
+                H[..., r[name], iw] = sign * dw_dw
         return H
 
     def C(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
