@@ -118,7 +118,7 @@ def _obs(z: float, x: float, h: float = 1.5) -> np.ndarray:
 def test_bank_track_equals_the_registered_step_applied_by_hand(name):
     """One track through the bank (with two missed frames and a switching reset on a missed frame)
     equals the registered step and open-loop step applied by hand to the same inputs."""
-    cfg = EstimatorConfig(filter=name, switch_period_frames=4)
+    cfg = EstimatorConfig(filter=name, switch_period_frames=4, cues=("contact", "height"))
     bank = TrackEstimatorBank(fx_px=FX, fy_px=FY, cx_px=CX, vertical=GP, dt_s=DT, config=cfg)
     rng = np.random.default_rng(3)
     frames = [k for k in range(14) if k not in (6, 7)]  # frame 7 ends step 8: a reset (period 4)

@@ -10,6 +10,7 @@ from frontal3d.camera import CameraIntrinsics, Distortion
 from frontal3d.errors import CalibrationError
 from frontal3d.pipeline.distances import DistanceEstimator
 from frontal3d.pipeline.observations import observation_batch, undistorted_cues
+from frontal3d.pipeline.visibility import CUT_BOTTOM
 
 RADTAN = Distortion("radtan", (-0.30, 0.10, 0.001, -0.0005, -0.02))  # a dash camera's barrel distortion
 FISHEYE = Distortion("fisheye", (0.05, -0.01, 0.002, -0.001))
@@ -62,8 +63,12 @@ def test_observation_batch_undistorts_contact_and_height_keeps_the_box():
     boxes = np.array([[100.0, 400.0, 300.0, 600.0], [600.0, 300.0, 700.0, 719.0]])  # the second on the border
     b = observation_batch(0, 0.0, track_ids=[1, 2], box_xyxy=boxes, class_names=["car", "car"],
                           image_size=(1280, 720), camera=cam)  # fmt: skip
-    assert b.track_ids.tolist() == [1]  # the border rule on the recorded box
-    np.testing.assert_array_equal(b.box_xyxy, boxes[:1])
+    assert b.track_ids.tolist() == [1, 2]
+    assert b.visibility.tolist() == [0, CUT_BOTTOM]  # the border flags on the recorded box
+    np.testing.assert_array_equal(b.box_xyxy, boxes)
+    # the side columns: the undistorted midpoints of the box's sides
+    mid = cam.undistort_points([[100.0, 500.0], [300.0, 500.0], [200.0, 400.0], [200.0, 600.0]])
+    np.testing.assert_allclose(b.edges_px[0], [mid[0, 0], mid[2, 1], mid[1, 0], mid[3, 1]])
     und = cam.undistort_points([[200.0, 600.0], [200.0, 400.0]])
     np.testing.assert_allclose(b.contact_uv_px[0], und[0])
     assert b.box_height_px[0] == pytest.approx(und[0, 1] - und[1, 1])

@@ -20,9 +20,10 @@ from frontal3d.pipeline import (
     tracked_box_observations,
 )
 from frontal3d.pipeline.outputs import TTC_COLUMNS, make_output_sinks, read_tracks_csv
+from frontal3d.pipeline.visibility import CUT_BOTTOM, CUT_LEFT, CUT_RIGHT, CUT_TOP
 
 
-def test_observation_batch_applies_the_border_rule_and_the_contact_point():
+def test_observation_batch_flags_the_border_and_keeps_every_box():
     boxes = [[10, 20, 30, 60], [0, 30, 20, 97.9], [80, 10, 100, 98.1], [40, 0, 60, 50]]
     b = observation_batch(
         3,
@@ -35,10 +36,13 @@ def test_observation_batch_applies_the_border_rule_and_the_contact_point():
         sources=["a", "b", "c", "d"],
     )
     assert BOTTOM_MARGIN_PX == 2.0
-    assert b.track_ids.tolist() == [1, 2, 4]  # 3's bottom is within 2 px of the lower border
-    assert b.class_names == ("car", "van", "bus") and b.sources == ("a", "b", "d")
-    assert b.contact_uv_px.tolist() == [[20.0, 60.0], [10.0, 97.9], [50.0, 50.0]]
-    assert b.box_height_px.tolist() == [40.0, 67.9, 50.0]
+    assert b.track_ids.tolist() == [1, 2, 3, 4]  # every box is observed, with its visibility
+    # 2 touches the left border, 3 the right one and its bottom is within 2 px of the lower one, 4 the top
+    assert b.visibility.tolist() == [0, CUT_LEFT, CUT_BOTTOM | CUT_RIGHT, CUT_TOP]
+    assert b.class_names == ("car", "van", "car", "bus") and b.sources == ("a", "b", "c", "d")
+    assert b.contact_uv_px.tolist() == [[20.0, 60.0], [10.0, 97.9], [90.0, 98.1], [50.0, 50.0]]
+    assert b.box_height_px.tolist() == [40.0, 67.9, 88.1, 50.0]
+    assert b.edges_px.tolist() == [list(map(float, x)) for x in boxes]
     assert b.ended_track_ids.tolist() == [9]
     assert contact_visible(np.array(boxes), 100).tolist() == [True, True, False, True]
     with pytest.raises(InputDataError, match="expected one box"):
@@ -54,10 +58,12 @@ def test_tracked_box_observations_yield_every_frame_with_ends_and_images():
     frames = [Frame(k, 0.1 * k, np.full((10, 10, 3), k, np.uint8)) for k in (0, 2, 3)]  # frame 1 undecodable
     out = list(tracked_box_observations(tb, t_s=0.1 * np.arange(5), image_size=(10, 10), frames=frames))
     assert [b.frame_index for b in out] == [0, 1, 2, 3, 4]
-    assert [b.track_ids.tolist() for b in out] == [[1], [1], [], [1], []]  # track 2 touches the bottom
+    assert [b.track_ids.tolist() for b in out] == [[1, 2], [1], [], [1], []]
+    # track 2 touches the bottom (and the right border)
+    assert out[0].visibility.tolist() == [CUT_LEFT | CUT_TOP, CUT_BOTTOM | CUT_RIGHT]
     assert [b.ended_track_ids.tolist() for b in out] == [[], [2], [], [], [1]]
     assert [None if b.image_bgr is None else int(b.image_bgr[0, 0, 0]) for b in out] == [0, None, 2, 3, None]
-    assert out[0].sources == ("external",)
+    assert out[0].sources == ("external", "external")
     with pytest.raises(InputDataError, match="rows for frame 3 but the source has 2 frames"):
         list(tracked_box_observations(tb, t_s=[0.0, 0.1], image_size=(10, 10)))
 
@@ -92,9 +98,10 @@ def test_perception_front_end_filters_and_passes_the_trackers_ended_tracks():
     frames = [Frame(k, k * DT, np.zeros((188, 620, 3), np.uint8)) for k in range(8)]
     out = list(perception_observations(frames, StubTracker(states), keep_images=True))
     assert out[0].track_ids.tolist() == [0]  # tentative track 1 left out
-    assert out[1].track_ids.tolist() == [0, 1]  # track 2 touches the bottom border: no contact
-    assert out[1].class_names == ("car", "car") and out[1].sources == ("detector", "detector")
-    np.testing.assert_allclose(out[1].box_height_px, [30.0, 30.0])
+    assert out[1].track_ids.tolist() == [0, 1, 2]
+    assert (out[1].visibility[2] & CUT_BOTTOM) and not (out[1].visibility[:2] & CUT_BOTTOM).any()
+    assert out[1].class_names == ("car",) * 3 and out[1].sources == ("detector",) * 3
+    np.testing.assert_allclose(out[1].box_height_px[:2], [30.0, 30.0])
     assert out[0].image_bgr is frames[0].image_bgr
     ended = {k: b.ended_track_ids.tolist() for k, b in enumerate(out) if b.ended_track_ids.size}
     assert ended == {3: [0, 2]}  # exactly when the tracker says so (no timeout of its own)
@@ -158,13 +165,16 @@ def test_kitti_truth_boxes_run_through_the_framework(kitti_dir, tmp_path):
     assert all(b.sources == ("truth",) * len(b) for b in batches)
     # label track 3 ends at frame 114 and track 4 at 120 (sequence 0000)
     assert 3 in batches[115].ended_track_ids.tolist() and 4 in batches[121].ended_track_ids.tolist()
-    # the border rule: no box whose bottom is within 2 px of the lower border
-    assert all((b.box_xyxy[:, 3] < size[1] - 2.0).all() for b in batches if len(b))
-    assert sum(len(b) for b in batches) == int((tracks.box_xyxy[:, 3] < size[1] - 2.0).sum())
+    # every box observed; those whose bottom is within 2 px of the lower border flagged as cut
+    assert sum(len(b) for b in batches) == len(tracks)
+    for b in batches:
+        np.testing.assert_array_equal((b.visibility & CUT_BOTTOM) > 0, b.box_xyxy[:, 3] >= size[1] - 2.0)
+    n_cut = sum(int(((b.visibility & CUT_BOTTOM) > 0).sum()) for b in batches)
+    assert n_cut > 0
     sinks, paths = make_output_sinks(tmp_path, video_fps=None, plots=False, parquet=False)
     b = make_bank(seq.intrinsics, dt_s=0.1036, camera_height_m=1.65)
     s = run_pipeline(batches, bank=b, ego=from_kitti_sequence(seq), sinks=sinks)
-    assert s.n_frames == seq.n_frames and s.n_rows == sum(len(x) for x in batches)
+    assert s.n_frames == seq.n_frames and s.n_rows == sum(len(x) for x in batches)  # cut ones too
     assert len(b) < s.max_live_tracks  # ended tracks were removed
     df = read_tracks_csv(paths.csv)
     assert df.drop(columns=list(TTC_COLUMNS)).notna().all().all() and (df.z_long_m > 0).all()

@@ -68,8 +68,8 @@ def evaluate(
         "--vertical", help="Contact-row model: fitted (needs a `frontal3d calibrate` --calib) or "
         "ground_plane. Default: fitted with such a file, else the ground plane.")] = "auto",
     cues: Annotated[str, typer.Option(
-        "--cues", help="Vertical cues fused with the contact column: contact, height or both.")] =
-        "contact,height",
+        "--cues", help="Cues fused with the box-centre column: contact, height, width (comma-separated); "
+        "which enter each box is decided per box (border, occlusion).")] = "contact,height,width",
     camera_height: CameraHeightM = None,
     pitch_deg: PitchDeg = None,
     camera: Annotated[int | None, typer.Option(

@@ -77,7 +77,7 @@ _OBS_COLUMNS = ("frame", "track_id", "class", *BOX_COLUMNS)
 
 
 def cue_set_name(cues: Sequence[str]) -> str:
-    """Canonical name of a cue set: ``"contact"``, ``"height"`` or ``"contact+height"``."""
+    """A cue set's name: ``"contact"``, ``"height"``, ``"contact+height"``, ``"contact+height+width"``."""
     cs = tuple(c for c in CUES if c in cues)
     if not cs or len(cs) != len(cues) or any(c not in CUES for c in cues):
         raise InputDataError(f"cues: expected a non-empty subset of {CUES}, got {list(cues)!r}")
@@ -320,7 +320,7 @@ def evaluate(
     ego: EgoMotion,
     boxes: BoxSource = "detector",
     filters: Sequence[str] = FILTERS,
-    cues: Sequence[str] = ("contact", "height"),
+    cues: Sequence[str] = ("contact", "height", "width"),
     ablation: bool = True,
     config: EstimatorConfig | None = None,
     vertical: Literal["ground_plane", "fitted"] = "ground_plane",
@@ -356,7 +356,7 @@ def evaluate(
     filters : sequence of str, keyword-only
         Names from :data:`~frontal3d.pipeline.estimation.FILTERS`; the first is run with the
         detector (and writes the run's outputs), the others on its observations.
-    cues : sequence of {"contact", "height"}, keyword-only
+    cues : sequence of {"contact", "height", "width"}, keyword-only
         The main cue set.
     ablation : bool, keyword-only
         Also run every cue set of :data:`CUE_SETS` (reported under ``"ablation"``).

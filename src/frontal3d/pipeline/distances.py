@@ -109,8 +109,9 @@ class DistanceEstimator:
         Returns
         -------
         FrameResult
-            ``z_long_m``, ``x_lat_m`` (m), ``std_z_m``, ``std_x_m``... per observed track; a box
-            whose bottom touches the image's lower border is not observed (no ground contact).
+            ``z_long_m``, ``x_lat_m`` (m), ``std_z_m``, ``std_x_m``... per observed track, with the
+            cues that entered each (``cues``; a box whose bottom touches the image's lower border
+            shows no ground contact and is observed through its top row and width).
 
         Raises
         ------
@@ -148,7 +149,9 @@ class DistanceEstimator:
         )  # fmt: skip
         u = np.concatenate([v, w, [1.0]])
         bank = self.bank
-        est = bank.update(k, batch.track_ids, batch.measurements(bank.model.cues), list(batch.class_names), u)
+        cues = bank.model.cues
+        est = bank.update(k, batch.track_ids, batch.measurements(cues), list(batch.class_names), u,
+                          batch.cue_validity(cues))  # fmt: skip
         if batch.ended_track_ids.size:
             bank.remove(batch.ended_track_ids)
         return FrameResult.from_estimates(batch, est, bank.config.filter)

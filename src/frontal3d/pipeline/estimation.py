@@ -35,9 +35,11 @@ from frontal3d.errors import InputDataError
 from frontal3d.filters.registry import FILTERS as REGISTERED_FILTERS
 from frontal3d.filters.riccati import FilterStep
 from frontal3d.filters.step import StepResult
+from frontal3d.models.masked import MaskedRows, masked_measurement
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.models.planar import PlanarCarModel
-from frontal3d.models.priors import FALLBACK_CLASS, HEIGHT_PRIORS_M
+from frontal3d.models.priors import FALLBACK_CLASS, HEIGHT_PRIORS_M, WIDTH_PRIORS_M
+from frontal3d.pipeline.visibility import cue_labels, depth_observed, valid_rows
 
 __all__ = ["FILTERS", "Z95", "EstimatorConfig", "TrackEstimates", "TrackEstimatorBank", "HEIGHT_PRIORS_M"]
 
@@ -56,8 +58,11 @@ class EstimatorConfig:
     Attributes
     ----------
     filter : {"switched_sdre", "sdre", "ekf", "geometry"}
-    cues : tuple of {"contact", "height"}
-        Vertical cues fused with the contact column.
+    cues : tuple of {"contact", "height", "width"}
+        Cues fused with the box-centre column (the measurement rows of
+        :mod:`frontal3d.models.planar`); which of them enter a given observation is decided per
+        observation (``valid`` of :meth:`TrackEstimatorBank.update`,
+        :mod:`frontal3d.pipeline.visibility`). Default all three.
     estimate_horizon : bool
         Estimate the horizon row online (ground-plane observation only).
     scene_horizon : bool
@@ -73,11 +78,23 @@ class EstimatorConfig:
     switch_period_frames : int
         ``N_s`` of the switched SDRE filter, in frames.
     pixel_std_px : tuple of 3 float
-        Measurement noise of the contact column, contact row and box height (px).
+        Measurement noise of the contact column, contact row and box height (px). The top row
+        takes the contact row's; the box width twice the column's and each edge column ``√2``
+        times it (the centre is the mean of two edges, the width their difference).
     accel_std_mps2 : tuple of 2 float
         Random-walk intensity of the object's lateral and forward velocity (m/s² ~ per √s).
     height_walk_std_m : float
         Random walk of the object height per √s (m).
+    width_walk_std_m : float
+        Random walk of the width state per √s (m). The state is the object's *apparent* width, the
+        lateral extent its box shows (the width and length seen at its yaw to the line of sight):
+        it changes as the object turns or the camera passes it. Default 0.05 m/√s.
+    width_free_std_m : float
+        Prior std of the width state (m) of a track whose first observation shows its contact
+        row: an oblique object's box is wider than its class's width, so the state is then learned
+        from the box widths of the frames with a contact (depth known) rather than imposed by the
+        class prior, and carries depth only once learned. A track first seen without its contact
+        starts from the class prior (:attr:`width_priors_m`, a rear or front view). Default 1 m.
     pitch_walk_std_radps : float
         Random walk of the camera's pitch relative to the road, per √s (rad/√s): body pitch on
         braking and bumps plus changes of road slope. The horizon-row state walks by
@@ -105,6 +122,9 @@ class EstimatorConfig:
         Class -> (mean, std) of the object height (m), for the box-height cue; default
         :data:`frontal3d.models.priors.HEIGHT_PRIORS_M` (with its sources). A class not in it takes
         the ``"vehicle"`` entry.
+    width_priors_m : mapping of str to (float, float)
+        Class -> (mean, std) of the object width (m), the width state's start; default
+        :data:`frontal3d.models.priors.WIDTH_PRIORS_M`.
     lane_half_width_m : float
         Half the width of the host's lane (m): a time to collision is reported for closing objects
         whose lateral 95 % interval overlaps ``[−w, w]``. Default 1.75 m: half of the 3.5 m lane of
@@ -112,7 +132,7 @@ class EstimatorConfig:
     """
 
     filter: str = "switched_sdre"
-    cues: tuple[str, ...] = ("contact", "height")
+    cues: tuple[str, ...] = ("contact", "height", "width")
     estimate_horizon: bool = True
     scene_horizon: bool = False
     roll_prior_std_rad: float = 0.035
@@ -120,6 +140,8 @@ class EstimatorConfig:
     pixel_std_px: tuple[float, float, float] = (1.5, 1.5, 1.5)
     accel_std_mps2: tuple[float, float] = (1.0, 2.0)
     height_walk_std_m: float = 0.005
+    width_walk_std_m: float = 0.05
+    width_free_std_m: float = 1.0
     pitch_walk_std_radps: float = 0.008
     pitch_prior_std_rad: float = 0.0175
     velocity_prior_std_mps: tuple[float, float] = (1.0, 4.0)
@@ -129,6 +151,7 @@ class EstimatorConfig:
     max_coast_s: float = 0.5
     lane_half_width_m: float = 1.75
     height_priors_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: HEIGHT_PRIORS_M)
+    width_priors_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: WIDTH_PRIORS_M)
 
     def __post_init__(self) -> None:
         if self.filter == "uio":
@@ -153,11 +176,12 @@ class EstimatorConfig:
             )
         if not self.max_coast_s >= 0:  # also refuses NaN; inf: never dropped
             raise InputDataError(f"max_coast_s: expected a number of s >= 0, got {self.max_coast_s!r}")
-        if FALLBACK_CLASS not in self.height_priors_m:
-            raise InputDataError(
-                f"height_priors_m: expected an entry {FALLBACK_CLASS!r} (the prior of any other class), got "
-                f"the classes {sorted(self.height_priors_m)}"
-            )
+        for name in ("height_priors_m", "width_priors_m"):
+            if FALLBACK_CLASS not in getattr(self, name):
+                raise InputDataError(
+                    f"{name}: expected an entry {FALLBACK_CLASS!r} (the prior of any other class), got "
+                    f"the classes {sorted(getattr(self, name))}"
+                )
 
 
 @dataclass(frozen=True)
@@ -178,7 +202,8 @@ class TrackEstimates:
     of ``vz`` below 0: a speed that may be 0 gives an unbounded TTC, none is reported) whose lateral
     interval overlaps the host's lane ``[−w, w]`` (``EstimatorConfig.lane_half_width_m``), NaN
     otherwise; ``ttc_lo_s``/``ttc_hi_s`` its 95 % interval (delta method on ``z`` and ``vz``, the
-    lower end at least 0). Distances are from the camera.
+    lower end at least 0). Distances are from the camera. ``cues``: the cues that entered each
+    estimate (:func:`frontal3d.pipeline.visibility.cue_labels`, e.g. ``"contact+height"``, ``"top+width"``).
     """
 
     track_ids: NDArray
@@ -198,6 +223,11 @@ class TrackEstimates:
     ttc_s: NDArray
     ttc_lo_s: NDArray
     ttc_hi_s: NDArray
+    cues: NDArray | None = None
+
+    def __post_init__(self) -> None:
+        if self.cues is None:
+            object.__setattr__(self, "cues", np.full(np.shape(self.track_ids), "", dtype=object))
 
 
 def _positive_definite(P: NDArray) -> NDArray[np.bool_]:
@@ -267,12 +297,15 @@ class TrackEstimatorBank:
         q[m.index["s3"]] = (0.0005**2) * dt_s
         if "h_obj" in m.index:
             q[m.index["h_obj"]] = c.height_walk_std_m**2 * dt_s
+        if "w_obj" in m.index:
+            q[m.index["w_obj"]] = c.width_walk_std_m**2 * dt_s
         if "v_h" in m.index and not self._scene:  # with a scene horizon the line walks instead
             q[m.index["v_h"]] = (fy_px * c.pitch_walk_std_radps) ** 2 * dt_s
         self.Q = np.diag(q)
-        std = dict(zip(("u", "v", "h"), c.pixel_std_px, strict=True))
-        keys = ["u"] + (["v"] if "contact" in m.cues else []) + (["h"] if "height" in m.cues else [])
-        self.R = np.diag([std[k] ** 2 for k in keys])
+        su, sv, sh = c.pixel_std_px
+        std = {"u": su, "v": sv, "h": sh, "vt": sv, "w": 2.0 * su, "ul": np.sqrt(2.0) * su,
+               "ur": np.sqrt(2.0) * su}  # fmt: skip
+        self.R = np.diag([std[k] ** 2 for k in m.rows])  # diagonal: masking rows is exact
 
     def __len__(self) -> int:
         return int(self.ids.size)
@@ -283,59 +316,92 @@ class TrackEstimatorBank:
         return float(self.model.fy_px * self.config.pitch_prior_std_rad)
 
     # -- observation-model inversion ----------------------------------------------------------
+    def clear_rows(self, n: int) -> NDArray[np.bool_]:
+        """The valid rows of ``n`` observations that show every cue (no border, no occluder)."""
+        return valid_rows(np.zeros(n, dtype=np.uint8), self.model.rows)
+
+    def _priors(self, table: Mapping[str, tuple[float, float]], class_names: list[str]) -> NDArray:
+        return np.array([table.get(name.lower(), table[FALLBACK_CLASS]) for name in class_names],
+                        dtype=float).reshape(-1, 2)  # fmt: skip
+
     def invert(
         self, y: NDArray, class_names: list[str], horizon_row_px: NDArray | None = None,
-        horizon_var_px2: NDArray | float = 0.0,
+        horizon_var_px2: NDArray | float = 0.0, valid: NDArray | None = None,
     ) -> tuple:
         """Per-frame inversion: ``(s1, s3, s3_var, prior_h, prior_h_std)`` for observations ``y``.
 
+        Each valid depth row gives an inverse depth with its variance (the class priors of height
+        and width for the box height, the top row and the width), fused by inverse variance: the
+        contact row ``s3 = (v − v_h) / g``; the box height ``h / (fy H_obj)``; the box width
+        ``w / (fx W_obj)``; the top row (ground plane only) ``(v_t − v_h) / (g − fy H_obj)``. The
+        lateral ratio is the centre column's, or with a side cut the visible edge's minus half the
+        prior width at that depth.
+
         ``horizon_row_px`` (and its variance ``horizon_var_px2``): the horizon row per observation;
-        default the contact-row model's own, with the pitch prior's variance.
+        default the contact-row model's own, with the pitch prior's variance. ``valid`` (N, n_y):
+        the rows each observation shows (default :meth:`clear_rows`).
         """
         m, c = self.model, self.config
         y = np.asarray(y, dtype=float)
-        s1 = (y[:, 0] - m.cx_px) / m.fx_px
-        prior = np.array([c.height_priors_m.get(name.lower(), c.height_priors_m[FALLBACK_CLASS])
-                          for name in class_names]).reshape(-1, 2)
+        n = y.shape[0]
+        valid = self.clear_rows(n) if valid is None else np.asarray(valid, dtype=bool)
+        r = {name: i for i, name in enumerate(m.rows)}
+
+        def row(name: str) -> NDArray:
+            return np.where(valid[:, r[name]], y[:, r[name]], np.nan) if name in r else np.full(n, np.nan)
+
+        prior = self._priors(c.height_priors_m, class_names)
+        wprior = self._priors(c.width_priors_m, class_names)
+        su, sv, sh = c.pixel_std_px
+        vert = m.vertical
+        plane = isinstance(vert, GroundPlane)
+        extra = self.horizon_prior_std_px**2 if horizon_row_px is None else horizon_var_px2
         est, var = [], []
-        col = 1
-        if "contact" in m.cues:
-            vert = m.vertical
-            if isinstance(vert, GroundPlane):
-                s3c = vert.inverse_depth(y[:, col], horizon_row_px)
-                slope = vert.gain_px_m
-                extra = self.horizon_prior_std_px**2 if horizon_row_px is None else horizon_var_px2
-                var_c = (c.pixel_std_px[1] ** 2 + extra) / slope**2
+        with np.errstate(invalid="ignore", divide="ignore"):
+            v = row("v")
+            if plane:
+                s3c = vert.inverse_depth(v, horizon_row_px)
+                var_c = (sv**2 + extra) / vert.gain_px_m**2
             else:
-                s3c = vert.inverse_depth(y[:, col])
-                slope = vert.row_slope(np.where(np.isfinite(s3c), s3c, 0.05))
-                var_c = c.pixel_std_px[1] ** 2 / slope**2
+                s3c = vert.inverse_depth(v)
+                var_c = sv**2 / vert.row_slope(np.where(np.isfinite(s3c), s3c, 0.05)) ** 2
             est.append(s3c)
             var.append(np.broadcast_to(var_c, s3c.shape))
-            col += 1
-        if "height" in m.cues:
-            h = y[:, col]
+            h = row("h")
             s3h = h / (m.fy_px * prior[:, 0])
-            var_h = (c.pixel_std_px[2] / (m.fy_px * prior[:, 0])) ** 2 + (
-                s3h * prior[:, 1] / prior[:, 0]
-            ) ** 2
             est.append(np.where(h > 0, s3h, np.nan))
-            var.append(var_h)
-        est_a, var_a = np.array(est), np.array(var)
-        w = np.where(np.isfinite(est_a), 1.0 / var_a, 0.0)
-        wsum = w.sum(axis=0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            s3 = np.where(wsum > 0, np.nansum(np.where(w > 0, est_a, 0.0) * w, axis=0) / wsum, np.nan)
+            var.append((sh / (m.fy_px * prior[:, 0])) ** 2 + (s3h * prior[:, 1] / prior[:, 0]) ** 2)
+            w = row("w")
+            s3w = w / (m.fx_px * wprior[:, 0])
+            est.append(np.where(w > 0, s3w, np.nan))
+            var.append((2 * su / (m.fx_px * wprior[:, 0])) ** 2 + (s3w * wprior[:, 1] / wprior[:, 0]) ** 2)
+            if plane:  # the top row: v_t = v_h + (g − fy H_obj) s3
+                vh = vert.horizon_row_px if horizon_row_px is None else np.asarray(horizon_row_px)
+                k = vert.gain_px_m - m.fy_px * prior[:, 0]
+                s3t = (row("vt") - vh) / k
+                far = np.abs(k) > 0.05 * vert.gain_px_m  # a roof near the camera's height: no depth
+                est.append(np.where(far & (s3t > 0), s3t, np.nan))
+                var.append((sv**2 + extra) / k**2 + (s3t * m.fy_px * prior[:, 1] / k) ** 2)
+            est_a, var_a = np.array(est), np.array(var)
+            w_ = np.where(np.isfinite(est_a) & np.isfinite(var_a), 1.0 / var_a, 0.0)
+            wsum = w_.sum(axis=0)
+            s3 = np.where(wsum > 0, np.sum(np.where(w_ > 0, est_a, 0.0) * w_, axis=0) / wsum, np.nan)
             s3_var = np.where(wsum > 0, 1.0 / wsum, np.nan)
+            s1 = (row("u") - m.cx_px) / m.fx_px
+            for name, sign in (("ul", 1.0), ("ur", -1.0)):  # the visible edge, half a width inwards
+                s1e = (row(name) - m.cx_px) / m.fx_px + sign * 0.5 * wprior[:, 0] * s3
+                s1 = np.where(np.isfinite(s1), s1, s1e)
         return s1, s3, s3_var, prior[:, 0], prior[:, 1]
 
-    def _init_states(self, y: NDArray, u: NDArray, class_names: list[str]) -> tuple[NDArray, NDArray]:
+    def _init_states(
+        self, y: NDArray, u: NDArray, class_names: list[str], valid: NDArray | None = None
+    ) -> tuple[NDArray, NDArray]:
         m, c = self.model, self.config
         if self._scene:  # the scene's horizon line at each column, with its variance
             hz, hz_var = self._scene_rows(np.asarray(y, dtype=float)[:, 0])
-            s1, s3, s3_var, h0, h_std = self.invert(y, class_names, hz, hz_var)
+            s1, s3, s3_var, h0, h_std = self.invert(y, class_names, hz, hz_var, valid=valid)
         else:
-            s1, s3, s3_var, h0, h_std = self.invert(y, class_names)
+            s1, s3, s3_var, h0, h_std = self.invert(y, class_names, valid=valid)
         n = m.n_x
         x = np.zeros((len(s1), n))
         x[:, 0], x[:, 1] = s1, s3
@@ -343,12 +409,24 @@ class TrackEstimatorBank:
         x[:, m.index["q3"]] = u[2]
         P = np.zeros((len(s1), n, n))
         P[:, 0, 0] = (c.pixel_std_px[0] / m.fx_px) ** 2 + 1e-6
+        if valid is not None and "u" in m.rows:  # lateral from an edge: the prior width's spread
+            wp = self._priors(c.width_priors_m, class_names)
+            edge = ~valid[:, m.rows.index("u")]
+            P[:, 0, 0] += np.where(edge, (0.5 * wp[:, 1] * s3) ** 2 + (0.5 * wp[:, 0]) ** 2 * s3_var, 0.0)
         P[:, 1, 1] = np.maximum(s3_var, (0.02 * s3) ** 2)
         P[:, 2, 2] = c.velocity_prior_std_mps[0] ** 2
         P[:, 3, 3] = max(c.velocity_prior_std_mps[1], c.oncoming_prior_fraction * abs(float(u[2]))) ** 2
         if "h_obj" in m.index:
             i = m.index["h_obj"]
             x[:, i], P[:, i, i] = h0, h_std**2
+        if "w_obj" in m.index:
+            i = m.index["w_obj"]
+            wp = self._priors(c.width_priors_m, class_names)
+            std = wp[:, 1]
+            if "v" in m.rows:
+                seen = (valid[:, m.rows.index("v")] if valid is not None else np.ones(len(s1), dtype=bool))
+                std = np.where(seen & np.isfinite(s3), np.maximum(std, c.width_free_std_m), std)
+            x[:, i], P[:, i, i] = wp[:, 0], std**2
         if "v_h" in m.index:
             i = m.index["v_h"]
             if not self._scene:
@@ -364,6 +442,7 @@ class TrackEstimatorBank:
         y: ArrayLike,
         class_names: list[str],
         u: ArrayLike,
+        valid: ArrayLike | None = None,
     ) -> TrackEstimates:
         """Fuse one frame's observations of the live tracks; step the unobserved ones open loop.
 
@@ -376,23 +455,33 @@ class TrackEstimatorBank:
         track_ids : array_like of int, shape (N,)
             Ids of the tracks observed in this frame (unique).
         y : array_like, shape (N, n_y)
-            Observations ``[u_px, v_px?, h_px?]`` in the order of the model's cues.
+            Observations, one column per row of the model (:attr:`observation_columns`: ``u_px``,
+            ``v_px``, ``h_px``, ``vt_px``, ``w_px``, ``ul_px``, ``ur_px`` of the enabled cues); an
+            entry not in ``valid`` is not read (it may be NaN).
         class_names : list of str, length N
             Class of each track (selects the height prior).
         u : array_like, shape (7,)
             Model input ``[v_cam (m/s), omega_cam (rad/s), 1]`` in the camera frame for this frame.
+        valid : array_like of bool, shape (N, n_y), optional
+            Which rows each observation shows (:func:`frontal3d.pipeline.visibility.valid_rows`);
+            default every observation clear (:meth:`clear_rows`). Only the valid rows enter the
+            update (exactly: the others get zero rows of ``C``, :class:`~frontal3d.models.masked.MaskedRows`),
+            the inversion of a new track and the geometry baseline; an observation without a valid
+            depth row (contact, height, top or width) is not an observation of its track this frame.
 
         Returns
         -------
         TrackEstimates
             Estimates of the observed tracks, in the order of ``track_ids``; tracks whose
-            observation is unusable (non-finite, above the horizon, inverting outside the depth
-            range) and tracks ended in this frame are left out.
+            observation is unusable (a valid entry non-finite, no valid depth row, above the
+            horizon, inverting outside the depth range) and tracks ended in this frame are left
+            out. ``cues`` names the cues that entered each.
 
         Raises
         ------
         InputDataError
-            Inconsistent lengths, duplicate ids, ``y`` of the wrong width, a non-finite ``u``.
+            Inconsistent lengths, duplicate ids, ``y`` or ``valid`` of the wrong shape, a
+            non-finite ``u``.
         """
         m, c = self.model, self.config
         ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
@@ -420,11 +509,20 @@ class TrackEstimatorBank:
             raise InputDataError(f"track_ids must be unique within a frame, got {ids.tolist()}")
         if not np.all(np.isfinite(u)):
             raise InputDataError(f"ego-motion input must be finite, got {u.tolist()}")
-        usable = np.all(np.isfinite(y), axis=1)
-        ids, y, names = ids[usable], y[usable], [n for n, ok in zip(names, usable, strict=True) if ok]
+        if valid is None:
+            valid = self.clear_rows(ids.size)
+        valid = np.asarray(valid, dtype=bool)
+        if valid.shape != y.shape:
+            raise InputDataError(
+                f"valid: expected shape {y.shape}, one flag per observation and row "
+                f"[{', '.join(self.observation_columns)}], got {valid.shape}"
+            )
+        usable = np.all(np.isfinite(y) | ~valid, axis=1) & depth_observed(valid, m.rows)
+        ids, y, valid = ids[usable], y[usable], valid[usable]
+        names = [n for n, ok in zip(names, usable, strict=True) if ok]
 
         if c.filter == "geometry":
-            return self._geometry(ids, y, names, u)
+            return self._geometry(ids, y, names, u, valid)
 
         if self._scene:
             self._scene_predict(frame_index)
@@ -437,7 +535,8 @@ class TrackEstimatorBank:
         new = ~known
         reinit = np.zeros(ids.size, dtype=bool)
         if new.any():
-            x0, P0 = self._init_states(y[new], u, [n for n, f in zip(names, new, strict=True) if f])
+            x0, P0 = self._init_states(y[new], u, [n for n, f in zip(names, new, strict=True) if f],
+                                       valid[new])  # fmt: skip
             ok0 = self._failure(x0, P0) == 0
             sel = np.flatnonzero(new)[ok0]
             self._append(ids[sel], x0[ok0], P0[ok0], frame_index)
@@ -445,12 +544,12 @@ class TrackEstimatorBank:
             pos = {int(t): i for i, t in enumerate(self.ids)}
         rows = np.array([pos.get(int(t), -1) for t in ids], dtype=np.int64)
         have = rows >= 0
-        ids, y, rows, reinit = ids[have], y[have], rows[have], reinit[have]
+        ids, y, rows, reinit, valid = ids[have], y[have], rows[have], reinit[have], valid[have]
         names = [n for n, h in zip(names, have, strict=True) if h]
 
         if self._scene:
             self._scene_anchor(rows, y[:, 0])
-        res = self._step(self.x[rows], self.P[rows], y, u, self.k[rows], self.P0[rows])
+        res = self._step(self.x[rows], self.P[rows], y, u, self.k[rows], self.P0[rows], valid)
         xf, Pf = res.x_now, res.P_now
         # Failed steps: re-initialise from this observation, or end the track when it cannot.
         why = self._failure(xf, Pf, res)
@@ -459,7 +558,7 @@ class TrackEstimatorBank:
         x_next, P_next = res.x, res.P
         if bad.any():
             b_idx = np.flatnonzero(bad)
-            x0, P0 = self._init_states(y[bad], u, [names[i] for i in b_idx])
+            x0, P0 = self._init_states(y[bad], u, [names[i] for i in b_idx], valid[bad])
             step0 = self._open_loop(x0, P0, u, np.zeros(b_idx.size, dtype=np.int64), P0)
             why0 = np.maximum(self._failure(x0, P0), self._failure(step0.x, step0.P))
             for j, i in enumerate(b_idx):
@@ -491,15 +590,16 @@ class TrackEstimatorBank:
             pos = {int(t): i for i, t in enumerate(self.ids)}  # rows moved if tracks ended
             live = np.array([pos.get(int(t), -1) for t in ids[keep]], dtype=np.int64)
             kept = [n for n, k in zip(names, keep, strict=True) if k]
-            seen = live >= 0
+            r = m.rows
+            seen = (live >= 0) & valid[keep][:, r.index("v")] & valid[keep][:, r.index("h")]
             self._scene_update(live[seen], y[keep][seen], [n for n, f in zip(kept, seen, strict=True) if f])
-        return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep])
+        labels = cue_labels(valid[keep], m.rows)
+        return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels)
 
     @property
     def observation_columns(self) -> tuple[str, ...]:
-        """Names of the columns of ``y`` the bank expects, in order (``u_px``, ``v_px``?, ``h_px``?)."""
-        cues = self.model.cues
-        return ("u_px",) + (("v_px",) if "contact" in cues else ()) + (("h_px",) if "height" in cues else ())
+        """Names of the columns of ``y`` the bank expects, in order (``u_px``, ``v_px``...: the rows)."""
+        return tuple(f"{r}_px" for r in self.model.rows)
 
     #: Reasons a step fails, by code (0: none); the first that applies is reported.
     _REASONS = ("", "singular or non-finite innovation covariance", "non-finite estimate",
@@ -536,12 +636,16 @@ class TrackEstimatorBank:
             code = np.where(passed, code, i)
         return code
 
-    def _step(self, x: NDArray, P: NDArray, y: NDArray, u: NDArray, k: NDArray, P0: NDArray) -> StepResult:
-        """The registered filter's step with the filtered estimate (one solve of ``S``)."""
+    def _step(
+        self, x: NDArray, P: NDArray, y: NDArray, u: NDArray, k: NDArray, P0: NDArray, valid: NDArray
+    ) -> StepResult:
+        """The registered filter's step on the valid rows, with the filtered estimate (one solve of ``S``)."""
         m, c = self.model, self.config
         uu = np.broadcast_to(u, x.shape[:-1] + (m.n_u,))
+        model = m if valid.all() else MaskedRows(m, valid)
         return REGISTERED_FILTERS[c.filter].step(
-            m, x, P, y, uu, Q=self.Q, R=self.R, k=k, P0=P0, period=c.switch_period_frames, filtered=True
+            model, x, P, masked_measurement(y, valid), uu, Q=self.Q, R=self.R, k=k, P0=P0,
+            period=c.switch_period_frames, filtered=True,
         )
 
     def _scene_rows(self, u_px: NDArray) -> tuple[NDArray, NDArray]:
@@ -674,7 +778,9 @@ class TrackEstimatorBank:
             setattr(self, name, getattr(self, name)[keep])
 
     # -- outputs ------------------------------------------------------------------------------
-    def _estimates(self, ids: NDArray, x: NDArray, P: NDArray, u: NDArray, reinit: NDArray) -> TrackEstimates:
+    def _estimates(
+        self, ids: NDArray, x: NDArray, P: NDArray, u: NDArray, reinit: NDArray, cues: NDArray
+    ) -> TrackEstimates:
         m = self.model
         s1, s3 = x[:, 0], x[:, 1]
         z = 1.0 / s3
@@ -711,12 +817,15 @@ class TrackEstimatorBank:
         hgt = x[:, m.index["h_obj"]] if "h_obj" in m.index else np.full(ids.size, np.nan)
         return TrackEstimates(ids, z, xl, vz, vx, np.sqrt(np.maximum(var_z, 0)), std_x, reinit, hgt,
                               z_lo, z_hi, xl - Z95 * std_x, xl + Z95 * std_x, cov_zx,
-                              ttc, ttc_lo, ttc_hi)  # fmt: skip
+                              ttc, ttc_lo, ttc_hi, cues)  # fmt: skip
 
-    def _geometry(self, ids: NDArray, y: NDArray, names: list[str], u: NDArray) -> TrackEstimates:
-        s1, s3, s3_var, h0, _ = self.invert(y, names)
+    def _geometry(
+        self, ids: NDArray, y: NDArray, names: list[str], u: NDArray, valid: NDArray
+    ) -> TrackEstimates:
+        s1, s3, s3_var, h0, _ = self.invert(y, names, valid=valid)
         ok = np.isfinite(s3) & (s3 > 1 / self.config.max_depth_m) & (s3 < 1 / self.config.min_depth_m)
-        ids, s1, s3, s3_var, h0 = ids[ok], s1[ok], s3[ok], s3_var[ok], h0[ok]
+        ok &= np.isfinite(s1)
+        ids, s1, s3, s3_var, h0, valid = ids[ok], s1[ok], s3[ok], s3_var[ok], h0[ok], valid[ok]
         n = ids.size
         x = np.zeros((n, self.model.n_x))
         x[:, 0], x[:, 1] = s1, s3
@@ -725,5 +834,4 @@ class TrackEstimatorBank:
         P = np.zeros((n, self.model.n_x, self.model.n_x))
         P[:, 0, 0] = (self.config.pixel_std_px[0] / self.model.fx_px) ** 2
         P[:, 1, 1] = s3_var
-        est = self._estimates(ids, x, P, u, np.ones(n, dtype=bool))
-        return est
+        return self._estimates(ids, x, P, u, np.ones(n, dtype=bool), cue_labels(valid, self.model.rows))

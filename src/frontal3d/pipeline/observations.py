@@ -10,18 +10,22 @@ observation model and the same border rule, whatever made the boxes:
   ground-truth label boxes ``frontal3d evaluate --boxes truth`` feeds).
 
 The observation of a box is its ground-contact point, the bottom centre
-(:func:`~frontal3d.perception.detections.contact_points_uv`), and its height (the box-height cue).
-**Border rule**: a box whose bottom edge is within :data:`BOTTOM_MARGIN_PX` of the image's lower
-border shows no ground contact (the road under it is outside the image); it is left out of that
-frame and the estimator steps the track open loop (:attr:`EstimatorConfig.max_coast_s
-<frontal3d.pipeline.estimation.EstimatorConfig>` bounds how long). Boxes cut by a side or the top
-border are observed.
+(:func:`~frontal3d.perception.detections.contact_points_uv`), its height (the box-height cue) and
+its side columns (the width and edge cues), with the box's **visibility flags**
+(:func:`~frontal3d.pipeline.visibility.box_visibility`), decided from the image border and the
+frame's other boxes: a box whose bottom edge is within :data:`BOTTOM_MARGIN_PX` of the image's
+lower border shows no ground contact (the road under it is outside the image) and is observed
+through its top row and width; one cut by a side through its visible edge; one whose bottom lies
+on a nearer box through its top row and width (:meth:`ObservationBatch.cue_validity
+<frontal3d.pipeline.types.ObservationBatch.cue_validity>`). Every box is observed; the estimator
+uses the cues each one shows.
 
 **Distortion**: when the camera (the ``camera`` argument, a
 :class:`~frontal3d.camera.CameraIntrinsics`) has lens distortion, the measured points are
 undistorted with OpenCV (:meth:`~frontal3d.camera.CameraIntrinsics.undistort_points`,
 :func:`undistorted_cues`): the contact point (bottom centre) and the top centre of each box, whose
-rows give the box height. The observation then lives in the undistorted pinhole image of ``K``
+rows give the box height, and the midpoints of its sides (the side columns). The observation then
+lives in the undistorted pinhole image of ``K``
 (what the estimators model); the box itself (``box_xyxy``, for drawing and matching) and the
 border rule stay in the recorded image, and the frames are never undistorted.
 """
@@ -40,6 +44,7 @@ from frontal3d.io.video import Frame
 from frontal3d.perception.detections import contact_points_uv
 from frontal3d.perception.tracked_boxes import TrackedBoxes
 from frontal3d.pipeline.types import ObservationBatch
+from frontal3d.pipeline.visibility import box_visibility
 
 if TYPE_CHECKING:
     from frontal3d.perception.tracking import MultiObjectTracker
@@ -48,6 +53,7 @@ __all__ = [
     "BOTTOM_MARGIN_PX",
     "contact_visible",
     "undistorted_cues",
+    "undistorted_edges",
     "observation_batch",
     "perception_observations",
     "tracked_box_observations",
@@ -110,6 +116,32 @@ def undistorted_cues(
     return und[:n], und[:n, 1] - und[n:, 1]
 
 
+def undistorted_edges(box_xyxy: ArrayLike, camera: CameraIntrinsics | None) -> NDArray[np.float64]:
+    """The side columns and rows ``[u_left, v_top, u_right, v_bottom]`` of each box, undistorted.
+
+    Parameters
+    ----------
+    box_xyxy : array_like, shape (N, 4)
+        Boxes in the recorded image (px).
+    camera : CameraIntrinsics or None
+        Without it, or without distortion, the box itself.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 4)
+        Columns of the undistorted midpoints of the left and right sides, rows of those of the top
+        and bottom sides (px).
+    """
+    b = np.asarray(box_xyxy, dtype=np.float64).reshape(-1, 4)
+    if camera is None or camera.distortion is None or b.shape[0] == 0:
+        return b.copy()
+    xm, ym = 0.5 * (b[:, 0] + b[:, 2]), 0.5 * (b[:, 1] + b[:, 3])
+    pts = np.concatenate([np.stack([b[:, 0], ym], 1), np.stack([xm, b[:, 1]], 1),
+                          np.stack([b[:, 2], ym], 1), np.stack([xm, b[:, 3]], 1)])  # fmt: skip
+    und = camera.undistort_points(pts).reshape(4, -1, 2)
+    return np.stack([und[0, :, 0], und[1, :, 1], und[2, :, 0], und[3, :, 1]], axis=1)
+
+
 def observation_batch(
     frame_index: int,
     t_s: float,
@@ -137,7 +169,7 @@ def observation_batch(
         Track boxes (px).
     class_names : sequence of str, length N
     image_size : (int, int), keyword-only
-        ``(width, height)`` of the image (px), for the border rule.
+        ``(width, height)`` of the image (px), for the visibility flags.
     ended_track_ids : array_like of int, keyword-only
         Tracks that ended at or before this frame.
     image_bgr : numpy.ndarray, optional, keyword-only
@@ -145,7 +177,8 @@ def observation_batch(
     sources : sequence of str, optional, keyword-only
         Where each box came from.
     bottom_margin_px : float, keyword-only
-        The border rule (:func:`contact_visible`).
+        Border margin (px): an edge this close to the image border is cut by it
+        (:func:`~frontal3d.pipeline.visibility.box_visibility`).
     confirmed : array_like of bool, shape (N,), optional, keyword-only
         Which tracks are confirmed (default all).
     camera : CameraIntrinsics, optional, keyword-only
@@ -155,8 +188,8 @@ def observation_batch(
     Returns
     -------
     ObservationBatch
-        The boxes that show their contact: contact point (bottom centre), height (both in the
-        undistorted image), box (as given).
+        Every box: contact point (bottom centre), height, side columns (in the undistorted
+        image), box (as given) and visibility flags (from the recorded boxes and the image size).
 
     Raises
     ------
@@ -173,21 +206,21 @@ def observation_batch(
             f"frame {frame_index}: expected one box [x1, y1, x2, y2] (px) and one class per track: "
             f"{ids.size} track ids, box_xyxy of shape {boxes.shape}, {len(names)} class names"
         )
-    keep = contact_visible(boxes, image_size[1], bottom_margin_px=bottom_margin_px)
-    b = boxes[keep]
-    contact, height = undistorted_cues(b, camera)
+    contact, height = undistorted_cues(boxes, camera)
     return ObservationBatch(
         frame_index=frame_index,
         t_s=t_s,
-        track_ids=ids[keep],
-        class_names=tuple(str(n).lower() for n, k in zip(names, keep, strict=True) if k),
+        track_ids=ids,
+        class_names=tuple(str(n).lower() for n in names),
         contact_uv_px=contact,
         box_height_px=height,
-        box_xyxy=b,
+        box_xyxy=boxes,
         ended_track_ids=np.asarray(ended_track_ids, dtype=np.int64).reshape(-1),
         image_bgr=image_bgr,
-        sources=None if sources is None else tuple(s for s, k in zip(sources, keep, strict=True) if k),
-        confirmed=None if confirmed is None else np.asarray(confirmed, dtype=bool).reshape(-1)[keep],
+        sources=None if sources is None else tuple(sources),
+        confirmed=None if confirmed is None else np.asarray(confirmed, dtype=bool).reshape(-1),
+        edges_px=undistorted_edges(boxes, camera),
+        visibility=box_visibility(boxes, image_size, margin_px=bottom_margin_px),
     )
 
 
@@ -220,7 +253,7 @@ def perception_observations(
         seen once at a high score is reported from its first frame instead of waiting for its
         confirmation); their rows carry ``confirmed = False``. Default: none.
     bottom_margin_px : float, default :data:`BOTTOM_MARGIN_PX`, keyword-only
-        The border rule of :func:`observation_batch`.
+        The border margin of :func:`observation_batch`.
     detect_ahead : bool, default False, keyword-only
         Run the tracker's detector in a worker thread on the detector frames ahead of the
         tracking (:func:`frontal3d.perception.lookahead.detections_ahead`) and hand each frame's
@@ -303,7 +336,7 @@ def tracked_box_observations(
         The decoded frames, when the batches should carry their images (the annotated video);
         ``frame.index`` must follow ``0, 1, ...`` (an undecodable frame may be skipped).
     bottom_margin_px : float, keyword-only
-        The border rule (:func:`contact_visible`).
+        The border margin of :func:`observation_batch`.
     camera : CameraIntrinsics, optional, keyword-only
         The camera of the frames (its distortion, :func:`observation_batch`).
 

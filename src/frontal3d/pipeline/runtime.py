@@ -268,7 +268,7 @@ def run_pipeline(
                 te = time.perf_counter()
                 u = ego_input(ego, batch.t_s)
                 est = bank.update(batch.frame_index, batch.track_ids, batch.measurements(cues),
-                                  list(batch.class_names), u)  # fmt: skip
+                                  list(batch.class_names), u, batch.cue_validity(cues))  # fmt: skip
                 max_live = max(max_live, len(bank))
                 if batch.ended_track_ids.size:
                     bank.remove(batch.ended_track_ids)

@@ -21,7 +21,9 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from frontal3d.errors import Frontal3dError, InputDataError
+from frontal3d.models.planar import CUES, measurement_rows
 from frontal3d.pipeline.estimation import TrackEstimates
+from frontal3d.pipeline.visibility import HIDDEN_BOTTOM, truncated_labels, valid_rows
 from frontal3d.validation import readonly_copy
 
 __all__ = ["Status", "PipelineError", "ObservationBatch", "FrameResult", "ResultSink", "RunSummary"]
@@ -81,6 +83,13 @@ class ObservationBatch:
     confirmed : array_like of bool, shape (N,), optional
         Which tracks the tracker has confirmed; ``False`` marks a tentative track reported before
         its confirmation (``tentative_min_score``). Default: all confirmed.
+    edges_px : array_like, shape (N, 4), optional
+        The box's side columns and rows ``[u_left, v_top, u_right, v_bottom]`` in the undistorted
+        image (px), for the width and edge cues; default from ``box_xyxy`` (NaN without it).
+    visibility : array_like of int, shape (N,), optional
+        Visibility flags of each box (:func:`frontal3d.pipeline.visibility.box_visibility`: cut by
+        the image border, bottom hidden by a nearer box), which decide the valid cues
+        (:meth:`cue_validity`). Default 0: every cue valid.
 
     Raises
     ------
@@ -100,6 +109,8 @@ class ObservationBatch:
     image_bgr: NDArray[np.uint8] | None = None
     sources: tuple[str, ...] | None = None
     confirmed: NDArray[np.bool_] | None = None
+    edges_px: NDArray[np.float64] | None = None
+    visibility: NDArray[np.uint8] | None = None
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.track_ids)
@@ -170,6 +181,25 @@ class ObservationBatch:
                 f"{conf.dtype} of shape {conf.shape}"
             )
         object.__setattr__(self, "confirmed", readonly_copy(conf, bool))
+        if self.edges_px is None:
+            e = (self.box_xyxy if self.box_xyxy is not None else np.full((n, 4), np.nan))
+        else:
+            e = np.asarray(self.edges_px, dtype=np.float64)
+            if e.size == 0:
+                e = e.reshape(0, 4)
+        if e.shape != (n, 4):
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): edges_px of shape {e.shape}, expected ({n}, 4)"
+            )
+        object.__setattr__(self, "edges_px", readonly_copy(e, np.float64))
+        vis = np.zeros(n, np.uint8) if self.visibility is None else np.asarray(self.visibility)
+        flags_ok = np.issubdtype(vis.dtype, np.integer) and bool(((vis >= 0) & (vis < 32)).all())
+        if vis.shape != (n,) or not flags_ok:
+            raise InputDataError(
+                f"ObservationBatch (frame {self.frame_index}): visibility must be {n} flags 0..31, got "
+                f"{vis.dtype} of shape {vis.shape}"
+            )
+        object.__setattr__(self, "visibility", readonly_copy(vis, np.uint8))
         if self.image_bgr is not None:
             img = self.image_bgr
             if not (isinstance(img, np.ndarray) and img.ndim == 3 and img.shape[2] == 3
@@ -183,23 +213,43 @@ class ObservationBatch:
         return int(self.track_ids.size)
 
     def measurements(self, cues: Sequence[str]) -> NDArray[np.float64]:
-        """Observation rows ``[u_px, v_px?, h_px?]`` in the order the estimator's ``cues`` ask.
+        """The measurement rows of the planar car model with these ``cues``, one column each.
+
+        ``u`` the contact column, ``v`` the contact row, ``h`` the box height, ``vt`` the top row
+        ``v − h``, ``w`` the box width, ``ul``/``ur`` the side columns (undistorted, px); the
+        columns of :func:`frontal3d.models.planar.measurement_rows`, whether valid or not
+        (:meth:`cue_validity` says which).
 
         Parameters
         ----------
-        cues : sequence of {"contact", "height"}
+        cues : sequence of {"contact", "height", "width"}
             ``model.cues`` of the estimator bank.
 
         Returns
         -------
-        numpy.ndarray, shape (N, 1 + len(cues))
+        numpy.ndarray, shape (N, len(measurement_rows(cues)))
         """
-        cols = [self.contact_uv_px[:, 0]]
-        if "contact" in cues:
-            cols.append(self.contact_uv_px[:, 1])
-        if "height" in cues:
-            cols.append(self.box_height_px)
-        return np.stack(cols, axis=1)
+        rows = self._rows(cues)
+        e = self.edges_px
+        u, v, h = self.contact_uv_px[:, 0], self.contact_uv_px[:, 1], self.box_height_px
+        vals = {"u": u, "v": v, "h": h, "vt": v - h, "w": e[:, 2] - e[:, 0], "ul": e[:, 0], "ur": e[:, 2]}
+        return np.stack([vals[r] for r in rows], axis=1).reshape(len(self), len(rows))
+
+    def cue_validity(self, cues: Sequence[str]) -> NDArray[np.bool_]:
+        """Which columns of :meth:`measurements` each observation shows (from :attr:`visibility`).
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (N, len(measurement_rows(cues)))
+        """
+        return valid_rows(self.visibility, self._rows(cues))
+
+    @staticmethod
+    def _rows(cues: Sequence[str]) -> tuple[str, ...]:
+        bad = [c for c in cues if c not in CUES]
+        if bad:
+            raise InputDataError(f"cues: expected names of {CUES}, got {list(cues)!r}")
+        return measurement_rows(tuple(cues))
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,6 +287,13 @@ class FrameResult:
         for the others.
     confirmed : numpy.ndarray of bool, shape (K,)
         The track is confirmed (``False``: a tentative track reported early); default all true.
+    cues : numpy.ndarray of str, shape (K,)
+        The cues that entered each estimate (``"contact+height"``, ``"top+width"``,
+        ``"contact+height+edge"``...; :func:`frontal3d.pipeline.visibility.cue_labels`); default empty.
+    occluded : numpy.ndarray of bool, shape (K,)
+        The box's bottom is hidden by a nearer box (no contact cue).
+    truncated : numpy.ndarray of str, shape (K,)
+        The image borders that cut the box (``"bottom"``, ``"left+bottom"``...; empty: none).
     """
 
     batch: ObservationBatch
@@ -262,6 +319,9 @@ class FrameResult:
     ttc_lo_s: NDArray[np.float64] | None = None
     ttc_hi_s: NDArray[np.float64] | None = None
     confirmed: NDArray[np.bool_] | None = None
+    cues: NDArray[np.object_] | None = None
+    occluded: NDArray[np.bool_] | None = None
+    truncated: NDArray[np.object_] | None = None
 
     def __post_init__(self) -> None:
         k = int(np.asarray(self.track_ids).size)
@@ -270,6 +330,11 @@ class FrameResult:
                 object.__setattr__(self, name, np.full(k, np.nan))
         if self.confirmed is None:
             object.__setattr__(self, "confirmed", np.ones(k, dtype=bool))
+        for name in ("cues", "truncated"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, np.full(k, "", dtype=object))
+        if self.occluded is None:
+            object.__setattr__(self, "occluded", np.zeros(k, dtype=bool))
 
     @property
     def frame_index(self) -> int:
@@ -288,7 +353,8 @@ class FrameResult:
         """The rows as columns, those of ``tracks.csv`` (NaN marks a missing value).
 
         ``frame, t_s, track_id, class, u_px, v_px, z_long_m, x_lat_m, vz_mps, vx_mps, std_z_m,
-        std_x_m, z_lo_m, z_hi_m, x_lo_m, x_hi_m, ttc_s, ttc_lo_s, ttc_hi_s, filter, confirmed``.
+        std_x_m, z_lo_m, z_hi_m, x_lo_m, x_hi_m, ttc_s, ttc_lo_s, ttc_hi_s, filter, confirmed,
+        cues, occluded, truncated``.
         """
         k = len(self)
         return {
@@ -313,6 +379,9 @@ class FrameResult:
             "ttc_hi_s": self.ttc_hi_s,
             "filter": np.full(k, self.filter, dtype=object),
             "confirmed": np.asarray(self.confirmed, dtype=bool),
+            "cues": np.asarray(self.cues, dtype=object),
+            "occluded": np.asarray(self.occluded, dtype=bool),
+            "truncated": np.asarray(self.truncated, dtype=object),
         }
 
     def to_dataframe(self) -> pd.DataFrame:
@@ -349,6 +418,9 @@ class FrameResult:
             reinit=np.asarray(est.reinit, dtype=bool)[ok],
             **{name: np.asarray(getattr(est, name), dtype=np.float64)[ok] for name in _OPTIONAL_COLUMNS},
             confirmed=np.asarray(batch.confirmed, dtype=bool)[r],
+            cues=np.asarray(est.cues, dtype=object)[ok],
+            occluded=(np.asarray(batch.visibility)[r] & HIDDEN_BOTTOM) > 0,
+            truncated=truncated_labels(np.asarray(batch.visibility)[r]),
         )
 
 

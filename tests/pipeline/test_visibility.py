@@ -1,0 +1,71 @@
+"""Visibility flags of boxes (image border, nearer boxes) and the cues they leave."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frontal3d.errors import InputDataError
+from frontal3d.models.planar import measurement_rows
+from frontal3d.pipeline.visibility import (
+    CUT_BOTTOM,
+    CUT_LEFT,
+    CUT_RIGHT,
+    CUT_TOP,
+    HIDDEN_BOTTOM,
+    box_visibility,
+    cue_labels,
+    depth_observed,
+    truncated_labels,
+    valid_rows,
+)
+
+SIZE = (200, 100)
+ROWS = measurement_rows(("contact", "height", "width"))
+
+
+def test_border_flags_each_side_within_the_margin():
+    boxes = [[50, 20, 80, 60], [1.5, 20, 30, 60], [150, 20, 198.5, 60], [50, 2, 80, 60], [50, 20, 80, 98.2],
+             [0, 0, 200, 100], [50, 20, 80, 97.9]]  # fmt: skip
+    f = box_visibility(boxes, SIZE)
+    every = CUT_LEFT | CUT_RIGHT | CUT_TOP | CUT_BOTTOM
+    assert f.tolist() == [0, CUT_LEFT, CUT_RIGHT, CUT_TOP, CUT_BOTTOM, every, 0]
+    assert truncated_labels(f).tolist() == ["", "left", "right", "top", "bottom", "left+right+top+bottom", ""]
+
+
+def test_a_bottom_on_a_nearer_box_top_edge_is_hidden_one_inside_it_or_beside_it_is_not():
+    near = [60, 40, 140, 90]  # bottom at 90: nearer
+    on_top = [80, 20, 120, 41]  # visible part ending on near's roof (40): hidden
+    inside = [80, 20, 120, 60]  # an amodal box reaching down into near: its bottom is the road's
+    beside = [130, 20, 170, 41]  # overlaps near by 10 of its 40 px: its bottom is seen
+    below = [80, 70, 120, 95]  # its bottom is lower than near's: it is the nearer one
+    f = box_visibility([near, on_top, inside, beside, below], SIZE)
+    # near's bottom (90) lies 20 px under below's top (70), outside the band of 0.15 x 50 px: not hidden
+    assert f.tolist() == [0, HIDDEN_BOTTOM, 0, 0, 0]
+    moved = box_visibility([near, [80, 20, 120, 46]], SIZE)  # 6 px into near, band 0.15 x 26 = 3.9 px
+    assert moved.tolist() == [0, 0]
+    assert box_visibility([near, [80, 20, 120, 43]], SIZE).tolist() == [0, HIDDEN_BOTTOM]  # 3 px: yes
+
+
+def test_valid_rows_follow_the_rules():
+    flags = [0, CUT_BOTTOM, HIDDEN_BOTTOM, CUT_LEFT, CUT_RIGHT, CUT_TOP, CUT_BOTTOM | CUT_TOP]
+    v = valid_rows(flags, ROWS)
+    assert ROWS == ("u", "v", "h", "vt", "w", "ul", "ur")
+    labels = cue_labels(v, ROWS).tolist()
+    assert labels == ["contact+height", "top+width", "top+width", "contact+height+edge",
+                      "contact+height+edge", "contact", "width"]  # fmt: skip
+    assert v[3].tolist() == [False, True, True, False, False, False, True]  # left cut: the right edge
+    assert v[4].tolist() == [False, True, True, False, False, True, False]
+    assert depth_observed(v, ROWS).all()
+    # without the width cue a cut bottom leaves no depth row (the track coasts), a cut side its centre
+    rows2 = measurement_rows(("contact", "height"))
+    v2 = valid_rows(flags, rows2)
+    assert depth_observed(v2, rows2).tolist() == [True, False, False, True, True, True, False]
+    assert v2[3, 0]
+
+
+def test_bad_input_is_a_clear_error():
+    with pytest.raises(InputDataError, match="image_size"):
+        box_visibility(np.zeros((1, 4)), (0, 10))
+    with pytest.raises(InputDataError, match="unknown measurement rows"):
+        valid_rows([0], ("u", "z"))
