@@ -227,3 +227,77 @@ def test_birdseye_errors(kwargs):
 def test_trail_window_error():
     with pytest.raises(InputDataError, match="window_s"):
         TrailBuffer(window_s=0)
+
+
+def _cue_result(k: int, *, image: bool = False) -> FrameResult:
+    """Two tracks: 1 clear, 2 cut by the image's lower border (its visibility flags)."""
+    from frontal3d.pipeline.visibility import CUT_BOTTOM, HIDDEN_BOTTOM
+
+    r = result(k, image=image)
+    b = r.batch
+    batch = ObservationBatch(b.frame_index, b.t_s, b.track_ids, b.class_names, b.contact_uv_px,
+                             b.box_height_px, box_xyxy=b.box_xyxy, image_bgr=b.image_bgr,
+                             visibility=np.array([0, CUT_BOTTOM | HIDDEN_BOTTOM], np.uint8))  # fmt: skip
+    est = {c: getattr(r, c) for c in ("z_long_m", "x_lat_m", "vz_mps", "vx_mps", "std_z_m", "std_x_m")}
+    from frontal3d.pipeline.estimation import TrackEstimates
+
+    unknown = ("z_lo_m", "z_hi_m", "x_lo_m", "x_hi_m", "cov_zx_m2", "ttc_s", "ttc_lo_s", "ttc_hi_s")
+    te = TrackEstimates(r.track_ids, reinit=r.reinit, height_m=np.full(2, np.nan),
+                        cues=np.array(["contact+height", "top+width"], dtype=object),
+                        **est, **{c: np.full(2, np.nan) for c in unknown})  # fmt: skip
+    return FrameResult.from_estimates(batch, te, "sdre")
+
+
+def test_cue_columns_are_written_and_read_back(tmp_path):
+    r = _cue_result(4)
+    assert r.cues.tolist() == ["contact+height", "top+width"]
+    assert r.occluded.tolist() == [False, True] and r.truncated.tolist() == ["", "bottom"]
+    assert TRACK_COLUMNS[-3:] == ("cues", "occluded", "truncated")
+    w = TracksCsvWriter(tmp_path / "tracks.csv")
+    w.write(r)
+    w.close()
+    df = read_tracks_csv(tmp_path / "tracks.csv")
+    assert df["cues"].tolist() == ["contact+height", "top+width"]
+    assert df["occluded"].tolist() == [False, True] and df["truncated"].tolist() == ["", "bottom"]
+    pq = TracksParquetWriter(tmp_path / "tracks.parquet")
+    pq.write(r)
+    pq.close()
+    back = pd.read_parquet(tmp_path / "tracks.parquet")
+    assert back["cues"].tolist() == df["cues"].tolist() and back["occluded"].dtype == bool
+    assert back["truncated"].tolist() == ["", "bottom"]
+
+
+def test_a_tracks_csv_of_the_earlier_columns_is_still_read(tmp_path):
+    w = TracksCsvWriter(tmp_path / "new.csv")
+    w.write(result(1))
+    w.close()
+    old = pd.read_csv(tmp_path / "new.csv", dtype=str, keep_default_na=False).iloc[:, :-3]
+    old.to_csv(tmp_path / "old.csv", index=False)
+    df = read_tracks_csv(tmp_path / "old.csv")
+    assert tuple(df.columns) == TRACK_COLUMNS
+    assert df["cues"].tolist() == ["", ""] and df["truncated"].tolist() == ["", ""]
+    assert not df["occluded"].any()
+    pd.testing.assert_frame_equal(df.iloc[:, :-3], read_tracks_csv(tmp_path / "new.csv").iloc[:, :-3])
+    bad = tmp_path / "bad.csv"
+    bad.write_text((tmp_path / "new.csv").read_text().replace(",false,", ",maybe,", 1))
+    with pytest.raises(InputDataError, match="occluded: expected true or false"):
+        read_tracks_csv(bad)
+
+
+def test_video_draws_a_box_without_every_cue_dashed_with_a_label_suffix(tmp_path):
+    from frontal3d.pipeline.annotate import cue_suffix
+
+    w = DistanceVideoWriter(tmp_path / "v.mp4", fps=10.0, scale=1.0, birdseye=False)
+    frame = w.draw(_cue_result(0, image=True))
+    col2 = np.array(track_colour_bgr(2))
+    box = np.round(_cue_result(0).batch.box_xyxy[1]).astype(int)
+    top_edge = frame[box[1] + 1, box[0] + 3 : box[2] - 3]  # inside the line width of 2 px
+    drawn = (np.abs(top_edge.astype(int) - col2).sum(axis=1) < 60).mean()
+    assert 0.2 < drawn < 0.8  # dashed: part of the edge in the track's colour, part not
+    col1 = np.array(track_colour_bgr(1))
+    box1 = np.round(_cue_result(0).batch.box_xyxy[0]).astype(int)
+    left1 = frame[box1[1] + 14 : box1[3] - 3, box1[0]]
+    assert (np.abs(left1.astype(int) - col1).sum(axis=1) < 60).mean() > 0.9  # solid
+    assert cue_suffix(True, "bottom", "top+width") == "  [occl, cut bottom: top+width]"
+    assert cue_suffix(False, "", "contact+height") == ""
+    w.close()

@@ -22,7 +22,7 @@ from frontal3d.validation import opencv_path
 if TYPE_CHECKING:
     from frontal3d.perception.tracking import TrackStates
 
-__all__ = ["AnnotatedVideoWriter", "draw_tracks", "track_colour_bgr"]
+__all__ = ["AnnotatedVideoWriter", "cue_suffix", "dashed_rectangle", "draw_tracks", "track_colour_bgr"]
 
 
 def track_colour_bgr(track_id: int) -> tuple[int, int, int]:
@@ -30,6 +30,32 @@ def track_colour_bgr(track_id: int) -> tuple[int, int, int]:
     h = (int(track_id) * 0.618033988749895) % 1.0
     r, g, b = colorsys.hsv_to_rgb(h, 0.85, 1.0)
     return int(b * 255), int(g * 255), int(r * 255)
+
+
+def dashed_rectangle(
+    img: np.ndarray, pt1: tuple[int, int], pt2: tuple[int, int], colour: tuple[int, int, int],
+    thickness: int = 1, *, dash_px: int = 8,
+) -> None:
+    """Draw a dashed rectangle in place (px of ``img``): dashes of ``dash_px`` with equal gaps."""
+    (x1, y1), (x2, y2) = pt1, pt2
+    for a, b in (((x1, y1), (x2, y1)), ((x2, y1), (x2, y2)), ((x2, y2), (x1, y2)), ((x1, y2), (x1, y1))):
+        length = max(abs(b[0] - a[0]), abs(b[1] - a[1]), 1)
+
+        def at(t: int, a: tuple[int, int] = a, b: tuple[int, int] = b, n: int = length) -> tuple[int, int]:
+            return round(a[0] + (b[0] - a[0]) * t / n), round(a[1] + (b[1] - a[1]) * t / n)
+
+        for t0 in range(0, length, 2 * dash_px):
+            cv2.line(img, at(t0), at(min(t0 + dash_px, length)), colour, thickness, cv2.LINE_AA)
+
+
+def cue_suffix(occluded: bool, truncated: str, cues: str) -> str:
+    """The label suffix of a box that does not show every cue (empty for one that does).
+
+    ``"  [occl: top+width]"`` for a bottom hidden by a nearer box, ``"  [cut bottom: top+width]"``
+    for a box cut by the image border (the cut sides), both parts when both apply.
+    """
+    why = (["occl"] if occluded else []) + ([f"cut {truncated}"] if truncated else [])
+    return f"  [{', '.join(why)}: {cues}]" if why else ""
 
 
 def draw_tracks(

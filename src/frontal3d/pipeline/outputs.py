@@ -32,7 +32,19 @@ column         unit    meaning
 ``filter``     --      estimator (``switched_sdre``, ``sdre``, ``ekf``, ``geometry``)
 ``confirmed``  --      ``true``; ``false`` for a tentative track reported before its
                        confirmation (``tentative_min_score``; a Parquet boolean)
+``cues``       --      the cues that entered the estimate, ``+``-joined: ``contact``
+                       (bottom row on the road), ``height`` (box height), ``top`` (roof
+                       row), ``width`` (box width), ``edge`` (one side column, the other
+                       cut); e.g. ``contact+height`` (a clear box), ``top+width`` (its
+                       bottom hidden or cut by the image border), ``contact+height+edge``
+                       (a side cut)
+``occluded``   --      ``true`` when the box's bottom lies on a nearer box (no contact)
+``truncated``  --      the image borders cutting the box: ``left``, ``right``, ``top``,
+                       ``bottom`` ``+``-joined; empty for none
 =============  ======  ==============================================================
+
+:func:`read_tracks_csv` also reads files written before the last three columns existed (``cues``
+and ``truncated`` empty, ``occluded`` false).
 
 With a distorted camera (:attr:`frontal3d.camera.CameraIntrinsics.distortion`) ``u_px, v_px`` are
 the contact point undistorted (the point the estimators observe, in the pinhole image of ``K``);
@@ -63,7 +75,7 @@ from numpy.typing import NDArray
 
 from frontal3d.errors import InputDataError
 from frontal3d.io.files import output_error
-from frontal3d.pipeline.annotate import AnnotatedVideoWriter, track_colour_bgr
+from frontal3d.pipeline.annotate import AnnotatedVideoWriter, cue_suffix, dashed_rectangle, track_colour_bgr
 from frontal3d.pipeline.birdseye import BirdseyeView, TrailBuffer
 from frontal3d.pipeline.types import FrameResult, ObservationBatch, ResultSink
 
@@ -89,8 +101,10 @@ log = logging.getLogger(__name__)
 TRACK_COLUMNS: tuple[str, ...] = (
     "frame", "t_s", "track_id", "class", "u_px", "v_px", "z_long_m", "x_lat_m", "vz_mps",
     "vx_mps", "std_z_m", "std_x_m", "z_lo_m", "z_hi_m", "x_lo_m", "x_hi_m", "ttc_s", "ttc_lo_s",
-    "ttc_hi_s", "filter", "confirmed",
+    "ttc_hi_s", "filter", "confirmed", "cues", "occluded", "truncated",
 )  # fmt: skip
+#: The columns a ``tracks.csv`` had before the cue columns (still read).
+_TRACK_COLUMNS_V1 = TRACK_COLUMNS[:-3]
 
 _FLOAT_DECIMALS = {
     "t_s": 6, "u_px": 2, "v_px": 2, "z_long_m": 4, "x_lat_m": 4, "vz_mps": 4, "vx_mps": 4,
@@ -98,8 +112,8 @@ _FLOAT_DECIMALS = {
     "ttc_lo_s": 3, "ttc_hi_s": 3,
 }  # fmt: skip
 _INT_COLUMNS = ("frame", "track_id")
-_STR_COLUMNS = ("class", "filter")
-_BOOL_COLUMNS = ("confirmed",)
+_STR_COLUMNS = ("class", "filter", "cues", "truncated")
+_BOOL_COLUMNS = ("confirmed", "occluded")
 
 
 def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
@@ -110,9 +124,11 @@ def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
 #: The time-to-collision columns: empty (NaN) for an object that is not closing in the host's lane.
 TTC_COLUMNS: tuple[str, ...] = ("ttc_s", "ttc_lo_s", "ttc_hi_s")
 
-#: Columns of :meth:`ResultRecorder.table`: :data:`TRACK_COLUMNS`, the box (px) and ``reinit``.
+#: Columns of :meth:`ResultRecorder.table`: those of :data:`TRACK_COLUMNS`, the box (px),
+#: ``reinit`` and ``cov_zx_m2``, the cue columns last (where they were added).
 RECORD_COLUMNS: tuple[str, ...] = (
-    *TRACK_COLUMNS, "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "reinit", "cov_zx_m2",
+    *_TRACK_COLUMNS_V1, "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "reinit", "cov_zx_m2",
+    *TRACK_COLUMNS[len(_TRACK_COLUMNS_V1):],
 )  # fmt: skip
 
 
@@ -400,7 +416,10 @@ class DistanceVideoWriter:
 
     Each estimated track gets its box, a label ``"id 3  z 23.4 m  x -1.2 m"`` (``"  TTC 3.1 s"``
     appended when it has a time to collision) and a dot at its contact point; observed tracks
-    without an estimate are drawn in grey. The inset (top right) shows the road from above, ego
+    without an estimate are drawn in grey. A box that does not show every cue is drawn dashed, its
+    label ending in what hid or cut it and the cues used instead
+    (:func:`~frontal3d.pipeline.annotate.cue_suffix`: ``"  [occl: top+width]"``,
+    ``"  [cut bottom: top+width]"``). The inset (top right) shows the road from above, ego
     at the bottom, the host's lane dashed, tracks as dots with their 95 % depth interval as a bar,
     their time to collision beside the id, and their last ``trail_s`` seconds of trail over a
     metric grid.
@@ -515,7 +534,10 @@ class DistanceVideoWriter:
                 box = batch.box_xyxy[result.rows[k]]
                 u, v = 0.5 * (box[0] + box[2]) * s, box[3] * s  # on the recorded frame (distortion)
                 b = np.round(box * s).astype(int)
-                cv2.rectangle(out, (b[0], b[1]), (b[2], b[3]), col, 2, cv2.LINE_AA)
+                if result.occluded[k] or result.truncated[k]:  # not every cue: a dashed box
+                    dashed_rectangle(out, (b[0], b[1]), (b[2], b[3]), col, 2)
+                else:
+                    cv2.rectangle(out, (b[0], b[1]), (b[2], b[3]), col, 2, cv2.LINE_AA)
                 anchor = (b[0], b[1])
             else:
                 anchor = (round(u) - 30, round(v) - 20)
@@ -524,6 +546,7 @@ class DistanceVideoWriter:
             ttc = float(result.ttc_s[k])
             if math.isfinite(ttc):
                 label += f"  TTC {ttc:.1f} s"
+            label += cue_suffix(bool(result.occluded[k]), str(result.truncated[k]), str(result.cues[k]))
             (tw, th), base = cv2.getTextSize(label, font, fs, 1)
             x0 = int(np.clip(anchor[0], 0, max(0, W - tw - 4)))
             y0 = int(anchor[1] - 4) if anchor[1] - th - 8 >= 0 else int(anchor[1] + th + 6)
@@ -615,28 +638,33 @@ def make_output_sinks(
 
 
 def read_tracks_csv(path: str | Path) -> pd.DataFrame:
-    """Read a ``tracks.csv`` back (empty fields NaN; ``class``, ``filter`` str; ``confirmed`` bool).
+    """Read a ``tracks.csv`` back: empty fields NaN, strings and booleans typed.
+
+    ``class``, ``filter``, ``cues``, ``truncated`` are str; ``confirmed``, ``occluded`` bool.
+    A file of an earlier version, without ``cues``, ``occluded``, ``truncated``, is read with those
+    columns filled (``""``, ``False``, ``""``).
 
     Raises
     ------
     InputDataError
-        When the file is missing, its header is not :data:`TRACK_COLUMNS` or a ``confirmed``
-        field is neither ``true`` nor ``false``.
+        When the file is missing, its header is neither :data:`TRACK_COLUMNS` nor the earlier
+        columns, or a ``confirmed``/``occluded`` field is neither ``true`` nor ``false``.
     """
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"tracks CSV not found: {str(p)!r}")
-    df = pd.read_csv(p, dtype={"class": str, "filter": str, "confirmed": str}, keep_default_na=False,
+    df = pd.read_csv(p, dtype={c: str for c in _STR_COLUMNS + _BOOL_COLUMNS}, keep_default_na=False,
                      na_values={c: [""] for c in _FLOAT_DECIMALS})  # fmt: skip
+    if tuple(df.columns) == _TRACK_COLUMNS_V1:
+        df = df.assign(cues="", occluded="false", truncated="")
     if tuple(df.columns) != TRACK_COLUMNS:
         raise InputDataError(f"{p}: expected columns {list(TRACK_COLUMNS)}, found {list(df.columns)}")
-    flags = df["confirmed"].str.strip().str.lower()
-    bad = ~flags.isin(["true", "false"])
-    if bad.any():
-        i = int(np.flatnonzero(bad.to_numpy())[0])
-        raise InputDataError(
-            f"{p}, data row {i + 1}: confirmed: expected true or false, got {df['confirmed'].iloc[i]!r}"
-        )
-    df["confirmed"] = (flags == "true").to_numpy()
+    for c in _BOOL_COLUMNS:
+        flags = df[c].str.strip().str.lower()
+        bad = ~flags.isin(["true", "false"])
+        if bad.any():
+            i = int(np.flatnonzero(bad.to_numpy())[0])
+            raise InputDataError(f"{p}, data row {i + 1}: {c}: expected true or false, got {df[c].iloc[i]!r}")
+        df[c] = (flags == "true").to_numpy()
     return df
 
