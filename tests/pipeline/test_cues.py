@@ -57,9 +57,10 @@ def _run(filt: str, frames: list[tuple[list[int], list[np.ndarray], list[str]]])
 
 
 def _closing_lead_car(seed: int) -> tuple[np.ndarray, list]:
-    """A car 0.3 m right of the axis closing from 12 m to 3 m at 1.5 m/s; 1.85 m wide (prior 1.80)."""
+    """A car 0.3 m right of the axis closing from 12 m to 3 m in 6 s, braking to a stop (3 m/s at
+    first: ``z = 3 + 9 (1 - t / 6 s)²``); 1.85 m wide (prior 1.80 m)."""
     rng = np.random.default_rng(seed)
-    z = np.linspace(12.0, 3.0, 61)
+    z = 3.0 + 9.0 * (1.0 - np.linspace(0.0, 1.0, 61)) ** 2
     frames = []
     for zk in z:
         box = _clip(_box(zk, 0.3, 1.85, 1.50) + rng.normal(0.0, 0.5, 4))
@@ -78,15 +79,15 @@ def test_a_closing_lead_car_cut_by_the_image_bottom_keeps_an_estimate_every_fram
         est = np.array([r[1][0] for r in res])
         cues = [r[1][2] for r in res]
         cut = np.array([f[1][0][3] >= H_IMG - 2.0 for f in frames])  # the box's bottom on the border
-        # the last 2 s: bottom cut, observed through the roof row and the width
-        assert cut.sum() >= 20 and cut[-20:].all()
+        # the last 3.5 s (closer than 6 m): bottom cut, observed through the roof row and the width
+        assert cut.sum() >= 30 and cut[-30:].all()
         assert all(c == "contact+height" for c, k in zip(cues, cut, strict=True) if not k)
         assert all(c == "top+width" for c, k in zip(cues, cut, strict=True) if k)
         worst.append(np.max(np.abs(est[cut] / z[cut] - 1.0)))
         assert np.max(np.abs(est[~cut][5:] / z[~cut][5:] - 1.0)) < 0.05
-    # measured: 2.7-3.4 % worst cut frame over the three seeds (per filter; the width prior is 2.7 %
-    # narrower than this car, the roof row adds little: the roof is 0.15 m below the camera), and
-    # 3.2-3.4 % worst clear frame after the first five
+    # measured: worst cut frame over the three seeds 1.7 % (SDRE, EKF), 3.4 % (switched SDRE: its
+    # covariance reset), 3.6 % (geometry: the width prior, 2.7 % narrower than this car; the filters
+    # learned the width while the contact was seen); worst clear frame after the first five 2.9-3.3 %
     assert max(worst) < 0.05, worst
 
 

@@ -88,13 +88,9 @@ class EstimatorConfig:
     width_walk_std_m : float
         Random walk of the width state per √s (m). The state is the object's *apparent* width, the
         lateral extent its box shows (the width and length seen at its yaw to the line of sight):
-        it changes as the object turns or the camera passes it. Default 0.05 m/√s.
-    width_free_std_m : float
-        Prior std of the width state (m) of a track whose first observation shows its contact
-        row: an oblique object's box is wider than its class's width, so the state is then learned
-        from the box widths of the frames with a contact (depth known) rather than imposed by the
-        class prior, and carries depth only once learned. A track first seen without its contact
-        starts from the class prior (:attr:`width_priors_m`, a rear or front view). Default 1 m.
+        it changes as the object turns or the camera passes it. Default 0.05 m/√s. The state starts
+        from the class prior (:attr:`width_priors_m`) and is learned in the frames whose box shows
+        its contact and both sides (:meth:`TrackEstimatorBank.update`), for the frames that need it.
     pitch_walk_std_radps : float
         Random walk of the camera's pitch relative to the road, per √s (rad/√s): body pitch on
         braking and bumps plus changes of road slope. The horizon-row state walks by
@@ -141,7 +137,6 @@ class EstimatorConfig:
     accel_std_mps2: tuple[float, float] = (1.0, 2.0)
     height_walk_std_m: float = 0.005
     width_walk_std_m: float = 0.05
-    width_free_std_m: float = 1.0
     pitch_walk_std_radps: float = 0.008
     pitch_prior_std_rad: float = 0.0175
     velocity_prior_std_mps: tuple[float, float] = (1.0, 4.0)
@@ -422,11 +417,7 @@ class TrackEstimatorBank:
         if "w_obj" in m.index:
             i = m.index["w_obj"]
             wp = self._priors(c.width_priors_m, class_names)
-            std = wp[:, 1]
-            if "v" in m.rows:
-                seen = (valid[:, m.rows.index("v")] if valid is not None else np.ones(len(s1), dtype=bool))
-                std = np.where(seen & np.isfinite(s3), np.maximum(std, c.width_free_std_m), std)
-            x[:, i], P[:, i, i] = wp[:, 0], std**2
+            x[:, i], P[:, i, i] = wp[:, 0], wp[:, 1] ** 2
         if "v_h" in m.index:
             i = m.index["v_h"]
             if not self._scene:
@@ -547,6 +538,9 @@ class TrackEstimatorBank:
         ids, y, rows, reinit, valid = ids[have], y[have], rows[have], reinit[have], valid[have]
         names = [n for n, h in zip(names, have, strict=True) if h]
 
+        labels = cue_labels(valid, m.rows)
+        seen = valid  # the rows the boxes show (the width is learned where both sides are seen)
+        y, valid = self._edge_centre(self.x[rows], y, valid)
         if self._scene:
             self._scene_anchor(rows, y[:, 0])
         res = self._step(self.x[rows], self.P[rows], y, u, self.k[rows], self.P0[rows], valid)
@@ -577,6 +571,9 @@ class TrackEstimatorBank:
             self.k[rows[sel]] = 0
             reinit[sel] = True
             keep[b_idx[~ok0]] = False
+        if "w_obj" in m.index:
+            x_next, P_next = self._learn_width(x_next, P_next, y, seen)
+            xf, Pf = self._learn_width(xf, Pf, y, seen)
         self.x[rows], self.P[rows] = x_next, P_next
         self.k[rows] += 1
         self.last_frame[rows] = frame_index
@@ -593,8 +590,63 @@ class TrackEstimatorBank:
             r = m.rows
             seen = (live >= 0) & valid[keep][:, r.index("v")] & valid[keep][:, r.index("h")]
             self._scene_update(live[seen], y[keep][seen], [n for n, f in zip(kept, seen, strict=True) if f])
-        labels = cue_labels(valid[keep], m.rows)
-        return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels)
+        return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels[keep])
+
+    def _edge_centre(self, x: NDArray, y: NDArray, valid: NDArray) -> tuple[NDArray, NDArray]:
+        """A box cut at one side: its centre column from the visible edge and the width state.
+
+        ``u = u_r − fx ŵ ŝ3 / 2`` (left side cut) or ``u_l + fx ŵ ŝ3 / 2`` (right side cut), at the
+        track's predicted width and depth, replaces the edge row: the edge informs the lateral
+        position only, not the depth (the edge's depth dependence through the half width is left
+        out: a box cut by the border cannot tell an object moving aside from one coming nearer,
+        and on the demo drive letting the edge move the depth costs the SDRE up to 3.7 pp per bin).
+        """
+        m = self.model
+        r = m.rows
+        if "ul" not in r:
+            return y, valid
+        iu, il, ir = r.index("u"), r.index("ul"), r.index("ur")
+        edge = ~valid[:, iu] & (valid[:, il] | valid[:, ir])
+        if not edge.any():
+            return y, valid
+        y, valid = y.copy(), valid.copy()
+        half = 0.5 * m.fx_px * x[:, m.index["w_obj"]] * x[:, 1]
+        y[:, iu] = np.where(edge, np.where(valid[:, ir], y[:, ir] - half, y[:, il] + half), y[:, iu])
+        valid[:, iu] |= edge
+        valid[:, il] &= ~edge
+        valid[:, ir] &= ~edge
+        return y, valid
+
+    def _learn_width(self, x: NDArray, P: NDArray, y: NDArray, valid: NDArray) -> tuple[NDArray, NDArray]:
+        """The width state learned from the box width where the contact and both sides are seen.
+
+        There the width does not enter the filter's update (an oblique object's box is wider than
+        the object: it would bias the depth), so the box width ``w`` at the estimated depth measures
+        the apparent width, ``W = w / (fx s3)`` with variance ``(2 σ_u / (fx s3))² + W² σ²(s3) / s3²``,
+        in one scalar Kalman update of the width state alone (its cross-covariances are the ones the
+        frames without contact built; the depth is not updated from it).
+        """
+        m, c = self.model, self.config
+        r = m.rows
+        learn = valid[:, r.index("v")] & valid[:, r.index("u")]
+        if not learn.any():
+            return x, P
+        iw = m.index["w_obj"]
+        s3 = x[:, 1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            wm = y[:, r.index("w")] / (m.fx_px * s3)
+            var = (2.0 * c.pixel_std_px[0] / (m.fx_px * s3)) ** 2 + wm**2 * P[:, 1, 1] / s3**2
+        learn &= np.isfinite(wm) & (wm > 0) & np.isfinite(var) & (s3 > 0)
+        if not learn.any():
+            return x, P
+        x, P = x.copy(), P.copy()
+        i = np.flatnonzero(learn)
+        S = P[i, iw, iw] + var[i]
+        K = P[i, :, iw] / S[:, None]  # (k, n): the gain of H = e_w
+        x[i] += K * (wm[i] - x[i, iw])[:, None]
+        P[i] -= K[:, :, None] * P[i, iw, :][:, None, :]
+        P[i] = 0.5 * (P[i] + np.swapaxes(P[i], -1, -2))
+        return x, P
 
     @property
     def observation_columns(self) -> tuple[str, ...]:
