@@ -43,8 +43,9 @@ def test_observation_table_holds_the_fed_rows():
         1, 0.1, track_ids=[], box_xyxy=np.zeros((0, 4)), class_names=[], image_size=(100, 100)
     )
     t = observation_table([b0, b1])
-    assert t[["frame", "track_id", "class"]].values.tolist() == [[0, 4, "car"]]  # 5 touches the bottom
-    assert t[["box_x1_px", "box_y2_px"]].values.tolist() == [[10.0, 40.0]]
+    # 5 touches the bottom: observed too (through its roof row and width)
+    assert t[["frame", "track_id", "class"]].values.tolist() == [[0, 4, "car"], [0, 5, "van"]]
+    assert t[["box_x1_px", "box_y2_px"]].values.tolist() == [[10.0, 40.0], [50.0, 99.5]]
     assert len(observation_table([b1])) == 0
 
 
@@ -113,18 +114,19 @@ def truth_box_run(kitti_dir, tmp_path_factory) -> tuple[dict, Path]:
 def test_truth_box_metrics_json_is_valid(truth_box_run):
     doc, out = truth_box_run
     _check_schema(doc, FILTERS)
-    assert doc["boxes"] == "truth" and doc["cues"] == "contact+height"
-    # 262 scored labels; one has its bottom within 2 px of the lower border: the border rule drops it
-    assert doc["matching"]["n_scored_labels"] == 262 and doc["matching"]["n_scored_labels_missed"] == 1
+    assert doc["boxes"] == "truth" and doc["cues"] == "contact+height+width"
+    # 262 scored labels, all observed: the one whose bottom is within 2 px of the lower border is
+    # observed through its roof row and width (the old border rule dropped it)
+    assert doc["matching"]["n_scored_labels"] == 262 and doc["matching"]["n_scored_labels_missed"] == 0
     assert set(doc["ablation"]) == set(FILTERS)
-    assert set(doc["ablation"]["ekf"]) == set(CUE_SETS)
+    assert set(doc["ablation"]["ekf"]) == {*CUE_SETS, "contact+height+width"}
     assert doc["ego_motion"].startswith("poses:")
     md = (out / "metrics.md").read_text()
     for f in FILTERS:  # the Markdown tables carry the same numbers as metrics.json
         o = doc["results"][f]["overall"]
         assert f"| {f} | " in md and f"{100 * o['long_abs_rel']:.1f} / {o['lat_mae_m']:.2f} |" in md
     # one table per reference, the intervals' and the TTC tables, the ablation
-    n_rows = (len(REFERENCES) + 2) * (1 + len(FILTERS)) + 1 + len(FILTERS) * len(CUE_SETS)
+    n_rows = (len(REFERENCES) + 2) * (1 + len(FILTERS)) + 1 + len(FILTERS) * (len(CUE_SETS) + 1)
     assert md.count("\n| ") == n_rows
     for f in FILTERS:
         t = doc["ttc"][f]
@@ -134,7 +136,9 @@ def test_truth_box_metrics_json_is_valid(truth_box_run):
         cell = f"{100 * c['coverage_z']:.0f} / {100 * c['coverage_x']:.0f} / {c['nees']:.3g} |"
         assert cell in md.split("95 % intervals")[1].split(f"| {f} |")[1].splitlines()[0]
     est = pd.read_csv(out / "estimates.csv")
-    assert set(est["filter"]) == set(FILTERS) and len(est) == 261 * len(FILTERS) * len(CUE_SETS)
+    # the main cue set estimates all 262; the ablation's sets without the width cue 261 (no depth cue
+    # in the box cut at the bottom)
+    assert set(est["filter"]) == set(FILTERS) and len(est) == (262 + 261 * len(CUE_SETS)) * len(FILTERS)
     # the run's own outputs are there too
     assert (out / "tracks.csv").is_file() and (out / "tracks.parquet").is_file()
 
@@ -176,7 +180,7 @@ def test_evaluate_estimates_equal_run_on_the_same_boxes(kitti_dir, tmp_path, tru
     assert (out / "tracks.csv").read_bytes() == (ev_out / "tracks.csv").read_bytes()
     run = pd.read_csv(out / "tracks.csv")
     est = pd.read_csv(ev_out / "estimates.csv")
-    est = est[(est["filter"] == "switched_sdre") & (est["cues"] == "contact+height")]
+    est = est[(est["filter"] == "switched_sdre") & (est["cues"] == "contact+height+width")]
     j = est.merge(run, on=["frame", "track_id"], suffixes=("", "_run"))
     assert len(j) == len(est) > 250
     np.testing.assert_allclose(j["z_long_m"], j["z_long_m_run"], atol=5e-5)  # the CSV's 4 decimals

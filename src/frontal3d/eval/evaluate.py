@@ -220,9 +220,9 @@ class Evaluation:
         return self.matching.get("n_matched_scored", 0) / n if n else None
 
     def ablation_cues(self) -> list[str]:
-        """Cue sets evaluated, in :data:`CUE_SETS` order."""
+        """Cue sets evaluated, in :data:`CUE_SETS` order, then the run's own when it is not one of them."""
         have = {c for _, c in self.runs}
-        return [c for c in CUE_SETS if c in have]
+        return [c for c in CUE_SETS if c in have] + ([self.cues] if self.cues not in CUE_SETS else [])
 
     def to_json(self) -> dict[str, Any]:
         """The metrics.json document."""
