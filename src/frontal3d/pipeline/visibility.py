@@ -19,7 +19,7 @@ bit flags:
   the nearer box is not flagged:
   a box that extends below the occluder's top edge is an amodal one (a label, or a detector's
   guess of the whole object), whose bottom row is the road's (on KITTI 0000's label boxes flagging
-  those too costs the switched SDRE 0.3-1.2 pp per range bin).
+  those too, with their box height as the cue, cost the switched SDRE up to 1.2 pp per range bin).
 
 :func:`valid_rows` turns the flags into the valid measurement rows of the planar car model
 (:data:`frontal3d.models.planar.ROWS`), :func:`cue_labels` into the names written in ``tracks.csv``
@@ -143,7 +143,8 @@ def valid_rows(flags: ArrayLike, rows: Sequence[str]) -> NDArray[np.bool_]:
         A clear box shows ``u, v, h``; one whose bottom is cut or hidden ``u, vt, w``; the width
         ``w`` enters only when the contact does not (an
         oblique object's box is wider than the object: on KITTI 0000, where most cars are parked
-        at 3-50° to the camera axis, the width cue in every frame costs 9-27 pp per range bin);
+        at 3-50° to the camera axis, the width cue in every frame costs the switched SDRE 1.3-25 pp per
+        range bin);
         the redundant ``vt, ul, ur`` stand in for ``v``, ``u`` only when those are cut. Without
         the edge rows (no width cue) a box cut at a side keeps its centre column.
     """
