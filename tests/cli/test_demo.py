@@ -116,8 +116,13 @@ def test_golden_demo_metrics(offline):
     for f in GOLDEN["results"]:
         curly = doc["demo"]["per_vehicle"][f][str(doc["demo"]["curly_vehicle_id"])]
         _within(curly, GOLDEN["curly"][f], f"{f} curly car")
-    # every filter saw the very same observations
-    assert len({c["n_estimates"] for c in doc["counts"].values()}) == 1
+    # every filter saw the very same observations: the filters estimate each, and score the same rows;
+    # the geometry may have fewer estimates (a box cut at the bottom whose roof is near the camera's
+    # height gives the per-frame inversion no depth; a filter predicts through it)
+    counts = doc["counts"]
+    assert len({c["n_estimates"] for f, c in counts.items() if f != "geometry"}) == 1
+    assert len({c["n_scored"] for c in counts.values()}) == 1
+    assert counts["geometry"]["n_estimates"] <= counts["sdre"]["n_estimates"]
 
 
 def test_a_drive_too_short_to_estimate_anything_writes_valid_outputs(offline):
