@@ -288,9 +288,9 @@ def test_ego_input_of_each_frame_time_is_used():
             self.inner = inner
             self.config, self.model = inner.config, inner.model
 
-        def update(self, frame_index, ids, y, names, u):
+        def update(self, frame_index, ids, y, names, u, valid=None):
             seen.append(float(u[2]))
-            return self.inner.update(frame_index, ids, y, names, u)
+            return self.inner.update(frame_index, ids, y, names, u, valid)
 
         def remove(self, ids):
             self.inner.remove(ids)

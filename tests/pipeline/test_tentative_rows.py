@@ -57,17 +57,19 @@ def _result(confirmed) -> FrameResult:
                        reinit=np.zeros(n, bool), confirmed=np.array(confirmed))  # fmt: skip
 
 
-def test_csv_and_parquet_carry_the_flag_as_the_last_column(tmp_path):
+def test_csv_and_parquet_carry_the_flag_after_the_filter(tmp_path):
     import pyarrow.parquet as pq
 
-    assert TRACK_COLUMNS[-1] == "confirmed"
+    # the flag follows the filter; the cue columns of issue 13 were appended after it
+    assert TRACK_COLUMNS[-4:] == ("confirmed", "cues", "occluded", "truncated")
     csv, pqt = TracksCsvWriter(tmp_path / "t.csv"), TracksParquetWriter(tmp_path / "t.parquet")
     for w in (csv, pqt):
         w.write(_result([True, False]))
         w.close()
     lines = (tmp_path / "t.csv").read_text().splitlines()
     assert (
-        lines[0].endswith(",filter,confirmed") and lines[1].endswith(",true") and lines[2].endswith(",false")
+        lines[0].endswith(",filter,confirmed,cues,occluded,truncated")
+        and lines[1].endswith(",true,,false,") and lines[2].endswith(",false,,false,")
     )
     df = read_tracks_csv(tmp_path / "t.csv")
     assert df["confirmed"].dtype == bool and df["confirmed"].tolist() == [True, False]
@@ -77,7 +79,7 @@ def test_csv_and_parquet_carry_the_flag_as_the_last_column(tmp_path):
         False,
     ]
     bad = tmp_path / "bad.csv"
-    bad.write_text("\n".join([lines[0], lines[1][: -len("true")] + "maybe"]) + "\n")
+    bad.write_text("\n".join([lines[0], lines[1].replace(",true,,false,", ",maybe,,false,")]) + "\n")
     with pytest.raises(InputDataError, match="data row 1: confirmed: expected true or false, got 'maybe'"):
         read_tracks_csv(bad)
     with pytest.raises(InputDataError, match="confirmed must be 2 booleans"):

@@ -25,6 +25,7 @@ FILTERS = ("switched_sdre", "sdre", "ekf")
 
 
 def bank(filt: str, **cfg) -> TrackEstimatorBank:  # noqa: ANN003
+    cfg.setdefault("cues", ("contact", "height"))  # the rows [u, v, h] these tests build
     return TrackEstimatorBank(fx_px=FX, fy_px=FY, cx_px=CX, vertical=GP, dt_s=DT,
                               config=EstimatorConfig(filter=filt, **cfg))  # fmt: skip
 
