@@ -284,10 +284,15 @@ def test_verbosity_flags_govern_warnings_and_information(tmp_path, source):
 
 def test_verbose_shows_the_estimators_information(tmp_path, kitti_dir):
     """-v shows INFO records: the bank dropping a track unobserved for more than max_coast_s."""
+    import pandas as pd
+
     from frontal3d.eval.truth import kitti_truth
     from frontal3d.io.kitti import KittiSequence
 
     boxes = kitti_truth(KittiSequence.open(kitti_dir)).tracked_boxes().write_csv(tmp_path / "b.csv")
+    # the van (track 0, in every frame) unobserved for 1 s: dropped (boxes at the border no longer are)
+    t = pd.read_csv(boxes)
+    t[~((t["track_id"] == 0) & t["frame"].between(50, 59))].to_csv(boxes, index=False)
     args = ["run", str(kitti_dir), "--boxes", str(boxes), "--no-video", "--no-plots"]
     r = cli("-v", *args, "--out", str(tmp_path / "v"), cwd=tmp_path)
     assert r.returncode == 0 and "info: track" in r.stderr, r.stderr[-2000:]
