@@ -65,7 +65,8 @@ def test_csv_and_parquet_carry_the_flag_after_filter(tmp_path):
 
     # confirmed after filter, then the box and score columns added later (readers by name keep working)
     assert TRACK_COLUMNS[TRACK_COLUMNS.index("filter") + 1] == "confirmed"
-    assert TRACK_COLUMNS[-5:] == ("box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "score")
+    assert TRACK_COLUMNS[-8:] == ("box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "score",
+                                  "cues", "occluded", "truncated")
     csv, pqt = TracksCsvWriter(tmp_path / "t.csv"), TracksParquetWriter(tmp_path / "t.parquet")
     for w in (csv, pqt):
         w.write(_result([True, False]))

@@ -41,11 +41,25 @@ column         unit    meaning
                        updated the track (on a frame where Median-flow moved the box, that of
                        its latest detection); a ``--boxes`` file's ``score``; empty: unknown
                        (truth boxes, a file without scores)
-=============  ======  ==============================================================
 
 The box and score columns come after ``confirmed`` (they were added later): a reader by column
 name keeps working, and :func:`read_tracks_csv` also reads a file written before them (the new
 columns then empty).
+=======
+``cues``       --      the cues that entered the estimate, ``+``-joined: ``contact``
+                       (bottom row on the road), ``height`` (box height), ``top`` (roof
+                       row), ``width`` (box width), ``edge`` (one side column, the other
+                       cut); e.g. ``contact+height`` (a clear box), ``top+width`` (its
+                       bottom hidden or cut by the image border), ``contact+height+edge``
+                       (a side cut)
+``occluded``   --      ``true`` when the box's bottom lies on a nearer box (no contact)
+``truncated``  --      the image borders cutting the box: ``left``, ``right``, ``top``,
+                       ``bottom`` ``+``-joined; empty for none
+=============  ======  ==============================================================
+
+Columns were appended as they were added (``confirmed``; the box and ``score``; ``cues``,
+``occluded``, ``truncated``): a reader by column name keeps working, and :func:`read_tracks_csv`
+also reads a file of an earlier version (the later columns then empty, ``occluded`` false).
 
 With a distorted camera (:attr:`frontal3d.camera.CameraIntrinsics.distortion`) ``u_px, v_px`` are
 the contact point undistorted (the point the estimators observe, in the pinhole image of ``K``);
@@ -78,7 +92,7 @@ from numpy.typing import ArrayLike, NDArray
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError
 from frontal3d.io.files import output_error
-from frontal3d.pipeline.annotate import AnnotatedVideoWriter, track_colour_bgr
+from frontal3d.pipeline.annotate import AnnotatedVideoWriter, cue_suffix, dashed_rectangle, track_colour_bgr
 from frontal3d.pipeline.birdseye import BirdseyeView, TrailBuffer
 from frontal3d.pipeline.formats import format_sinks
 from frontal3d.pipeline.types import FrameResult, ObservationBatch, ResultSink
@@ -106,9 +120,12 @@ TRACK_COLUMNS: tuple[str, ...] = (
     "frame", "t_s", "track_id", "class", "u_px", "v_px", "z_long_m", "x_lat_m", "vz_mps",
     "vx_mps", "std_z_m", "std_x_m", "z_lo_m", "z_hi_m", "x_lo_m", "x_hi_m", "ttc_s", "ttc_lo_s",
     "ttc_hi_s", "filter", "confirmed", "box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "score",
+    "cues", "occluded", "truncated",
 )  # fmt: skip
-#: The columns of ``tracks.csv`` before the box and score columns were added (read as well).
+#: The columns of earlier versions of ``tracks.csv`` (still read): up to ``confirmed``, and up to
+#: ``score`` (before the cue columns).
 _OLDER_TRACK_COLUMNS: tuple[str, ...] = TRACK_COLUMNS[: TRACK_COLUMNS.index("confirmed") + 1]
+_TRACK_COLUMNS_V1: tuple[str, ...] = TRACK_COLUMNS[: TRACK_COLUMNS.index("score") + 1]
 
 _FLOAT_DECIMALS = {
     "t_s": 6, "u_px": 2, "v_px": 2, "z_long_m": 4, "x_lat_m": 4, "vz_mps": 4, "vx_mps": 4,
@@ -117,8 +134,8 @@ _FLOAT_DECIMALS = {
     "score": 4,
 }  # fmt: skip
 _INT_COLUMNS = ("frame", "track_id")
-_STR_COLUMNS = ("class", "filter")
-_BOOL_COLUMNS = ("confirmed",)
+_STR_COLUMNS = ("class", "filter", "cues", "truncated")
+_BOOL_COLUMNS = ("confirmed", "occluded")
 
 
 def result_columns(result: FrameResult) -> dict[str, np.ndarray]:
@@ -414,7 +431,10 @@ class DistanceVideoWriter:
 
     Each estimated track gets its box, a label ``"id 3  z 23.4 m  x -1.2 m"`` (``"  TTC 3.1 s"``
     appended when it has a time to collision) and a dot at its contact point; observed tracks
-    without an estimate are drawn in grey. The inset (top right) shows the road from above, ego
+    without an estimate are drawn in grey. A box that does not show every cue is drawn dashed, its
+    label ending in what hid or cut it and the cues used instead
+    (:func:`~frontal3d.pipeline.annotate.cue_suffix`: ``"  [occl: top+width]"``,
+    ``"  [cut bottom: top+width]"``). The inset (top right) shows the road from above, ego
     at the bottom, the host's lane dashed, tracks as dots with their 95 % depth interval as a bar,
     their time to collision beside the id, and their last ``trail_s`` seconds of trail over a
     metric grid.
@@ -529,7 +549,10 @@ class DistanceVideoWriter:
                 box = batch.box_xyxy[result.rows[k]]
                 u, v = 0.5 * (box[0] + box[2]) * s, box[3] * s  # on the recorded frame (distortion)
                 b = np.round(box * s).astype(int)
-                cv2.rectangle(out, (b[0], b[1]), (b[2], b[3]), col, 2, cv2.LINE_AA)
+                if result.occluded[k] or result.truncated[k]:  # not every cue: a dashed box
+                    dashed_rectangle(out, (b[0], b[1]), (b[2], b[3]), col, 2)
+                else:
+                    cv2.rectangle(out, (b[0], b[1]), (b[2], b[3]), col, 2, cv2.LINE_AA)
                 anchor = (b[0], b[1])
             else:
                 anchor = (round(u) - 30, round(v) - 20)
@@ -538,6 +561,7 @@ class DistanceVideoWriter:
             ttc = float(result.ttc_s[k])
             if math.isfinite(ttc):
                 label += f"  TTC {ttc:.1f} s"
+            label += cue_suffix(bool(result.occluded[k]), str(result.truncated[k]), str(result.cues[k]))
             (tw, th), base = cv2.getTextSize(label, font, fs, 1)
             x0 = int(np.clip(anchor[0], 0, max(0, W - tw - 4)))
             y0 = int(anchor[1] - 4) if anchor[1] - th - 8 >= 0 else int(anchor[1] + th + 6)
@@ -664,7 +688,11 @@ def make_output_sinks(
 
 
 def read_tracks_csv(path: str | Path) -> pd.DataFrame:
-    """Read a ``tracks.csv`` back (empty fields NaN; ``class``, ``filter`` str; ``confirmed`` bool).
+    """Read a ``tracks.csv`` back: empty fields NaN, strings and booleans typed.
+
+    ``class``, ``filter``, ``cues``, ``truncated`` are str; ``confirmed``, ``occluded`` bool.
+    A file of an earlier version, without ``cues``, ``occluded``, ``truncated``, is read with those
+    columns filled (``""``, ``False``, ``""``).
 
     A file written before the box and score columns (its header ending at ``confirmed``) is read
     too: those columns are then NaN.
@@ -677,25 +705,26 @@ def read_tracks_csv(path: str | Path) -> pd.DataFrame:
     Raises
     ------
     InputDataError
-        When the file is missing, its header is neither :data:`TRACK_COLUMNS` nor the older one,
-        or a ``confirmed`` field is neither ``true`` nor ``false``.
+        When the file is missing, its header is neither :data:`TRACK_COLUMNS` nor the earlier
+        columns, or a ``confirmed``/``occluded`` field is neither ``true`` nor ``false``.
     """
     p = Path(path)
     if not p.is_file():
         raise InputDataError(f"tracks CSV not found: {str(p)!r}")
-    df = pd.read_csv(p, dtype={"class": str, "filter": str, "confirmed": str}, keep_default_na=False,
+    df = pd.read_csv(p, dtype={c: str for c in _STR_COLUMNS + _BOOL_COLUMNS}, keep_default_na=False,
                      na_values={c: [""] for c in _FLOAT_DECIMALS})  # fmt: skip
     if tuple(df.columns) == _OLDER_TRACK_COLUMNS:
-        df = df.reindex(columns=list(TRACK_COLUMNS))  # the new columns NaN (float64)
+        df = df.reindex(columns=list(_TRACK_COLUMNS_V1))  # the box and score columns NaN (float64)
+    if tuple(df.columns) == _TRACK_COLUMNS_V1:
+        df = df.assign(cues="", occluded="false", truncated="")
     if tuple(df.columns) != TRACK_COLUMNS:
         raise InputDataError(f"{p}: expected columns {list(TRACK_COLUMNS)}, found {list(df.columns)}")
-    flags = df["confirmed"].str.strip().str.lower()
-    bad = ~flags.isin(["true", "false"])
-    if bad.any():
-        i = int(np.flatnonzero(bad.to_numpy())[0])
-        raise InputDataError(
-            f"{p}, data row {i + 1}: confirmed: expected true or false, got {df['confirmed'].iloc[i]!r}"
-        )
-    df["confirmed"] = (flags == "true").to_numpy()
+    for c in _BOOL_COLUMNS:
+        flags = df[c].str.strip().str.lower()
+        bad = ~flags.isin(["true", "false"])
+        if bad.any():
+            i = int(np.flatnonzero(bad.to_numpy())[0])
+            raise InputDataError(f"{p}, data row {i + 1}: {c}: expected true or false, got {df[c].iloc[i]!r}")
+        df[c] = (flags == "true").to_numpy()
     return df
 
