@@ -128,12 +128,13 @@ def test_truth_box_metrics_json_is_valid(truth_box_run):
     # the tracking quality, one table per reference, the intervals' and the TTC tables, the ablation
     n_rows = 2 + (len(REFERENCES) + 2) * (1 + len(FILTERS)) + 1 + len(FILTERS) * (len(CUE_SETS) + 1)
     assert md.count("\n| ") == n_rows
-    # tracking quality of the truth boxes: all scored boxes but the one the border rule drops, no
-    # false positive (the truck and occluded labels' boxes are ignored), no identity switch
+    # tracking quality of the truth boxes: every scored box (the one at the lower border is observed
+    # through its roof row), no false positive (the truck and occluded labels' boxes are ignored),
+    # no identity switch
     t = doc["tracking"]
-    assert (t["n_truth"], t["n_matches"], t["n_misses"]) == (262, 261, 1)
+    assert (t["n_truth"], t["n_matches"], t["n_misses"]) == (262, 262, 0)
     assert t["n_false_positives"] == 0 and t["n_id_switches"] == 0 and t["n_ignored"] > 0
-    assert t["mota"] == pytest.approx(261 / 262) and t["library"].startswith("motmetrics ")
+    assert t["mota"] == pytest.approx(1.0) and t["library"].startswith("motmetrics ")
     assert f"| {t['mota']:.3f} | {t['idf1']:.3f} |" in md.split("Tracking quality")[1]
     for f in FILTERS:
         t = doc["ttc"][f]
