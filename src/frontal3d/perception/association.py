@@ -1,4 +1,10 @@
-"""Association of detections to tracks: pairwise IoU and a gated optimal assignment."""
+"""Association of detections to tracks: pairwise IoU, a gated optimal assignment, and its two-stage form.
+
+:func:`associate_two_stage` is the association of ByteTrack (Zhang et al., *ByteTrack: Multi-Object
+Tracking by Associating Every Detection Box*, ECCV 2022): the detections scoring at least a start
+threshold are matched to every track first; the tracks left over may then take a low-score
+detection, which only extends a track and never starts one.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +17,7 @@ from scipy.optimize import linear_sum_assignment
 from frontal3d.errors import ShapeError
 from frontal3d.validation import as_array
 
-__all__ = ["Assignment", "associate_iou", "iou_matrix"]
+__all__ = ["Assignment", "associate_iou", "associate_two_stage", "iou_matrix"]
 
 
 def iou_matrix(boxes_a_xyxy: ArrayLike, boxes_b_xyxy: ArrayLike) -> NDArray[np.float64]:
@@ -103,4 +109,70 @@ def associate_iou(
         matches=matches,
         unmatched_tracks=np.setdiff1d(np.arange(n), rows).astype(np.int64),
         unmatched_detections=np.setdiff1d(np.arange(m), cols).astype(np.int64),
+    )
+
+
+def associate_two_stage(
+    track_boxes_xyxy: ArrayLike,
+    detection_boxes_xyxy: ArrayLike,
+    detection_scores: ArrayLike,
+    *,
+    start_score: float,
+    extendable: ArrayLike | None = None,
+    iou_gate: float = 0.3,
+    extend_iou_gate: float = 0.5,
+) -> Assignment:
+    """Match tracks to detections in two stages: high-score detections first, then low-score ones.
+
+    Stage 1 matches every track to the detections scoring at least ``start_score``
+    (:func:`associate_iou` with ``iou_gate``). Stage 2 matches the ``extendable`` tracks left over to
+    the detections scoring under ``start_score``, with the stricter ``extend_iou_gate``: a low score
+    is believed only where a track already is. Low-score detections left over are discarded; only
+    high-score ones are returned unmatched (the detections that may start tracks).
+
+    Parameters
+    ----------
+    track_boxes_xyxy : array_like, shape (N, 4)
+        Predicted track boxes, px.
+    detection_boxes_xyxy : array_like, shape (M, 4)
+        Detector boxes in the same frame, px.
+    detection_scores : array_like, shape (M,)
+        Their confidences, 0..1.
+    start_score : float, keyword-only
+        Detections scoring at least this are matched in stage 1 and may start tracks; those under it
+        only extend a track in stage 2. 0 makes it :func:`associate_iou`.
+    extendable : array_like of bool, shape (N,), optional, keyword-only
+        Which tracks may take a low-score detection (default all; e.g. only confirmed tracks).
+    iou_gate : float, default 0.3, keyword-only
+        Minimum IoU of a stage-1 match.
+    extend_iou_gate : float, default 0.5, keyword-only
+        Minimum IoU of a stage-2 match (ByteTrack's second association: IoU >= 0.5).
+
+    Returns
+    -------
+    Assignment
+        The matches of both stages (sorted by track), the tracks matched in neither, and the
+        unmatched detections scoring at least ``start_score``.
+    """
+    tracks = as_array(track_boxes_xyxy, name="track_boxes_xyxy", shape=(None, 4))
+    dets = as_array(detection_boxes_xyxy, name="detection_boxes_xyxy", shape=(None, 4))
+    scores = as_array(detection_scores, name="detection_scores", shape=(dets.shape[0],))
+    n = tracks.shape[0]
+    ext = np.ones(n, bool) if extendable is None else np.asarray(extendable, dtype=bool).reshape(-1)
+    if ext.shape[0] != n:
+        raise ShapeError(f"extendable: expected {n} flags (one per track), got {ext.shape[0]}")
+    if not 0.0 <= extend_iou_gate <= 1.0:
+        raise ShapeError(f"extend_iou_gate: expected a value in [0, 1], got {extend_iou_gate!r}")
+    high = np.flatnonzero(scores >= start_score)
+    low = np.flatnonzero(scores < start_score)
+    first = associate_iou(tracks, dets[high], iou_gate=iou_gate)
+    left = first.unmatched_tracks[ext[first.unmatched_tracks]]
+    second = associate_iou(tracks[left], dets[low], iou_gate=extend_iou_gate)
+    rows = np.concatenate([first.matches[:, 0], left[second.matches[:, 0]]]).astype(np.int64)
+    cols = np.concatenate([high[first.matches[:, 1]], low[second.matches[:, 1]]]).astype(np.int64)
+    order = np.argsort(rows, kind="stable")
+    return Assignment(
+        matches=np.stack([rows[order], cols[order]], axis=1).reshape(-1, 2),
+        unmatched_tracks=np.setdiff1d(np.arange(n), rows).astype(np.int64),
+        unmatched_detections=high[first.unmatched_detections].astype(np.int64),
     )
