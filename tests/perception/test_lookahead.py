@@ -91,17 +91,29 @@ def test_errors_and_early_close():
     assert list(detections_ahead([], IndexDetector(), detect_every=3)) == []
 
 
-def test_a_tracker_fed_ahead_equals_the_tracker_running_its_detector():
+@pytest.mark.parametrize("schedule", ["fixed", "adaptive"])
+def test_a_tracker_fed_ahead_equals_the_tracker_running_its_detector(schedule):
     frames = _frames(23)
-    sync = MultiObjectTracker(IndexDetector(), detect_every=5, flow="klt")
+    sync_det = IndexDetector()
+    sync = MultiObjectTracker(sync_det, detect_every=5, flow="klt", schedule=schedule)
     ref = [sync.update(f.image_bgr, f.index, f.t_s) for f in frames]
     det = IndexDetector(delay_s=0.01)
-    fed = MultiObjectTracker(det, detect_every=5, flow="klt")
+    fed = MultiObjectTracker(det, detect_every=5, flow="klt", schedule=schedule)
     got = []
-    for f, d in detections_ahead(frames, det, detect_every=5):
+    for f, d in detections_ahead(frames, det, detect_every=5, due=fed.is_detector_frame):
         assert fed.is_detector_frame() == (d is not None)
         got.append(fed.update(f.image_bgr, f.index, f.t_s, detections=d))
     for a, b in zip(ref, got, strict=True):
         assert a.track_id.tolist() == b.track_id.tolist()
         np.testing.assert_array_equal(a.box_xyxy, b.box_xyxy)
         assert a.source.tolist() == b.source.tolist() and a.confirmed.tolist() == b.confirmed.tolist()
+    assert sorted(c[0] for c in det.calls) == sorted(c[0] for c in sync_det.calls)
+    # adaptive: frame 1 too (the track born at 0 is confirmed there)
+    assert sorted(c[0] for c in det.calls)[:2] == ([0, 5] if schedule == "fixed" else [0, 1])
+
+
+def test_due_adds_frames_off_the_grid():
+    det = IndexDetector()
+    out = list(detections_ahead(_frames(12), det, detect_every=5, due=lambda: True))
+    assert all(d is not None for _, d in out)
+    assert sorted(c[0] for c in det.calls) == list(range(12))

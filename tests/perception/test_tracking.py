@@ -550,3 +550,109 @@ def test_async_ended_ids_never_come_back_and_every_id_ends(seed):
                 ended[t] = k
             seen |= ids
     assert mot.n_tracks == 0 and seen <= set(ended)
+
+
+# -- the adaptive schedule and the two thresholds ------------------------------------------------
+class ScriptedDetector:
+    """Returns ``feed[k]`` (none found by default) for the frame the test says it is at."""
+
+    class_names = {3: "car"}
+
+    def __init__(self, feed):
+        self.feed, self.k, self.called = feed, 0, []
+
+    def detect(self, frame_bgr):
+        self.called.append(self.k)
+        return self.feed.get(self.k, dets())
+
+
+def scripted_run(feed, n_frames, **kw):
+    det = ScriptedDetector(feed)
+    mot = MultiObjectTracker(det, box_tracker_factory=StubBoxTracker, **kw)
+    StubBoxTracker.fail_next = []
+    out = []
+    for k in range(n_frames):
+        det.k = k
+        out.append(mot.update(BLANK, k, 0.1 * k))
+    return det, mot, out
+
+
+def test_adaptive_schedule_searches_then_confirms_at_the_next_frame():
+    """Nothing in view: every frame is detected; a birth on frame 3 (off the grid, while
+    searching) is confirmed at frame 4; then only the grid (5, 10)."""
+    det, _, out = scripted_run({k: dets(BOX_A) for k in range(3, 12)}, 12, schedule="adaptive")
+    assert det.called == [0, 1, 2, 3, 4, 5, 10]
+    assert [bool(s.confirmed.any()) for s in out] == [False] * 4 + [True] * 8
+    det, _, _ = scripted_run({k: dets(BOX_A) for k in range(3, 12)}, 12, schedule="fixed")
+    assert det.called == [0, 5, 10]
+
+
+def test_adaptive_schedule_a_tentative_of_the_grid_is_detected_at_the_next_frame():
+    """A confirmed A; B born on grid frame 5 is confirmed at 6. C born at 6 (an extra frame)
+    waits for the grid (10): the extra detections do not feed themselves."""
+    feed = {k: dets(BOX_A) for k in range(12)}
+    feed[5] = dets(BOX_A, BOX_B)
+    feed[6] = dets(BOX_A, BOX_B, (120, 20, 150, 40))
+    det, _, out = scripted_run(feed, 12, schedule="adaptive")
+    assert det.called == [0, 1, 5, 6, 10]
+    assert out[6].confirmed.sum() == 2 and len(out[6]) == 3  # A and B confirmed, C tentative
+    assert len(out[10]) == 2  # C missed at 10: dropped
+
+
+def test_adaptive_schedule_detects_after_a_loss():
+    feed = {k: dets(BOX_A, BOX_B) for k in range(20)}
+    det = ScriptedDetector(feed)
+    mot = MultiObjectTracker(det, box_tracker_factory=StubBoxTracker, schedule="adaptive", redetect_frames=2)
+    StubBoxTracker.fail_next = []
+    for k in range(7):
+        det.k = k
+        mot.update(BLANK, k, 0.1 * k)
+    assert det.called == [0, 1, 5]
+    StubBoxTracker.fail_next = [True, False]  # frame 7: A's box tracker fails
+    for k in range(7, 16):
+        det.k = k
+        mot.update(BLANK, k, 0.1 * k)
+    assert det.called == [0, 1, 5, 8, 9, 10, 15]  # two frames after the loss, then the grid
+
+
+def test_misses_count_in_frames_with_the_adaptive_schedule():
+    """A confirmed track missed by max_misses detector calls close together is not ended before
+    max_misses * detect_every frames (as with the fixed schedule)."""
+    feed = {0: dets(BOX_A), 1: dets(BOX_A), 5: dets(BOX_B), 6: dets(BOX_B)}
+    det, _, out = scripted_run(feed, 16, schedule="adaptive", max_misses=2, reid_max_age=0)
+    assert det.called == [0, 1, 5, 6, 10, 15]  # A missed at 5, 6 and 10
+    ids = [set(s.select(s.confirmed).track_id.tolist()) for s in out]
+    assert 0 in ids[14] and 0 not in ids[15]  # last seen at 1: ended at the first miss >= 10 frames later
+
+
+def test_low_score_detections_extend_but_never_start():
+    feed = {0: dets(BOX_A), 1: dets(BOX_A)}
+    feed.update({k: dets(BOX_A, score=0.2) for k in range(2, 30)})  # A's score falls
+    feed.update({k: Detections(np.array([BOX_A, BOX_B], float), [0.2, 0.3], [3, 3], {3: "car"})
+                 for k in range(10, 30)})  # B only ever scores low  # fmt: skip
+    _, mot, out = scripted_run(feed, 30, schedule="adaptive", start_score=0.5, reid_max_age=0)
+    assert all(s.track_id.tolist() == [0] for s in out)  # A kept by its low scores; B never born
+    assert out[25].source.tolist() == ["detector"] and out[25].score[0] == pytest.approx(0.2)
+    _, _, one = scripted_run(feed, 30, schedule="adaptive", reid_max_age=0)  # one threshold: B is a track
+    assert {int(i) for s in one for i in s.track_id} == {0, 1}
+    assert mot.n_frames_with_detections == 2  # frames with a detection that may start a track
+
+
+def test_async_adaptive_schedule_queues_no_second_call():
+    det = ScriptedDetector({k: dets(BOX_A) for k in range(12)})
+    with MultiObjectTracker(det, box_tracker_factory=StubBoxTracker, schedule="adaptive",
+                            detect_mode="async", detect_latency_frames=2) as mot:  # fmt: skip
+        for k in range(12):
+            det.k = k
+            mot.update(BLANK, k, 0.1 * k)
+            assert len(mot._pending) <= 1
+        assert mot.n_detector_frames >= 3
+
+
+def test_schedule_option_errors():
+    with pytest.raises(InputDataError, match="schedule: expected 'adaptive' or 'fixed', got 'often'"):
+        MultiObjectTracker(schedule="often")  # type: ignore[arg-type]
+    with pytest.raises(InputDataError, match="redetect_frames: expected an integer >= 0"):
+        MultiObjectTracker(redetect_frames=-1)
+    with pytest.raises(InputDataError, match=r"start_score: expected a value in \[0, 1\]"):
+        MultiObjectTracker(start_score=1.5)

@@ -9,6 +9,11 @@ exactly as if it had run the detector itself (:meth:`MultiObjectTracker.update` 
 ``detections=``), so the results equal the synchronous run's, frame for frame, while the detector
 (``cv2.dnn`` releases the GIL) overlaps with decoding and Median-flow.
 
+With an adaptive schedule (:meth:`MultiObjectTracker.detection_due`: the tracker also asks for
+detections on frames between, e.g. to confirm a new track at once) the frames of the grid are
+still detected ahead, and a frame the tracker asks for besides (``due``) is detected when the
+consumer reaches it: the worker then runs it after the grid frame it may be busy with.
+
 A live camera cannot be read ahead; there the tracker's own ``detect_mode="async"`` applies
 detections late instead (:class:`~frontal3d.perception.tracking.MultiObjectTracker`).
 """
@@ -16,7 +21,7 @@ detections late instead (:class:`~frontal3d.perception.tracking.MultiObjectTrack
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 
 from frontal3d.errors import InputDataError
@@ -33,14 +38,17 @@ def detections_ahead(
     *,
     detect_every: int,
     depth: int | None = None,
+    due: Callable[[], bool] | None = None,
 ) -> Iterator[tuple[Frame, Detections | None]]:
     """Yield each frame with the detector's detections on detector frames (None on the others).
 
     The detector frames are the first frame and every ``detect_every``-th frame after it, counted
-    over the frames yielded (the schedule of :class:`~frontal3d.perception.tracking.MultiObjectTracker`
-    with the same ``detect_every``). The detector runs in one worker thread, on frames read up to
-    ``depth`` frames ahead of the consumer; the generator waits for a detector frame's detections
-    only when the consumer reaches that frame before they are done.
+    over the frames yielded (the grid of :class:`~frontal3d.perception.tracking.MultiObjectTracker`
+    with the same ``detect_every``), and, with ``due``, every other frame for which ``due()`` is
+    true when the consumer asks for it. The detector runs in one worker thread, on the grid frames
+    read up to ``depth`` frames ahead of the consumer; the generator waits for a detector frame's
+    detections only when the consumer reaches that frame before they are done (for a frame of
+    ``due``, always: it is detected only then).
 
     Parameters
     ----------
@@ -55,6 +63,11 @@ def detections_ahead(
     depth : int, optional, keyword-only
         Frames read ahead (default ``detect_every``: the next detector frame is read, and its
         detection started, as soon as the current one is handed out).
+    due : callable, optional, keyword-only
+        Called (no argument) before each frame off the grid is handed out, after the consumer is
+        done with the previous one: whether it needs detections too (a tracker's
+        :meth:`~frontal3d.perception.tracking.MultiObjectTracker.is_detector_frame`). Default:
+        the grid only.
 
     Yields
     ------
@@ -82,12 +95,14 @@ def detections_ahead(
                 if frame is None:
                     exhausted = True
                     break
-                due = n_read % int(detect_every) == 0
-                buffer.append((frame, pool.submit(detector.detect, frame.image_bgr) if due else None))
+                on_grid = n_read % int(detect_every) == 0
+                buffer.append((frame, pool.submit(detector.detect, frame.image_bgr) if on_grid else None))
                 n_read += 1
             if not buffer:
                 return
             frame, future = buffer.popleft()
+            if future is None and due is not None and due():
+                future = pool.submit(detector.detect, frame.image_bgr)
             yield frame, (None if future is None else future.result())
     finally:
         for _, future in buffer:

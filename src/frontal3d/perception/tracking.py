@@ -1,13 +1,15 @@
 """Multi-object 2-D tracking: a detector every ``n`` frames, Median-flow in between.
 
-Lifecycle of a track (all counts at *detector frames*):
+Lifecycle of a track (hits and misses count at *detector frames*):
 
 * born **tentative** from a detection no track claimed; **confirmed** once it has ``confirm_hits``
   detector hits; a tentative track that misses a detection is dropped;
 * a detector hit (IoU association, :func:`~frontal3d.perception.association.associate_iou`)
   snaps the box to the detection and re-initialises the box tracker on it (corrects drift);
   the track's class is the one with the largest sum of detection scores over its hits;
-* a confirmed track ends after ``max_misses`` consecutive misses, or at the first detector frame
+* a confirmed track ends after ``max_misses`` consecutive misses spanning at least
+  ``max_misses * detect_every`` frames (a schedule that detects more often does not end it sooner),
+  or at the first detector frame
   that does not confirm it after its box tracker reported a failure (failed tracks are not output
   in between: their box is unknown);
 * a track whose box leaves the image (visible fraction below ``min_visible_fraction``) ends at once;
@@ -34,6 +36,15 @@ from 0.80 to 0.67 and precision from 0.71 to 0.54). For recorded video,
 :func:`frontal3d.perception.lookahead.detections_ahead` runs the detector ahead instead and hands
 its detections in with their frame: the ``"sync"`` results, with the detector off the thread.
 
+Which frames are detector frames (``schedule``): every ``detect_every``-th (``"fixed"``), or,
+``"adaptive"``, also every frame while nothing confirmed is in view, while a track is tentative
+(it is confirmed or dropped at the next frame instead of ``detect_every`` frames later) and for a
+few frames after a confirmed track was lost (:meth:`MultiObjectTracker.detection_due`).
+
+Two thresholds (``start_score``, ByteTrack): a detection under ``start_score`` (down to the
+detector's own threshold) never starts a track but may extend a confirmed one, so a vehicle whose
+score dips for a few frames keeps its track and id.
+
 Track ids are consecutive integers from 0, owned by the tracker instance.
 """
 
@@ -48,14 +59,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from frontal3d.errors import InputDataError
-from frontal3d.perception.association import associate_iou
+from frontal3d.perception.association import associate_two_stage
 from frontal3d.perception.box_trackers import BoxTracker, make_box_tracker
 from frontal3d.perception.detections import Detections, contact_points_uv
 from frontal3d.perception.detectors.base import Detector, check_frame
 from frontal3d.perception.reid import ReidMemory, appearance_hsv
 from frontal3d.perception.track_states import Source, TrackState, TrackStates
 
-__all__ = ["MultiObjectTracker", "TrackState", "TrackStates", "transfer_box"]
+__all__ = ["EXTEND_IOU_GATE", "REDETECT_FRAMES", "MultiObjectTracker", "TrackState", "TrackStates",
+           "transfer_box"]
+
+#: Updates after a confirmed track is lost during which the adaptive schedule detects on every frame.
+REDETECT_FRAMES = 2
+#: Minimum IoU for a low-score detection to extend a track (ByteTrack's second association).
+EXTEND_IOU_GATE = 0.5
 
 
 @dataclass
@@ -72,6 +89,7 @@ class _Track:
     source: Source = "detector"
     appearance: NDArray[np.float32] | None = None
     last_seen_frame: int = 0
+    born_update: int = 0  # the tracker's update count at its birth (the adaptive schedule's grid test)
     last_detection_xyxy: NDArray[np.float64] | None = None
     # summed detection score per class id: the track's class is the one with the largest sum
     class_votes: dict[int, float] = field(default_factory=dict)
@@ -86,6 +104,7 @@ class _Pending:
     frame_index: int
     future: Future[Detections]
     frames: list[NDArray[np.uint8]]  # frames[0] is the detector's frame, then one per later update
+    update_index: int = 0  # the tracker's update count at the detector's frame
 
 
 def transfer_box(
@@ -170,6 +189,23 @@ class MultiObjectTracker:
         so the detector still sees every ``detect_every``-th frame). An integer ``L`` in
         ``1..detect_every``: apply them exactly at frame ``k + L`` (waiting if needed) -- the same
         results on every run, whatever the machine's speed.
+    schedule : {"fixed", "adaptive"}, default "fixed"
+        ``"fixed"``: the detector runs on every ``detect_every``-th update only. ``"adaptive"``:
+        also on every update while no confirmed track is in view, while a track is tentative, and
+        for ``redetect_frames`` updates after a confirmed track was lost (:meth:`detection_due`).
+        In ``"async"`` mode an update off the grid starts a call only when none is in flight.
+        (``frontal3d run`` and :func:`~frontal3d.pipeline.run.run_source` default to
+        ``"adaptive"``.)
+    redetect_frames : int, default 2
+        ``schedule="adaptive"``: updates after a confirmed track's loss that run the detector.
+    start_score : float, default 0.0
+        Two-threshold association (ByteTrack,
+        :func:`~frontal3d.perception.association.associate_two_stage`): detections scoring at
+        least this may start a track and are matched to every track first; those under it only
+        extend a confirmed track the high ones left unmatched, and never start one. 0: every
+        detection may start a track (one association). The detector's own threshold is the floor.
+    extend_iou_gate : float, default 0.5
+        Minimum IoU of a low-score detection with the track it extends.
 
     Notes
     -----
@@ -194,11 +230,23 @@ class MultiObjectTracker:
         reid_max_appearance_distance: float = 0.45,
         detect_mode: Literal["sync", "async"] = "sync",
         detect_latency_frames: int | None = None,
+        schedule: Literal["adaptive", "fixed"] = "fixed",
+        redetect_frames: int = REDETECT_FRAMES,
+        start_score: float = 0.0,
+        extend_iou_gate: float = EXTEND_IOU_GATE,
     ) -> None:
         for name, value in (("detect_every", detect_every), ("confirm_hits", confirm_hits),
                             ("max_misses", max_misses)):  # fmt: skip
             if int(value) != value or value < 1:
                 raise InputDataError(f"{name}: expected an integer >= 1, got {value!r}")
+        if schedule not in ("adaptive", "fixed"):
+            raise InputDataError(f"schedule: expected 'adaptive' or 'fixed', got {schedule!r}")
+        if isinstance(redetect_frames, bool) or int(redetect_frames) != redetect_frames \
+                or redetect_frames < 0:  # fmt: skip
+            raise InputDataError(f"redetect_frames: expected an integer >= 0, got {redetect_frames!r}")
+        for name, value in (("start_score", start_score), ("extend_iou_gate", extend_iou_gate)):
+            if isinstance(value, bool) or not 0.0 <= float(value) <= 1.0:
+                raise InputDataError(f"{name}: expected a value in [0, 1], got {value!r}")
         if not 0.0 < min_visible_fraction <= 1.0:
             raise InputDataError(
                 f"min_visible_fraction: expected a value in (0, 1], got {min_visible_fraction!r}"
@@ -222,6 +270,10 @@ class MultiObjectTracker:
         self.border_margin_px = float(border_margin_px)
         self.min_visible_fraction = float(min_visible_fraction)
         self.detect_mode = detect_mode
+        self.schedule = schedule
+        self.redetect_frames = int(redetect_frames)
+        self.start_score = float(start_score)
+        self.extend_iou_gate = float(extend_iou_gate)
         self.detect_latency_frames = None if detect_latency_frames is None else int(detect_latency_frames)
         #: Frames between each asynchronous detector frame and the frame its detections were applied
         #: to (one entry per applied call; empty in "sync" mode).
@@ -240,7 +292,8 @@ class MultiObjectTracker:
         self._tracks: list[_Track] = []
         self._ended: list[int] = []  # ids ended since the last update returned
         self._next_id = 0
-        self._since_detection: int | None = None
+        self._n_updates = 0  # updates done: the index of the next one
+        self._last_loss: int | None = None  # update in which a confirmed track was last lost
         self._class_names: dict[int, str] = dict(getattr(detector, "class_names", {}) or {})
         self._last_frame_index: int | None = None
         self._pending: list[_Pending] = []  # detector calls in flight, oldest first
@@ -259,10 +312,39 @@ class MultiObjectTracker:
         return len(self._tracks)
 
     def is_detector_frame(self) -> bool:
-        """Whether the next :meth:`update` without ``detections`` runs (or, async, starts) the detector."""
-        if self.detector is None:
+        """Whether the next :meth:`update` without ``detections`` runs (or, async, starts) the detector.
+
+        False without a detector; otherwise :meth:`detection_due`.
+        """
+        return self.detector is not None and self.detection_due()
+
+    def detection_due(self) -> bool:
+        """Whether the schedule asks for detections at the next :meth:`update`.
+
+        Every ``detect_every``-th update from the first (the grid, both schedules); with
+        ``schedule="adaptive"`` also every update while no confirmed track is in view, while a
+        track born on a grid update is tentative (so it is confirmed, or dropped, at the next
+        update), and for ``redetect_frames`` updates after a confirmed track was lost (its box
+        tracker failed, or it ended by misses). A track born on an extra update waits for the
+        grid: in a crowded street every extra detection brings new tentative boxes, which would
+        keep the detector on every frame (KITTI 0000 at ``detect_every=5``: 95 detector calls in
+        154 frames and 9 id switches, against 75 and 4; docs/framework.md). What a caller
+        feeding ``detections`` itself should follow
+        (:class:`~frontal3d.sim.observe.ExternalDetectionFeed` does).
+        """
+        if self._n_updates % self.detect_every == 0:
+            return True
+        if self.schedule == "fixed":
             return False
-        return self._since_detection is None or self._since_detection >= self.detect_every - 1
+        if not any(t.confirmed and not t.lost for t in self._tracks):
+            return True  # nothing confirmed in view: find it
+        if any(not t.confirmed and t.born_update % self.detect_every == 0 for t in self._tracks):
+            return True  # a tentative track of the grid: confirm it, or drop it, at the next frame
+        return self._last_loss is not None and self._n_updates - self._last_loss <= self.redetect_frames
+
+    def _note_loss(self, tr: _Track) -> None:
+        if tr.confirmed:
+            self._last_loss = self._n_updates
 
     def close(self) -> None:
         """Drop a detection in flight and end the detector's worker thread (async mode); idempotent."""
@@ -331,12 +413,16 @@ class MultiObjectTracker:
             raise InputDataError(f"detections: expected a Detections value, got {type(detections).__name__}")
         self._last_frame_index = j = int(frame_index)
         h, w = img.shape[:2]
+        # decided before the frame is tracked: what detection_due() said to a caller (the frames
+        # ahead of it, perception.lookahead) must be what this update does
+        run_detector = detections is None and self.is_detector_frame()
+        if run_detector and self._pending and self._n_updates % self.detect_every:
+            run_detector = False  # async, off the grid: a second call would only queue behind the first
         self._predict(img, w, h)
         if self._pending:
             frame = img.copy()  # the caller may reuse its buffer
             for p in self._pending:
                 p.frames.append(frame)
-        run_detector = detections is None and self.is_detector_frame()
         if detections is not None or (run_detector and self.detect_mode == "sync"):
             if detections is None:
                 detections = self._detector().detect(img)
@@ -345,15 +431,13 @@ class MultiObjectTracker:
                         f"detector: expected a Detections value, got {type(detections).__name__}"
                     )
             self._class_names.update(detections.class_names)
-            self._apply(detections, [img], j, w, h, now_of=None)
-            self._since_detection = 0
+            self._apply(detections, [img], j, w, h, now_of=None, update_index=self._n_updates)
+            self._n_updates += 1
             return self._states(j, float(t_s), w, h)
         if run_detector:  # submitted first: the worker goes on with it while this thread applies
             self._submit(img, j)
-            self._since_detection = 0
-        elif self._since_detection is not None:
-            self._since_detection += 1
         self._apply_pending(j, w, h)
+        self._n_updates += 1
         return self._states(j, float(t_s), w, h)
 
     # -- asynchronous detection -------------------------------------------------------------------
@@ -369,7 +453,7 @@ class MultiObjectTracker:
         for tr in self._tracks:
             tr.history[frame_index] = (tr.box_xyxy.copy(), tr.lost)
         future = self._executor.submit(self._detector().detect, frame)
-        self._pending.append(_Pending(frame_index, future, [frame]))
+        self._pending.append(_Pending(frame_index, future, [frame], self._n_updates))
 
     def _apply_pending(self, frame_index: int, w: int, h: int) -> None:
         """Apply the detector calls in flight that are due at this frame (oldest first)."""
@@ -389,7 +473,8 @@ class MultiObjectTracker:
             self._class_names.update(dets.class_names)
             self.detection_latencies_frames.append(age)
             k = p.frame_index
-            self._apply(dets, p.frames, k, w, h, now_of=lambda tr, k=k: k in tr.history)
+            self._apply(dets, p.frames, k, w, h, now_of=lambda tr, k=k: k in tr.history,
+                        update_index=p.update_index)  # fmt: skip
             for tr in self._tracks:
                 tr.history.pop(k, None)
                 if any(q.frame_index == frame_index for q in self._pending):
@@ -427,6 +512,7 @@ class MultiObjectTracker:
                     tr.box_xyxy, tr.source = box, "tracker"
                 else:
                     tr.lost = True
+                    self._note_loss(tr)
             if self._visible_fraction(tr.box_xyxy, w, h) >= self.min_visible_fraction:
                 alive.append(tr)
             else:
@@ -450,6 +536,7 @@ class MultiObjectTracker:
         h: int,
         *,
         now_of: Callable[[_Track], bool] | None,
+        update_index: int,
     ) -> None:
         """Associate the detections of frame ``frame_index`` (``frames[0]``) and correct the tracks.
 
@@ -460,11 +547,14 @@ class MultiObjectTracker:
         img_k, img_now = frames[0], frames[-1]
         late = len(frames) > 1
         self.n_detector_frames += 1
-        self.n_frames_with_detections += int(len(dets) > 0)
+        self.n_frames_with_detections += int(bool(np.any(dets.scores >= self.start_score)))
         cand = [t for t in self._tracks if now_of is None or now_of(t)]
         then = [t.history[frame_index][0] if late else t.box_xyxy for t in cand]
         was_lost = [t.history[frame_index][1] if late else t.lost for t in cand]
-        a = associate_iou(np.array(then).reshape(-1, 4), dets.boxes_xyxy, iou_gate=self.iou_gate)
+        # high-score detections to every track, then low-score ones to the confirmed tracks left
+        a = associate_two_stage(np.array(then).reshape(-1, 4), dets.boxes_xyxy, dets.scores,
+                                start_score=self.start_score, extendable=[t.confirmed for t in cand],
+                                iou_gate=self.iou_gate, extend_iou_gate=self.extend_iou_gate)  # fmt: skip
         young: list[_Track] = []  # tentative tracks hit in this frame, and births: may be re-identified
         for ti, di in a.matches:
             tr = cand[ti]
@@ -496,18 +586,24 @@ class MultiObjectTracker:
                 box = np.clip(transfer_box(det, then[ti], tr.box_xyxy), 0.0, [w, h, w, h])
                 if box[2] - box[0] < 1.0 or box[3] - box[1] < 1.0:
                     tr.lost = True
+                    self._note_loss(tr)
                     continue
                 tr.box_tracker.init(img_now, box)
             else:
                 tr.lost = True  # detected, but not trackable to now; the next detection decides
+                self._note_loss(tr)
                 continue
             tr.box_xyxy, tr.lost, tr.source = box, False, "detector"
         ended = set()
         for ti in a.unmatched_tracks:
             tr = cand[ti]
             tr.misses += 1
-            if not tr.confirmed or was_lost[ti] or tr.misses >= self.max_misses:
+            # misses count in frames, not detector calls: a schedule that detects more often does
+            # not end a track sooner (max_misses grid periods without a hit)
+            unseen = frame_index - tr.last_seen_frame >= self.max_misses * self.detect_every
+            if not tr.confirmed or was_lost[ti] or (tr.misses >= self.max_misses and unseen):
                 ended.add(id(tr))
+                self._note_loss(tr)
                 self._end(tr)
         self._tracks = [t for t in self._tracks if id(t) not in ended]
         births: list[_Track] = []
@@ -527,6 +623,7 @@ class MultiObjectTracker:
                 _Track(
                     track_id=-1, box_xyxy=box, class_id=int(dets.class_ids[di]), score=float(dets.scores[di]),
                     box_tracker=bt, confirmed=self.confirm_hits <= 1, last_seen_frame=frame_index,
+                    born_update=update_index,
                     last_detection_xyxy=det.copy(),
                     appearance=appearance_hsv(img_k, det) if self._reid is not None else None,
                     class_votes={int(dets.class_ids[di]): float(dets.scores[di])},

@@ -238,8 +238,10 @@ class ExternalDetectionFeed:
 
     It offers what :func:`~frontal3d.pipeline.observations.perception_observations` uses of a
     tracker (``update(frame, index, t_s)``, ``detect_every``, ``max_misses``) and passes frame
-    ``k``'s detections to the tracker on detector frames (``k`` a multiple of ``detect_every``); in
-    between the tracker's box tracker carries the boxes.
+    ``k``'s detections to the tracker on detector frames (``k`` a multiple of ``detect_every``, and,
+    with a tracker of ``schedule="adaptive"``, the frames its
+    :meth:`~frontal3d.perception.tracking.MultiObjectTracker.detection_due` asks for); in between
+    the tracker's box tracker carries the boxes.
 
     Parameters
     ----------
@@ -283,7 +285,9 @@ class ExternalDetectionFeed:
         """
         if not 0 <= frame_index < len(self.detections):
             raise InputDataError(f"no detections for frame {frame_index} (have {len(self.detections)})")
-        if detections is None and frame_index % self.detect_every == 0:
+        due = frame_index % self.detect_every == 0 or (
+            self.tracker.schedule == "adaptive" and self.tracker.detection_due())
+        if detections is None and due:
             detections = self.detections[frame_index]
         return self.tracker.update(frame_bgr, frame_index, t_s, detections=detections)
 
