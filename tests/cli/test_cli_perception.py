@@ -35,13 +35,13 @@ def test_run_finding_nothing_warns_and_exits_0(tmp_path, monkeypatch, capsys):
     cap = capsys.readouterr()
     assert code == 0, cap.err
     assert (
-        "warning: no tracks in 12 frames: the detector found objects in 0 of the 3 frames it ran on"
+        "warning: no tracks in 12 frames: the detector found objects in 0 of the 12 frames it ran on"
         in cap.err
     )
     assert "--detect-every 1" in cap.err and "--classes" in cap.err
     out = " ".join(cap.out.split())
-    assert "ssd (car,person; score >= 0.3), every 5 frames, ahead" in out
-    assert "in 0 of 3 detector frames" in out and "warning" in out and "completed" in out
+    assert "ssd (car,person; score >= 0.3), every 5 frames (adaptive), ahead" in out
+    assert "in 0 of 12 detector frames" in out and "warning" in out and "completed" in out
 
 
 @pytest.mark.parametrize(
@@ -57,7 +57,10 @@ def test_run_finding_nothing_warns_and_exits_0(tmp_path, monkeypatch, capsys):
         (["--score", "1.5"], "--score"),
         (["--tiles", "0"], "--tiles"),
         (["--boxes", "b.csv", "--classes", "person"], "--classes: detector options, not used with --boxes"),
-        (["--boxes", "b.csv", "--tentative-score", "0.7"], "--tentative-score: detector options, not used"),
+        (["--boxes", "b.csv", "--tentative-score", "0.5"], "--tentative-score: detector options, not used"),
+        (["--boxes", "b.csv", "--extend-score", "0.2"], "--extend-score: detector options, not used"),
+        (["--schedule", "often"], "--schedule: expected adaptive or fixed, got 'often'"),
+        (["--extend-score", "1.5"], "--extend-score"),
     ],
 )
 def test_run_detector_option_errors_are_one_line(tmp_path, monkeypatch, capsys, args, match):

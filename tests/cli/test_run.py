@@ -179,8 +179,9 @@ def test_run_detector_modes(kitti_dir, tmp_path, monkeypatch, capsys):
         cap = capsys.readouterr()
         assert code == 0, cap.err
         text = " ".join(cap.out.split())
-        assert {"ahead": "every 5 frames, ahead", "sync": "every 5 frames, sync",
-                "async": "every 5 frames, async (2 frames late, median)"}[name] in text  # fmt: skip
+        assert {"ahead": "every 5 frames (adaptive), ahead", "sync": "every 5 frames (adaptive), sync",
+                "async": "every 5 frames (adaptive), async (2 frames late, median)"}[name] \
+            in text  # fmt: skip
         rows[name] = read_tracks_csv(out / "tracks.csv")
     assert rows["ahead"].equals(rows["sync"]) and len(rows["ahead"]) > 0
     assert len(rows["async"]) > 0 and rows["async"].frame.min() > rows["sync"].frame.min()

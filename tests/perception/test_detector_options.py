@@ -13,11 +13,13 @@ import pytest
 
 from frontal3d.errors import DependencyError, InputDataError
 from frontal3d.perception.detectors import (
+    DEFAULT_SCORES,
     DetectorSpec,
     build_detector,
     make_detector,
     parse_classes,
     parse_detector_spec,
+    score_thresholds,
 )
 from frontal3d.perception.detectors.base import COCO_NAMES, COCO_TF_IDS, VEHICLE_CLASSES, class_ids_for
 
@@ -204,3 +206,15 @@ def test_an_opencv_without_readnetfromtensorflow_is_named(monkeypatch):
     monkeypatch.delattr(cv2.dnn, "readNetFromTensorflow")
     with pytest.raises(DependencyError, match=r"lacks .*opencv-python 5\.x pulled in by ultralytics"):
         build_detector("ssd")
+
+
+def test_score_thresholds_start_and_floor():
+    assert score_thresholds("ssd") == (0.4, 0.4)  # one threshold by default
+    assert score_thresholds("onnx") == (DEFAULT_SCORES["onnx"],) * 2
+    assert score_thresholds("ssd", extend_score=0.2) == (0.4, 0.2)
+    assert score_thresholds("ssd", score=0.5, extend_score=0.1) == (0.5, 0.1)
+    assert score_thresholds("ssd", score=0.3, extend_score=0.6) == (0.3, 0.3)  # a floor above is the start
+    with pytest.raises(InputDataError, match=r"extend_score: expected a confidence in \[0, 1\], got 1.5"):
+        score_thresholds("ssd", extend_score=1.5)
+    with pytest.raises(InputDataError, match="detector: expected one of"):
+        score_thresholds("yolo")

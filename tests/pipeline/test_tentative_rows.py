@@ -95,6 +95,12 @@ def test_run_source_checks_the_option(tmp_path):
         run_source(None, ego=None, out_dir=None, tracks=tracks, tentative_min_score=0.7)  # type: ignore[arg-type]
     with pytest.raises(InputDataError, match=r"tentative_min_score: expected a score in \[0, 1\], got 2"):
         run_source(None, ego=None, out_dir=None, tentative_min_score=2)  # type: ignore[arg-type]
+    with pytest.raises(InputDataError, match="schedule: expected 'adaptive' or 'fixed', got 'often'"):
+        run_source(None, ego=None, out_dir=None, schedule="often")  # type: ignore[arg-type]
+    with pytest.raises(InputDataError, match="start_score: for a built detector"):
+        run_source(None, ego=None, out_dir=None, start_score=0.5)  # type: ignore[arg-type]
+    with pytest.raises(InputDataError, match="extend_score: options of a detector spec, not used with"):
+        run_source(None, ego=None, out_dir=None, tracks=tracks, extend_score=0.2)  # type: ignore[arg-type]
 
 
 @pytest.mark.data
@@ -110,6 +116,11 @@ def test_kitti_run_reports_from_frame_0(kitti_dir, tmp_path):
     df = read_tracks_csv(paths.csv)
     first = df[df.frame == 0]
     assert len(first) >= 1 and not first.confirmed.any()  # measured: output from frame 0
-    later = df[df.track_id.isin(first.track_id) & (df.frame >= 5)]
-    assert later.confirmed.all() and len(later) > 0  # the same ids, confirmed at the 2nd detector frame
+    later = df[df.track_id.isin(first.track_id) & (df.frame >= 1)]
+    assert later.confirmed.all() and len(later) > 0  # the same ids, confirmed at frame 1 (adaptive)
     assert isinstance(pd.read_parquet(paths.parquet)["confirmed"].iloc[0], np.bool_ | bool)
+    fixed, paths = run_source(src, ego=ego, out_dir=tmp_path / "f", max_frames=12, video=False, plots=False,
+                              tentative_min_score=0.7, handle_sigint=False, schedule="fixed")  # fmt: skip
+    df = read_tracks_csv(paths.csv)
+    assert not df[df.frame < 5].confirmed.any() and df[df.frame == 5].confirmed.any()
+    assert fixed.n_detector_frames == 3 and s.n_detector_frames > 3  # frames 0, 5, 10; more when adaptive

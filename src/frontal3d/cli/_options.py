@@ -7,8 +7,10 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["ClassesOption", "DetectorOption", "Overwrite", "ScoreOption", "TentativeOption", "TilesOption",
-           "cli_detector", "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg", "Timestamps",
+__all__ = ["ClassesOption", "DetectorOption", "ExtendScoreOption", "Overwrite", "ScheduleOption",
+           "ScoreOption", "TentativeOption", "TilesOption",
+           "check_schedule", "cli_detector", "TENTATIVE_SCORE", "tentative_min_score",
+           "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg", "Timestamps",
            "camera_argument", "pitch_rad", "HorizonOption", "horizon_settings"]  # fmt: skip
 
 #: ``--overwrite``: replace an earlier run's outputs in ``--out`` (only those files).
@@ -26,15 +28,33 @@ DetectorOption = Annotated[str | None, typer.Option(
 ClassesOption = Annotated[str | None, typer.Option(
     "--classes", help="COCO class names detected, comma-separated (default car,bus,truck); person, bicycle "
     "(a cyclist) and motorcycle have their own size priors, e.g. --classes car,bus,truck,person,bicycle.")]
-#: ``--score``: the detector's minimum confidence.
+#: ``--score``: the minimum confidence of a detection that starts a track.
 ScoreOption = Annotated[float | None, typer.Option(
-    "--score", min=0.0, max=1.0, help="Detector's minimum confidence, 0..1 (default 0.4 for ssd, 0.25 for "
-    "the YOLO detectors); lower finds more in fog or at night, with more false boxes.")]  # fmt: skip
+    "--score", min=0.0, max=1.0, help="Minimum confidence of a detection that starts a track, 0..1 (default "
+    "0.4 for ssd, 0.25 for the YOLO detectors); lower finds more in fog or at night, with more false "
+    "boxes.")]  # fmt: skip
+#: ``--extend-score``: the floor of the two-threshold association.
+ExtendScoreOption = Annotated[float | None, typer.Option(
+    "--extend-score", min=0.0, max=1.0, help="Detections scoring from this up to --score only extend a "
+    "confirmed track, never start one (ByteTrack's low threshold, e.g. 0.2; default --score: off, as on "
+    "KITTI 0000 it cost precision and ids without raising the recall).")]  # fmt: skip
+#: ``--schedule``: when the detector runs.
+ScheduleOption = Annotated[str, typer.Option(
+    "--schedule", help="adaptive: the detector runs on every frame while no track is confirmed, while a "
+    "track is tentative and for 2 frames after a track is lost, else every --detect-every frames; fixed: "
+    "every --detect-every frames only.")]  # fmt: skip
+#: ``--tentative-score``'s default: a track seen once is reported when its detection scored this.
+TENTATIVE_SCORE = 0.7
 #: ``--tentative-score``: report tentative tracks of a high score before their confirmation.
-TentativeOption = Annotated[float | None, typer.Option(
+TentativeOption = Annotated[float, typer.Option(
     "--tentative-score", min=0.0, max=1.0, help="Also report a track seen once (tentative) when its "
-    "detection scored at least this, from its first frame, with confirmed=false in tracks.csv (e.g. "
-    "0.7); default confirmed tracks only.")]  # fmt: skip
+    "detection scored at least this, from its first frame, with confirmed=false in tracks.csv; 1: "
+    "confirmed tracks only.")]  # fmt: skip
+
+
+def tentative_min_score(tentative_score: float) -> float | None:
+    """``--tentative-score`` as ``run_source(tentative_min_score=)``: None (confirmed only) for 1."""
+    return None if tentative_score >= 1.0 else float(tentative_score)
 #: ``--tiles``: the SSD's windows across the frame.
 TilesOption = Annotated[int | None, typer.Option(
     "--tiles", min=1, help="ssd only: windows side by side across the frame, each run at 300x300 (1: the "
@@ -43,25 +63,43 @@ TilesOption = Annotated[int | None, typer.Option(
 
 
 def cli_detector(
-    detector: str | None, classes: str | None, score: float | None, tiles: int | None
-) -> tuple[object, str]:
-    """The detector of ``--detector``, ``--classes``, ``--score``, ``--tiles``, and its description.
+    detector: str | None, classes: str | None, score: float | None, tiles: int | None,
+    extend_score: float | None = None,
+) -> tuple[object, str, float]:  # fmt: skip
+    """The detector of ``--detector``, ``--classes``, ``--score``, ``--extend-score``, ``--tiles``.
 
     Returns
     -------
-    (Detector, str)
-        The detector and a short text for the summary, e.g. ``"ssd (car,bus,truck; score >= 0.4)"``.
+    (Detector, str, float)
+        The detector (its threshold the ``--extend-score`` floor), a short text for the summary,
+        e.g. ``"ssd (car,bus,truck; score >= 0.4, extends >= 0.2)"``, and the score a detection
+        needs to start a track (the tracker's ``start_score``).
     """
-    from frontal3d.perception.detectors import build_detector, parse_classes, parse_detector_spec
+    from frontal3d.perception.detectors import (
+        build_detector,
+        parse_classes,
+        parse_detector_spec,
+        score_thresholds,  # fmt: skip
+    )
     from frontal3d.perception.detectors.base import VEHICLE_CLASSES
 
     spec = parse_detector_spec(detector or "ssd")
     wanted = VEHICLE_CLASSES if classes is None else parse_classes(classes)
-    det = build_detector(spec, classes=wanted, score_threshold=score, tiles=tiles)
+    start, floor = score_thresholds(spec.kind, score=score, extend_score=extend_score)
+    det = build_detector(spec, classes=wanted, score_threshold=floor, tiles=tiles)
     names = ",".join(dict.fromkeys(getattr(det, "class_names", {}).values())) or ",".join(wanted)
-    thr = getattr(det, "score_threshold", None)
-    text = f"{detector or 'ssd'} ({names}" + ("" if thr is None else f"; score >= {thr:g}") + ")"
-    return det, text
+    extends = f", extends >= {floor:g}" if floor < start else ""
+    text = f"{detector or 'ssd'} ({names}; score >= {start:g}{extends})"
+    return det, text, start
+
+
+def check_schedule(schedule: str) -> str:
+    """``--schedule``'s value, checked (``adaptive`` or ``fixed``)."""
+    from frontal3d.errors import InputDataError
+
+    if schedule not in ("adaptive", "fixed"):
+        raise InputDataError(f"--schedule: expected adaptive or fixed, got {schedule!r}")
+    return schedule
 
 
 Fx = Annotated[float | None, typer.Option(

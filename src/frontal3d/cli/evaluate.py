@@ -10,24 +10,29 @@ import typer
 from rich.console import Console
 
 from frontal3d.cli._options import (
+    TENTATIVE_SCORE,
     CameraHeightM,
     Cx,
     Cy,
     DetectorOption,
+    ExtendScoreOption,
     Fx,
     Fy,
     HfovDeg,
     HorizonOption,
     Overwrite,
     PitchDeg,
+    ScheduleOption,
     ScoreOption,
     TentativeOption,
     TilesOption,
     Timestamps,
     camera_argument,
+    check_schedule,
     cli_detector,
     horizon_settings,
     pitch_rad,
+    tentative_min_score,
 )
 from frontal3d.cli._runinfo import RunRecord, recorded
 from frontal3d.cli._text import lit
@@ -89,6 +94,7 @@ def evaluate(
     ablation: Annotated[bool, typer.Option(
         "--ablation/--no-ablation", help="Also run contact alone, height alone and both.")] = True,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    schedule: ScheduleOption = "adaptive",
     detector: DetectorOption = None,
     classes: Annotated[str | None, typer.Option(
         "--classes", help="COCO class names, comma-separated (default car,bus,truck): detected, and the "
@@ -96,7 +102,8 @@ def evaluate(
         "--classes person,bicycle); a truth CSV's rows of those classes.")] = None,
     score: ScoreOption = None,
     tiles: TilesOption = None,
-    tentative_score: TentativeOption = None,
+    extend_score: ExtendScoreOption = None,
+    tentative_score: TentativeOption = TENTATIVE_SCORE,
     max_frames: Annotated[int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")] =
         None,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the run's annotated.mp4.")] = False,
@@ -119,7 +126,8 @@ def evaluate(
                   ego_kitti_poses=ego_kitti_poses, no_ego=no_ego, horizon=horizon,
                   no_horizon_state=no_horizon_state,
                   ablation=ablation, detect_every=detect_every, detector=detector, classes=classes,
-                  score=score, tiles=tiles, tentative_score=tentative_score, max_frames=max_frames,
+                  score=score, tiles=tiles, extend_score=extend_score, tentative_score=tentative_score,
+                  schedule=schedule, max_frames=max_frames,
                   video=video, plots=plots, overwrite=overwrite)  # fmt: skip
 
 
@@ -130,8 +138,8 @@ def _evaluate(
     timestamps: Path | None, ego: Path | None, ego_kitti_poses: Path | None, no_ego: bool,
     horizon: str | None, no_horizon_state: bool, ablation: bool, detect_every: int, detector: str | None,
     classes: str | None,
-    score: float | None, tiles: int | None, tentative_score: float | None, max_frames: int | None,
-    video: bool, plots: bool, overwrite: bool,
+    score: float | None, tiles: int | None, extend_score: float | None, tentative_score: float,
+    schedule: str, max_frames: int | None, video: bool, plots: bool, overwrite: bool,
 ) -> None:
     """The body of :func:`evaluate` (its options, the camera resolved)."""
     from dataclasses import replace
@@ -165,8 +173,11 @@ def _evaluate(
     if vertical not in ("auto", "fitted", "ground_plane"):
         raise InputDataError(f"--vertical: expected auto, fitted or ground_plane, got {vertical!r}")
     cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
+    check_schedule(schedule)
+    tentative = None if tentative_score == TENTATIVE_SCORE else tentative_score  # given, or the default
     given = [o for o, v in (("--detector", detector), ("--score", score), ("--tiles", tiles),
-                            ("--tentative-score", tentative_score)) if v is not None]  # fmt: skip
+                            ("--extend-score", extend_score), ("--tentative-score", tentative))
+             if v is not None]  # fmt: skip
     if box_source == "truth" and given:
         raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes truth (the "
                              "truth's boxes replace the detector; --classes chooses the classes "
@@ -190,9 +201,9 @@ def _evaluate(
     rec.setup = describe_setup(src, model, config=config)
     rec.extra.update(ego_motion=ego_motion.source, truth=gt.source)
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
-    det = None
+    det, start = None, None
     if box_source == "detector":
-        det, det_text = cli_detector(detector, classes, score, tiles)
+        det, det_text, start = cli_detector(detector, classes, score, tiles, extend_score)
     with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
         if note:  # after the folder is claimed: a refused --out is the only line
             logging.getLogger("frontal3d.cli").warning("%s", note)  # -q hides it
@@ -201,7 +212,9 @@ def _evaluate(
                 src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
                 ablation=ablation, config=config, vertical=kind,  # type: ignore[arg-type]
                 out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
-                progress=progress, detector=det, tentative_min_score=tentative_score,
+                progress=progress, detector=det, start_score=start,
+                tentative_min_score=tentative_min_score(tentative_score) if det is not None else None,
+                schedule=schedule,  # type: ignore[arg-type]
             )  # fmt: skip
         written = write_outputs(ev, out, plots=plots)
         boxes_text = ev.boxes if det is None else f"{ev.boxes} ({det_text})"

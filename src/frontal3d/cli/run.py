@@ -12,25 +12,30 @@ from rich.console import Console
 from rich.table import Table
 
 from frontal3d.cli._options import (
+    TENTATIVE_SCORE,
     CameraHeightM,
     ClassesOption,
     Cx,
     Cy,
     DetectorOption,
+    ExtendScoreOption,
     Fx,
     Fy,
     HfovDeg,
     HorizonOption,
     Overwrite,
     PitchDeg,
+    ScheduleOption,
     ScoreOption,
     TentativeOption,
     TilesOption,
     Timestamps,
     camera_argument,
+    check_schedule,
     cli_detector,
     horizon_settings,
     pitch_rad,
+    tentative_min_score,
 )
 from frontal3d.cli._progress import frame_progress
 from frontal3d.cli._runinfo import RunRecord, recorded
@@ -117,8 +122,10 @@ def run(
     classes: ClassesOption = None,
     score: ScoreOption = None,
     tiles: TilesOption = None,
-    tentative_score: TentativeOption = None,
+    extend_score: ExtendScoreOption = None,
+    tentative_score: TentativeOption = TENTATIVE_SCORE,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    schedule: ScheduleOption = "adaptive",
     detect_mode: Annotated[
         str,
         typer.Option("--detect-mode", help="ahead: the detector in its own thread on the frames ahead, "
@@ -167,7 +174,8 @@ def run(
              hfov_deg=hfov_deg), vertical=vertical, ego=ego, ego_kitti_poses=ego_kitti_poses, no_ego=no_ego,
              boxes=boxes, filter_name=filter_name, horizon=horizon, detector=detector, classes=classes,
              score=score,
-             tiles=tiles, tentative_score=tentative_score, detect_every=detect_every, detect_mode=detect_mode,
+             tiles=tiles, extend_score=extend_score, tentative_score=tentative_score,
+             detect_every=detect_every, schedule=schedule, detect_mode=detect_mode,
              sync_detect=sync_detect, detect_latency=detect_latency, camera_height=camera_height,
              pitch_deg=pitch_deg, max_frames=max_frames, fps=fps, timestamps=timestamps, camera=camera,
              video=video, threads=threads, plots=plots, overwrite=overwrite)  # fmt: skip
@@ -177,8 +185,8 @@ def _run(
     rec: RunRecord, *, source: Path, out: Path, calib: object, vertical: str, ego: Path | None,
     ego_kitti_poses: Path | None, no_ego: bool, boxes: Path | None, filter_name: str, horizon: str | None,
     detector: str | None,
-    classes: str | None, score: float | None, tiles: int | None, tentative_score: float | None,
-    detect_every: int,
+    classes: str | None, score: float | None, tiles: int | None, extend_score: float | None,
+    tentative_score: float, detect_every: int, schedule: str,
     detect_mode: str, sync_detect: bool, detect_latency: int | None, camera_height: float | None,
     pitch_deg: float | None, max_frames: int | None, fps: float | None, timestamps: Path | None,
     camera: int | None, video: bool, threads: int | None, plots: bool, overwrite: bool,
@@ -207,7 +215,9 @@ def _run(
 
     set_opencv_threads(threads)
     given = [o for o, v in (("--detector", detector), ("--classes", classes), ("--score", score),
-                            ("--tiles", tiles), ("--tentative-score", tentative_score))
+                            ("--tiles", tiles), ("--extend-score", extend_score),
+                            ("--tentative-score", None if tentative_score == TENTATIVE_SCORE
+                             else tentative_score))
              if v is not None]  # fmt: skip
     if boxes is not None and given:
         raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes (the 2-D tracks "
@@ -216,10 +226,11 @@ def _run(
     src = open_source(source, calib=calib, fps=fps, camera=camera, camera_height_m=camera_height,  # type: ignore[arg-type]
                       pitch_rad=pitch_rad(pitch_deg), timestamps=timestamps)  # fmt: skip
     model = src.vertical_model(vertical)  # type: ignore[arg-type]
-    det = None
+    check_schedule(schedule)
+    det, start = None, None
     if tracks is None:
-        det, det_text = cli_detector(detector, classes, score, tiles)
-        detector_text = f"{det_text}, every {detect_every} frames, {mode}"
+        det, det_text, start = cli_detector(detector, classes, score, tiles, extend_score)
+        detector_text = f"{det_text}, every {detect_every} frames ({schedule}), {mode}"
     else:
         detector_text = f"none (tracks: {boxes})"
     config = EstimatorConfig(filter=filter_name, **horizon_settings(horizon))
@@ -240,7 +251,9 @@ def _run(
                     vertical=vertical, max_frames=max_frames,  # type: ignore[arg-type]
                     video=video, plots=plots, progress=progress, detect_mode=mode,  # type: ignore[arg-type]
                     detect_latency_frames=detect_latency, tracks=tracks, detector=det,  # type: ignore[arg-type]
-                    tentative_min_score=tentative_score,
+                    tentative_min_score=tentative_min_score(tentative_score) if tracks is None else None,
+                    schedule=schedule,  # type: ignore[arg-type]
+                    start_score=start,
                 )  # fmt: skip
             except PipelineError as exc:
                 table = _summary_table(exc.summary, None, ego_source=ego_motion.source,

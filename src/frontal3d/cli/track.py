@@ -15,10 +15,13 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from frontal3d.cli._options import (
     ClassesOption,
     DetectorOption,
+    ExtendScoreOption,
     Overwrite,
+    ScheduleOption,
     ScoreOption,
     TilesOption,
     Timestamps,
+    check_schedule,
     cli_detector,
 )
 from frontal3d.cli._runinfo import recorded
@@ -36,9 +39,11 @@ def track(
     source: Annotated[Path, typer.Argument(help="Video file, image folder or KITTI sequence folder.")],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output folder (tracks_2d.csv, tracks_2d.mp4).")],
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    schedule: ScheduleOption = "adaptive",
     detector: DetectorOption = None,
     classes: ClassesOption = None,
     score: ScoreOption = None,
+    extend_score: ExtendScoreOption = None,
     tiles: TilesOption = None,
     weights: Annotated[
         Path | None, typer.Option("--weights", hidden=True, help="Older form of --detector KIND:PATH.")
@@ -89,7 +94,9 @@ def track(
         from frontal3d.perception.detectors.base import set_opencv_threads
 
         set_opencv_threads(threads)
-        det, _ = cli_detector(spec, classes, score if score is not None else score_threshold, tiles)
+        check_schedule(schedule)
+        det, _, start = cli_detector(spec, classes, score if score is not None else score_threshold, tiles,
+                                     extend_score)  # fmt: skip
         frames = open_frames(source, fps=fps, max_frames=max_frames, timestamps=timestamps)
         rec.setup = {"source": {"path": str(source), "frames": frames.n_frames},
                      "frame_times": {"source": getattr(frames, "timing", ""), "fps": frames.fps}}
@@ -104,6 +111,7 @@ def track(
 
                 result = run_tracking(
                     frames, out, detector=det, detect_every=detect_every, max_frames=max_frames,
+                    schedule=schedule, start_score=start,  # type: ignore[arg-type]
                     flow=flow, write_video=video, progress=progress,  # type: ignore[arg-type]
                     detect_mode="sync" if sync_detect else detect_mode,  # type: ignore[arg-type]
                 )  # fmt: skip

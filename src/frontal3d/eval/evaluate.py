@@ -329,10 +329,13 @@ def evaluate(
     video: bool = False,
     plots: bool = False,
     detect_every: int = 5,
+    schedule: Literal["adaptive", "fixed"] = "adaptive",
     detect_mode: Literal["sync", "ahead", "async"] = "ahead",
     detector: Any = None,
     classes: Sequence[str] | None = None,
     score_threshold: float | None = None,
+    extend_score: float | None = None,
+    start_score: float | None = None,
     tiles: int | None = None,
     tentative_min_score: float | None = None,
     max_frames: int | None = None,
@@ -367,9 +370,11 @@ def evaluate(
     out_dir : path, optional, keyword-only
         Write the main run's standard outputs there (``tracks.csv``, ``tracks.parquet``; the MP4
         with ``video``, the per-track plots with ``plots``).
-    detect_every, detect_mode, detector, max_frames, stop_event, progress, handle_sigint : keyword-only
+    detect_every, schedule, detect_mode, detector, max_frames : keyword-only
+        As :func:`~frontal3d.pipeline.run.run_source`.
+    stop_event, progress, handle_sigint : keyword-only
         As :func:`~frontal3d.pipeline.run.run_source` (``progress`` sees the main run's frames).
-    classes, score_threshold, tiles, tentative_min_score : optional, keyword-only
+    classes, score_threshold, extend_score, start_score, tiles, tentative_min_score : optional, keyword-only
         ``boxes="detector"`` only: the detector's and tracker's options, as
         :func:`~frontal3d.pipeline.run.run_source`
         (the classes the truth scores are chosen when it is built:
@@ -397,6 +402,7 @@ def evaluate(
     main_cues = tuple(cue_set_name(cues).split("+"))
     base = config or EstimatorConfig()
     options = {"detector": detector, "classes": classes, "score_threshold": score_threshold, "tiles": tiles,
+               "extend_score": extend_score, "start_score": start_score,
                "tentative_min_score": tentative_min_score}  # fmt: skip
     given = [k for k, v in options.items() if v is not None]
     if boxes == "truth" and given:
@@ -406,9 +412,11 @@ def evaluate(
     recorder = ResultRecorder(keep_batches=True)
     summary, paths = run_source(
         source, ego=ego, out_dir=out_dir, config=replace(base, filter=filters[0], cues=main_cues),
-        detect_every=detect_every, detect_mode=detect_mode, camera_height_m=camera_height_m,
+        detect_every=detect_every, schedule=schedule, detect_mode=detect_mode,
+        camera_height_m=camera_height_m,
         vertical=vertical, max_frames=max_frames, video=video, plots=plots, detector=detector, tracks=tracks,
-        classes=classes, score_threshold=score_threshold, tiles=tiles, sinks=[recorder],
+        classes=classes, score_threshold=score_threshold, extend_score=extend_score, start_score=start_score,
+        tiles=tiles, sinks=[recorder],
         tentative_min_score=tentative_min_score,
         stop_event=stop_event, progress=progress, handle_sigint=handle_sigint,
     )  # fmt: skip

@@ -244,7 +244,8 @@ def perception_observations(
 
         if tracker.detector is None:
             raise InputDataError("detect_ahead: the tracker has no detector to run ahead")
-        feed = detections_ahead(frames, tracker.detector, detect_every=tracker.detect_every)
+        feed = detections_ahead(frames, tracker.detector, detect_every=tracker.detect_every,
+                                due=tracker.is_detector_frame)  # fmt: skip
     else:
         feed = ((f, None) for f in frames)  # a generator, to be closed alike
     try:

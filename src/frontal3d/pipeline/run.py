@@ -108,6 +108,7 @@ def run_source(
     out_dir: str | Path | None,
     config: EstimatorConfig | None = None,
     detect_every: int = 5,
+    schedule: Literal["adaptive", "fixed"] = "adaptive",
     detect_mode: Literal["sync", "ahead", "async"] = "ahead",
     detect_latency_frames: int | None = None,
     camera_height_m: float | None = None,
@@ -120,6 +121,8 @@ def run_source(
     detector: Detector | str | None = None,
     classes: Sequence[str] | None = None,
     score_threshold: float | None = None,
+    extend_score: float | None = None,
+    start_score: float | None = None,
     tiles: int | None = None,
     tentative_min_score: float | None = None,
     tracks: TrackedBoxes | None = None,
@@ -151,6 +154,11 @@ def run_source(
         Estimator (default switched SDRE).
     detect_every : int, default 5, keyword-only
         The detector runs every ``detect_every`` frames; Median-flow in between.
+    schedule : {"adaptive", "fixed"}, default "adaptive", keyword-only
+        ``"adaptive"`` (``--schedule``): the detector also runs on every frame while no track is
+        confirmed, while a track is tentative, and for a few frames after a track is lost
+        (:meth:`~frontal3d.perception.tracking.MultiObjectTracker.detection_due`); ``"fixed"``:
+        every ``detect_every`` frames only.
     detect_mode : {"ahead", "async", "sync"}, default "ahead", keyword-only
         ``"ahead"``: the detector runs in its own thread on the detector frames ahead of the
         tracking and its detections are applied on their own frame (:func:`perception_observations`
@@ -181,8 +189,18 @@ def run_source(
         ``("car", "bus", "truck")``; ``person``, ``bicycle`` and ``motorcycle`` have their own size
         priors (:mod:`frontal3d.models.priors`).
     score_threshold : float, optional, keyword-only
-        With a spec (or none): the detector's minimum confidence (``--score``; default its own,
-        0.4 for ``ssd``).
+        With a spec (or none): the minimum confidence of a detection that starts a track
+        (``--score``; default :data:`~frontal3d.perception.detectors.DEFAULT_SCORES`, 0.4 for
+        ``ssd``).
+    extend_score : float, optional, keyword-only
+        With a spec (or none): detections scoring from this up to ``score_threshold`` only extend
+        confirmed tracks (``--extend-score``; ByteTrack's two thresholds); the detector is built
+        with this threshold. Default
+        :data:`~frontal3d.perception.detectors.DEFAULT_EXTEND_SCORES` (0.2 for ``ssd``; one
+        threshold for the others).
+    start_score : float, optional, keyword-only
+        With a built ``detector``: its detections under this only extend tracks (default 0: every
+        detection may start one).
     tiles : int, optional, keyword-only
         With the ``ssd`` spec (or none): detector windows across the frame (``--tiles``; default
         2 for a KITTI frame, 1 for 16:9).
@@ -226,7 +244,12 @@ def run_source(
             raise InputDataError(
                 f"tentative_min_score: expected a score in [0, 1], got {tentative_min_score!r}"
             )
-    options = {"classes": classes, "score_threshold": score_threshold, "tiles": tiles}
+    if schedule not in ("adaptive", "fixed"):
+        raise InputDataError(f"schedule: expected 'adaptive' or 'fixed', got {schedule!r}")
+    if start_score is not None and (tracks is not None or detector is None or isinstance(detector, str)):
+        raise InputDataError("start_score: for a built detector; with a detector spec give score_threshold")
+    options = {"classes": classes, "score_threshold": score_threshold, "extend_score": extend_score,
+               "tiles": tiles}  # fmt: skip
     given = [k for k, v in options.items() if v is not None]
     if given and (tracks is not None or not (detector is None or isinstance(detector, str))):
         what = "tracks (the 2-D tracks replace the detector)" if tracks is not None else "a built detector"
@@ -235,15 +258,18 @@ def run_source(
     bank = source_bank(source, config=config, vertical=vertical, camera_height_m=camera_height_m)
     tracker = None
     if tracks is None:
-        from frontal3d.perception.detectors import build_detector
+        from frontal3d.perception.detectors import build_detector, parse_detector_spec, score_thresholds
         from frontal3d.perception.detectors.base import VEHICLE_CLASSES
         from frontal3d.perception.tracking import MultiObjectTracker
 
+        start = 0.0 if start_score is None else float(start_score)
         if detector is None or isinstance(detector, str):
             wanted = VEHICLE_CLASSES if classes is None else classes
-            detector = build_detector(detector or "ssd", classes=wanted, score_threshold=score_threshold,
-                                      tiles=tiles)  # fmt: skip
-        tracker = MultiObjectTracker(detector, detect_every=detect_every,
+            spec = parse_detector_spec(detector or "ssd")
+            start, floor = score_thresholds(spec.kind, score=score_threshold, extend_score=extend_score)
+            detector = build_detector(spec, classes=wanted, score_threshold=floor, tiles=tiles)
+        tracker = MultiObjectTracker(detector, detect_every=detect_every, schedule=schedule,
+                                     start_score=start,
                                      detect_mode="async" if detect_mode == "async" else "sync",
                                      detect_latency_frames=detect_latency_frames)  # fmt: skip
     std_sinks: list[ResultSink] = []
@@ -314,12 +340,13 @@ def _finished(summary: RunSummary, tracker: MultiObjectTracker | None) -> RunSum
     if s.status == "completed":
         detector = tracker.detector if tracker is not None else None
         names = getattr(detector, "class_names", None)
+        start = tracker.start_score if tracker is not None else 0.0  # the count is of detections above it
         warnings = perception_warnings(
             n_frames=s.n_frames, n_tracks=s.n_tracks, n_detector_frames=n_det, n_frames_with_detections=n_hit,
             detect_every=tracker.detect_every if tracker is not None else None,
             confirm_hits=tracker.confirm_hits if tracker is not None else 2,
             classes=tuple(dict.fromkeys(names.values())) if isinstance(names, Mapping) else None,
-            score_threshold=getattr(detector, "score_threshold", None),
+            score_threshold=start or getattr(detector, "score_threshold", None),
         )  # fmt: skip
         log_warnings(warnings)
     return replace(s, n_detector_frames=n_det, n_frames_with_detections=n_hit, warnings=warnings)

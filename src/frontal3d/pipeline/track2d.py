@@ -89,7 +89,8 @@ def track_frames(
         return
     if tracker.detector is None:
         raise InputDataError("detect_ahead: the tracker has no detector to run ahead")
-    feed = detections_ahead(frames, tracker.detector, detect_every=tracker.detect_every)
+    feed = detections_ahead(frames, tracker.detector, detect_every=tracker.detect_every,
+                            due=tracker.is_detector_frame)  # fmt: skip
     try:
         for fr, dets in feed:
             yield fr, tracker.update(fr.image_bgr, fr.index, fr.t_s, detections=dets)
@@ -121,8 +122,11 @@ def run_tracking(
     detector: Detector | str | None = None,
     classes: Sequence[str] | None = None,
     score_threshold: float | None = None,
+    extend_score: float | None = None,
+    start_score: float | None = None,
     tiles: int | None = None,
     detect_every: int = 5,
+    schedule: Literal["adaptive", "fixed"] = "adaptive",
     max_frames: int | None = None,
     fps: float | None = None,
     flow: Literal["auto", "medianflow", "klt"] = "auto",
@@ -148,9 +152,15 @@ def run_tracking(
         shipped :class:`~frontal3d.perception.detectors.ssd_mobilenet.SsdMobilenetDetector`.
     classes, score_threshold, tiles : optional
         With a spec (or none): the classes detected (default ``("car", "bus", "truck")``), the
-        minimum confidence and the SSD's windows, as :func:`~frontal3d.pipeline.run.run_source`.
+        minimum confidence to start a track and the SSD's windows, as
+        :func:`~frontal3d.pipeline.run.run_source`.
+    extend_score, start_score : float, optional
+        The floor of the two-threshold association (with a spec), or the start score of a built
+        detector, as :func:`~frontal3d.pipeline.run.run_source`.
     detect_every : int, default 5
         Detector period in frames; Median-flow in between.
+    schedule : {"adaptive", "fixed"}, default "adaptive"
+        Also detect on every frame while searching, as :func:`~frontal3d.pipeline.run.run_source`.
     max_frames : int, optional
         Process at most this many frames.
     fps : float, optional
@@ -178,18 +188,25 @@ def run_tracking(
     frames = (
         open_frames(source, fps=fps, max_frames=max_frames) if isinstance(source, str | Path) else source
     )
+    start = 0.0 if start_score is None else float(start_score)
     if detector is None or isinstance(detector, str):
-        from frontal3d.perception.detectors import build_detector
+        from frontal3d.perception.detectors import build_detector, parse_detector_spec, score_thresholds
         from frontal3d.perception.detectors.base import VEHICLE_CLASSES
 
-        detector = build_detector(detector or "ssd", classes=VEHICLE_CLASSES if classes is None else classes,
-                                  score_threshold=score_threshold, tiles=tiles)  # fmt: skip
-    elif classes is not None or score_threshold is not None or tiles is not None:
-        raise InputDataError("classes, score_threshold, tiles: options of a detector spec, not used with a "
-                             "built detector; give them to its constructor instead")  # fmt: skip
+        if start_score is not None:
+            raise InputDataError("start_score: for a built detector; with a detector spec give "
+                                 "score_threshold")
+        spec = parse_detector_spec(detector or "ssd")
+        start, floor = score_thresholds(spec.kind, score=score_threshold, extend_score=extend_score)
+        detector = build_detector(spec, classes=VEHICLE_CLASSES if classes is None else classes,
+                                  score_threshold=floor, tiles=tiles)  # fmt: skip
+    elif classes is not None or score_threshold is not None or tiles is not None or extend_score is not None:
+        raise InputDataError("classes, score_threshold, extend_score, tiles: options of a detector spec, not "
+                             "used with a built detector; give them to its constructor instead")  # fmt: skip
     if detect_mode not in ("ahead", "async", "sync"):
         raise InputDataError(f"detect_mode: expected 'ahead', 'async' or 'sync', got {detect_mode!r}")
-    tracker = MultiObjectTracker(detector, detect_every=detect_every, flow=flow,
+    tracker = MultiObjectTracker(detector, detect_every=detect_every, flow=flow, schedule=schedule,
+                                 start_score=start,
                                  detect_mode="async" if detect_mode == "async" else "sync")  # fmt: skip
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -18,6 +18,8 @@ from frontal3d.errors import InputDataError
 from frontal3d.perception.detectors.base import VEHICLE_CLASSES, Detector, parse_classes
 
 __all__ = [
+    "DEFAULT_EXTEND_SCORES",
+    "DEFAULT_SCORES",
     "DETECTOR_KINDS",
     "Detector",
     "DetectorSpec",
@@ -25,6 +27,7 @@ __all__ = [
     "make_detector",
     "parse_classes",
     "parse_detector_spec",
+    "score_thresholds",
 ]
 
 DetectorKind = Literal["ssd", "onnx", "darknet", "ultralytics"]
@@ -34,6 +37,13 @@ DETECTOR_KINDS: tuple[str, ...] = ("ssd", "onnx", "darknet", "ultralytics")
 SPEC_FORMS: dict[str, str] = {
     "ssd": "ssd", "onnx": "onnx:PATH", "darknet": "darknet:CFG,WEIGHTS", "ultralytics": "ultralytics:PATH",
 }  # fmt: skip
+#: Each kind's default minimum confidence (``--score``): what a detection needs to start a track.
+DEFAULT_SCORES: dict[str, float] = {"ssd": 0.4, "onnx": 0.25, "darknet": 0.25, "ultralytics": 0.25}
+#: The default floor of the two-threshold association (``--extend-score``): detections between it
+#: and the start score only extend tracks. Kinds not listed: the start score (one threshold). None
+#: is listed: on KITTI 0000 every floor from 0.1 to 0.3 under the SSD's 0.4 lowered the precision
+#: and added id switches without raising the recall (docs/framework.md), so it is opt-in.
+DEFAULT_EXTEND_SCORES: dict[str, float] = {}
 
 
 @dataclass(frozen=True)
@@ -164,9 +174,45 @@ def build_detector(
                                class_names=model_names, **extra)  # fmt: skip
 
 
-def _check_score(score_threshold: float) -> float:
+def score_thresholds(
+    kind: str, *, score: float | None = None, extend_score: float | None = None
+) -> tuple[float, float]:
+    """The two thresholds of a detector kind: start a track, extend one (ByteTrack's high and low).
+
+    Parameters
+    ----------
+    kind : str
+        A detector kind (:data:`DETECTOR_KINDS`).
+    score : float, optional, keyword-only
+        Minimum confidence to start a track (default :data:`DEFAULT_SCORES`).
+    extend_score : float, optional, keyword-only
+        Minimum confidence to extend a track (default :data:`DEFAULT_EXTEND_SCORES`, else the start
+        score); above the start score it is the start score.
+
+    Returns
+    -------
+    (float, float)
+        ``(start, floor)``: build the detector with ``score_threshold=floor`` and give the tracker
+        ``start_score=start``.
+
+    Raises
+    ------
+    InputDataError
+        An unknown kind or a score outside ``[0, 1]``.
+    """
+    if kind not in DETECTOR_KINDS:
+        raise InputDataError(f"detector: expected one of {list(DETECTOR_KINDS)}, got {kind!r}")
+    start = DEFAULT_SCORES[kind] if score is None else _check_score(score)
+    if extend_score is None:
+        floor = DEFAULT_EXTEND_SCORES.get(kind, start)
+    else:
+        floor = _check_score(extend_score, "extend_score")
+    return start, min(floor, start)
+
+
+def _check_score(score_threshold: float, name: str = "score_threshold") -> float:
     if isinstance(score_threshold, bool) or not 0.0 <= float(score_threshold) <= 1.0:
-        raise InputDataError(f"score_threshold: expected a confidence in [0, 1], got {score_threshold!r}")
+        raise InputDataError(f"{name}: expected a confidence in [0, 1], got {score_threshold!r}")
     return float(score_threshold)
 
 
