@@ -15,10 +15,13 @@ A program, not a test (STYLE.md §14)::
    frames, Median-flow in between, switched SDRE, all outputs: CSV, Parquet, annotated MP4, plots)
    with the detector in each place -- ``sync`` (inside the perception thread, the baseline),
    ``ahead`` (its own thread on the frames ahead; the default) and ``async`` (its own thread,
-   applied late): frames per second of the pipeline (first frame in to last frame estimated;
-   excludes loading the model and the final Parquet/plot writing, reported separately), plus the
-   perception front end alone, the ``ahead`` run without video and plots, and one detector call, to
-   show where the time goes. The modes are interleaved in every repeat. Target: >= 30 FPS.
+   applied late), each with the default adaptive schedule, and ``ahead_fixed`` (``ahead`` with
+   ``schedule="fixed"``: the detector on every 5th frame only, the baseline of the schedule's cost,
+   reported as the ratio ``ahead / ahead_fixed``): frames per second of the pipeline (first frame
+   in to last frame estimated; excludes loading the model and the final Parquet/plot writing,
+   reported separately), plus the perception front end alone, the ``ahead`` run without video and
+   plots, and one detector call, to show where the time goes. The modes are interleaved in every
+   repeat. Target: >= 30 FPS.
 
 Prints one JSON line (medians, min, max and IQR over the repeats) and a one-line summary.
 """
@@ -125,7 +128,7 @@ def bench_estimator(repeats: int, n_frames: int) -> dict[str, dict]:
     return out
 
 
-MODES = ("sync", "ahead", "async")
+MODES = ("sync", "ahead", "async", "ahead_fixed")
 
 
 def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
@@ -151,11 +154,15 @@ def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
     front_fps: dict[str, list[float]] = {m: [] for m in MODES}
     latency: list[float] = []
     close_s, rows, frames, us, fps_no_video = [], {m: [] for m in MODES}, [], [], []
+    calls: dict[str, list[float]] = {m: [] for m in MODES}
     for _ in range(repeats):
         for mode in MODES:  # interleaved: the modes share the machine's load
+            place = mode.removesuffix("_fixed")
+            schedule = "fixed" if mode.endswith("_fixed") else "adaptive"
             with tempfile.TemporaryDirectory() as d:
                 summary, _ = run_source(src, ego=ego, out_dir=d, detect_every=5, max_frames=max_frames,
-                                        detector=det, handle_sigint=False, detect_mode=mode)  # fmt: skip
+                                        detector=det, handle_sigint=False, detect_mode=place,
+                                        schedule=schedule)  # fmt: skip
             fps[mode].append(summary.fps)
             rows[mode].append(summary.n_rows)
             if mode == "async" and summary.detection_latency_frames is not None:
@@ -164,11 +171,12 @@ def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
                 close_s.append(summary.close_s)
                 frames.append(summary.n_frames)
                 us.append(summary.estimator_us_per_object_step)
-            tracker = MultiObjectTracker(det, detect_every=5,
-                                         detect_mode="async" if mode == "async" else "sync")  # fmt: skip
+            tracker = MultiObjectTracker(det, detect_every=5, schedule=schedule,
+                                         detect_mode="async" if place == "async" else "sync")  # fmt: skip
             t = time.perf_counter()
             n = sum(1 for _ in perception_observations(src.frames(max_frames=max_frames), tracker,
-                                                       detect_ahead=mode == "ahead"))  # fmt: skip
+                                                       detect_ahead=place == "ahead"))  # fmt: skip
+            calls[mode].append(tracker.n_detector_frames)
             front_fps[mode].append(n / (time.perf_counter() - t))
             tracker.close()
         with tempfile.TemporaryDirectory() as d:
@@ -185,6 +193,8 @@ def bench_kitti(seq_dir: Path, repeats: int, max_frames: int | None) -> dict:
         "close_s": stats(close_s), "estimator_us_per_object_step": stats(us),
         "detector_call_s": stats(det_s), "model_load_s": load_s,
         "meets_target": {m: bool(np.median(v) >= TARGET_FPS) for m, v in fps.items()},
+        "detector_calls": {m: stats(v) for m, v in calls.items()},
+        "fps_ratio_adaptive_to_fixed": float(np.median(fps["ahead"]) / np.median(fps["ahead_fixed"])),
     }  # fmt: skip
 
 
@@ -226,6 +236,9 @@ def main() -> int:
         line += (f" | KITTI run ({kitti['frames']} frames, detect every 5), FPS (perception alone): "
                  + ", ".join(f"{m} {f[m]['median']:.1f} ({p[m]['median']:.1f})"
                              f"{'' if kitti['meets_target'][m] else ' MISSES 30'}" for m in MODES)
+                 + f"; adaptive / fixed schedule x{kitti['fps_ratio_adaptive_to_fixed']:.2f} (detector calls "
+                 f"{kitti['detector_calls']['ahead']['median']:.0f} / "
+                 f"{kitti['detector_calls']['ahead_fixed']['median']:.0f})"
                  + f"; ahead without video {kitti['fps_ahead_csv_parquet_only']['median']:.1f}; detector "
                  f"{1e3 * kitti['detector_call_s']['median']:.0f} ms/call; "
                  f"load {load_start:.1f} -> {load:.1f} on {os.cpu_count()} cpus")  # fmt: skip

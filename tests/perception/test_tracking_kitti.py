@@ -166,3 +166,52 @@ def test_async_detection_on_kitti(kitti_dir, kitti_frames, cached_detector, medi
     else:
         assert r.recall >= 0.64 and r.precision >= 0.50
         assert r.total_switches <= 4 and r.van.main_id_fraction >= 0.40
+
+
+class CountingDetector:
+    """Counts the calls made to a (cached) detector."""
+
+    def __init__(self, inner):
+        self.inner, self.class_names, self.calls = inner, inner.class_names, 0
+
+    def detect(self, frame_bgr) -> Detections:
+        self.calls += 1
+        return self.inner.detect(frame_bgr)
+
+
+@pytest.fixture(scope="module")
+def adaptive_run(kitti_dir, kitti_frames, cached_detector):
+    det = CountingDetector(cached_detector)
+    return _run("medianflow", det, kitti_dir, kitti_frames, schedule="adaptive"), det.calls
+
+
+def test_adaptive_schedule_on_kitti(adaptive_run, medianflow_run):
+    """``schedule="adaptive"`` (what ``frontal3d run`` does), same detections. Measured: recall
+    0.957 against 0.799 for the fixed schedule, precision 0.630 / 0.712, 73 detector calls in 154
+    frames against 31, id switches 4 over all objects (van 1, main id 0.552 of its frames)."""
+    r, calls = adaptive_run
+    _report("adaptive", r)
+    assert r.recall >= 0.93 and r.recall >= medianflow_run.recall + 0.12
+    assert r.precision >= 0.60
+    assert r.van.id_switches <= 2
+    assert r.total_switches <= 6
+    assert calls <= 80
+
+
+def test_adaptive_schedule_outputs_from_the_first_frames(kitti_dir, kitti_frames, cached_detector):
+    """The van is detected at 0.79 in frame 0: reported there as a tentative track (the run's
+    ``--tentative-score 0.7``), confirmed at frame 1 (the fixed schedule: frame 5)."""
+    from kitti_helpers import open_sequence
+
+    seq, _, _ = open_sequence(kitti_dir)
+    first = {}
+    for schedule in ("adaptive", "fixed"):
+        mot = MultiObjectTracker(cached_detector, detect_every=5, flow="medianflow", schedule=schedule)
+        for k, img in enumerate(kitti_frames[:6]):
+            st = mot.update(img, k, float(seq.timestamps_s[k]))
+            if len(st) and "tentative" not in first:
+                first["tentative"] = (k, float(st.score.max()))
+            if st.confirmed.any() and schedule not in first:
+                first[schedule] = k
+    assert first["tentative"][0] == 0 and first["tentative"][1] >= 0.7
+    assert first["adaptive"] == 1 and first["fixed"] == 5
