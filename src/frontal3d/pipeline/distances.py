@@ -161,6 +161,7 @@ def estimate_distances(
     config: EstimatorConfig | None = None,
     tracks: TrackedBoxes | None = None,
     detect_every: int = 5,
+    schedule: Literal["adaptive", "fixed"] = "adaptive",
     vertical: Literal["ground_plane", "fitted"] = "ground_plane",
     camera_height_m: float | None = None,
     max_frames: int | None = None,
@@ -179,7 +180,9 @@ def estimate_distances(
     ego : EgoMotion, optional, keyword-only
         Default: what :func:`~frontal3d.pipeline.ego.resolve_ego` gives the source (a KITTI
         sequence's poses, else none).
-    config, tracks, detect_every, vertical, camera_height_m, max_frames, detector : keyword-only
+    config, tracks, detect_every, schedule, vertical, camera_height_m : keyword-only
+        As :func:`~frontal3d.pipeline.run.run_source`.
+    max_frames, detector : keyword-only
         As :func:`~frontal3d.pipeline.run.run_source`.
     classes, score_threshold, tiles : optional, keyword-only
         The detector spec's options, as :func:`~frontal3d.pipeline.run.run_source` (e.g.
@@ -195,7 +198,8 @@ def estimate_distances(
         ego, _ = resolve_ego(source)
     rec = ResultRecorder()
     run_source(source, ego=ego, out_dir=None, config=config, tracks=tracks, detect_every=detect_every,
-               vertical=vertical, camera_height_m=camera_height_m, max_frames=max_frames, detector=detector,
+               schedule=schedule, vertical=vertical, camera_height_m=camera_height_m, max_frames=max_frames,
+               detector=detector,
                classes=classes, score_threshold=score_threshold, tiles=tiles, sinks=[rec],
                handle_sigint=False)  # fmt: skip
     return rec.table()[list(TRACK_COLUMNS)]
