@@ -328,7 +328,7 @@ class MultiObjectTracker:
         tracker failed, or it ended by misses). A track born on an extra update waits for the
         grid: in a crowded street every extra detection brings new tentative boxes, which would
         keep the detector on every frame (KITTI 0000 at ``detect_every=5``: 95 detector calls in
-        154 frames and 9 id switches, against 75 and 4; docs/framework.md). What a caller
+        154 frames and 9 id switches, against 73 and 4; docs/framework.md). What a caller
         feeding ``detections`` itself should follow
         (:class:`~frontal3d.sim.observe.ExternalDetectionFeed` does).
         """
