@@ -23,8 +23,8 @@ def test_track_kitti_writes_csv_and_video(kitti_dir, tmp_path, monkeypatch, caps
         rows = list(csv.DictReader(fh))
     assert tuple(rows[0].keys()) == CSV_COLUMNS
     frames = {int(r["frame"]) for r in rows}
-    assert min(frames) == 5 and max(frames) == 11  # confirmed at the 2nd detector frame
-    assert {r["source"] for r in rows if r["frame"] == "5"} == {"detector"}
+    assert min(frames) == 1 and max(frames) == 11  # confirmed at frame 1 (adaptive; fixed: frame 5)
+    assert {r["source"] for r in rows if r["frame"] == "1"} == {"detector"}
     assert all(r["class"] in {"car", "bus", "truck"} for r in rows)
     video = cv2.VideoCapture(str(out / "tracks_2d.mp4"))
     n = 0
@@ -66,6 +66,6 @@ def test_track_kitti_other_detector_modes(kitti_dir, tmp_path, monkeypatch, caps
         rows = list(csv.DictReader(fh))
     frames = {int(r["frame"]) for r in rows}
     if mode == "sync":
-        assert min(frames) == 5 and {r["source"] for r in rows if r["frame"] == "5"} == {"detector"}
+        assert min(frames) == 1 and {r["source"] for r in rows if r["frame"] == "1"} == {"detector"}
     else:  # frame 5's detections confirm the tracks when they arrive: at frame 6 at the earliest
         assert rows and min(frames) >= 6 and max(frames) == 11

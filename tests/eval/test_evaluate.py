@@ -212,12 +212,13 @@ def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
     doc = json.loads((out / "metrics.json").read_text())
     _check_schema(doc, ("switched_sdre",))
     m = doc["matching"]
-    # measured: 180 of the 262 scored labels matched (IoU >= 0.5); depth abs-rel vs the nearest
-    # footprint point 12.4 %, lateral 0.86 m (vs the near-edge midpoint 13.1 %, 0.65 m)
-    assert m["n_matched_scored"] >= 170
+    # measured (adaptive schedule, tentative rows from 0.7): 226 of the 262 scored labels matched
+    # (IoU >= 0.5; 180 with the fixed schedule); depth abs-rel vs the nearest footprint point
+    # 12.4 %, lateral 0.90 m (vs the near-edge midpoint 13.0 %, 0.70 m; fixed: 13.1 %, 0.65 m)
+    assert m["n_matched_scored"] >= 215
     assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.135
     assert doc["results_near"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.14
-    assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.70
+    assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.75
     run = tmp_path / "run"
     r = runner.invoke(app, ["run", str(kitti_dir), "--out", str(run), "--no-video", "--no-plots"])
     assert r.exit_code == 0, r.output

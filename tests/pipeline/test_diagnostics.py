@@ -85,7 +85,8 @@ def test_a_run_where_nothing_is_detected_warns_and_completes(tmp_path, caplog):
     with caplog.at_level(logging.WARNING, logger=LOGGER):
         s = _run(src, detector="ssd", classes=("car", "person"), score_threshold=0.5)
     assert s.status == "completed" and s.n_frames == 12 and s.n_tracks == 0
-    assert s.n_detector_frames == 3 and s.n_frames_with_detections == 0  # frames 0, 5, 10
+    # the adaptive schedule searches every frame while nothing is confirmed (fixed: frames 0, 5, 10)
+    assert s.n_detector_frames == 12 and s.n_frames_with_detections == 0
     (w,) = s.warnings
     assert "no tracks in 12 frames" in w and "classes car,person; score >= 0.5" in w
     assert [r.getMessage() for r in caplog.records if r.name == LOGGER] == [w]
@@ -136,4 +137,4 @@ def test_a_normal_kitti_run_carries_its_counts_and_no_warning(kitti_dir):
     src = open_source(kitti_dir)
     s = _run(src, max_frames=30, video=False, plots=False)
     assert s.warnings == () and s.n_tracks > 0
-    assert s.n_detector_frames == 6 and s.n_frames_with_detections == 6
+    assert s.n_detector_frames == 11 and s.n_frames_with_detections == 11  # adaptive (fixed: 6)

@@ -44,7 +44,8 @@ def _scene(folder, n, *, corrupt=()):
 
 def test_run_writes_csv_and_playable_video(tmp_path):
     src = _scene(tmp_path / "imgs", 12, corrupt={7})
-    res = run_tracking(src, tmp_path / "out", detector=BoxDetector(), detect_every=3, fps=10.0)
+    res = run_tracking(src, tmp_path / "out", detector=BoxDetector(), detect_every=3, fps=10.0,
+                       schedule="fixed")  # fmt: skip
     assert res.n_frames == 11 and res.n_skipped == 1
     with res.csv_path.open() as fh:
         rows = list(csv.DictReader(fh))
