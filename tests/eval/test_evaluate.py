@@ -232,12 +232,13 @@ def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
     for name in ("tracks_kitti.txt", "tracks_mot.txt"):
         assert len((out / name).read_text().splitlines()) == n_rows > 0, name
     m = doc["matching"]
-    # measured: 180 of the 262 scored labels matched (IoU >= 0.5); depth abs-rel vs the nearest
-    # footprint point 12.4 %, lateral 0.86 m (vs the near-edge midpoint 13.1 %, 0.65 m)
-    assert m["n_matched_scored"] >= 170
+    # measured (adaptive schedule, tentative rows from 0.7): 226 of the 262 scored labels matched
+    # (IoU >= 0.5; 180 with the fixed schedule); depth abs-rel vs the nearest footprint point
+    # 12.4 %, lateral 0.90 m (vs the near-edge midpoint 13.0 %, 0.70 m; fixed: 13.1 %, 0.65 m)
+    assert m["n_matched_scored"] >= 215
     assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.135
     assert doc["results_near"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.14
-    assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.70
+    assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.75
     # tracking quality (measured: MOTA 0.053, IDF1 0.590, 190 track boxes in DontCare regions); the same
     # numbers from the tracks.csv written (its box columns) and the KITTI truth: one path
     from frontal3d.eval.mot import tracking_metrics

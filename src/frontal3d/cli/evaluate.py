@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 
 from frontal3d.cli._options import (
+    TENTATIVE_SCORE,
     BackendOption,
     CameraHeightM,
     Cx,
@@ -17,6 +18,7 @@ from frontal3d.cli._options import (
     DetectorOption,
     DrivesOption,
     EnhanceOption,
+    ExtendScoreOption,
     FormatOption,
     Fx,
     Fy,
@@ -26,16 +28,19 @@ from frontal3d.cli._options import (
     PitchDeg,
     RayAddressOption,
     RerunOption,
+    ScheduleOption,
     ScoreOption,
     TentativeOption,
     TilesOption,
     Timestamps,
     WorkersOption,
     camera_argument,
+    check_schedule,
     checked_formats,
     cli_detector,
     horizon_settings,
     pitch_rad,
+    tentative_min_score,
 )
 from frontal3d.cli._runinfo import RunRecord, recorded
 from frontal3d.cli._text import lit
@@ -97,6 +102,7 @@ def evaluate(
     ablation: Annotated[bool, typer.Option(
         "--ablation/--no-ablation", help="Also run contact alone, height alone and both.")] = True,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
+    schedule: ScheduleOption = "adaptive",
     detector: DetectorOption = None,
     classes: Annotated[str | None, typer.Option(
         "--classes", help="COCO class names, comma-separated (default car,bus,truck): detected, and the "
@@ -105,7 +111,8 @@ def evaluate(
     score: ScoreOption = None,
     tiles: TilesOption = None,
     enhance: EnhanceOption = None,
-    tentative_score: TentativeOption = None,
+    extend_score: ExtendScoreOption = None,
+    tentative_score: TentativeOption = TENTATIVE_SCORE,
     max_frames: Annotated[int | None, typer.Option("--max-frames", min=1, help="Stop after N frames.")] =
         None,
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write the run's annotated.mp4.")] = False,
@@ -155,9 +162,9 @@ def evaluate(
                   ego_kitti_poses=ego_kitti_poses, no_ego=no_ego, horizon=horizon,
                   no_horizon_state=no_horizon_state,
                   ablation=ablation, detect_every=detect_every, detector=detector, classes=classes,
-                  score=score, tiles=tiles, enhance=enhance, tentative_score=tentative_score,
-                  max_frames=max_frames, video=video, plots=plots, formats=tuple(formats or ()), rerun=rerun,
-                  overwrite=overwrite)  # fmt: skip
+                  score=score, tiles=tiles, enhance=enhance, extend_score=extend_score,
+                  tentative_score=tentative_score, schedule=schedule, max_frames=max_frames, video=video,
+                  plots=plots, formats=tuple(formats or ()), rerun=rerun, overwrite=overwrite)  # fmt: skip
 
 
 def _evaluate(
@@ -167,8 +174,8 @@ def _evaluate(
     timestamps: Path | None, ego: Path | None, ego_kitti_poses: Path | None, no_ego: bool,
     horizon: str | None, no_horizon_state: bool, ablation: bool, detect_every: int, detector: str | None,
     classes: str | None,
-    score: float | None, tiles: int | None, enhance: str | None, tentative_score: float | None,
-    max_frames: int | None,
+    score: float | None, tiles: int | None, enhance: str | None, extend_score: float | None,
+    tentative_score: float, schedule: str, max_frames: int | None,
     video: bool, plots: bool, formats: tuple[str, ...], rerun: Path | None, overwrite: bool,
 ) -> None:
     """The body of :func:`evaluate` (its options, the camera resolved)."""
@@ -204,8 +211,11 @@ def _evaluate(
         raise InputDataError(f"--vertical: expected auto, fitted or ground_plane, got {vertical!r}")
     cue_list = tuple(c.strip() for c in cues.split(",") if c.strip())
     formats = checked_formats(formats, rerun)
+    check_schedule(schedule)
+    tentative = None if tentative_score == TENTATIVE_SCORE else tentative_score  # given, or the default
     given = [o for o, v in (("--detector", detector), ("--score", score), ("--tiles", tiles),
-                            ("--enhance", enhance), ("--tentative-score", tentative_score))
+                            ("--enhance", enhance), ("--extend-score", extend_score),
+                            ("--tentative-score", tentative))
              if v is not None]  # fmt: skip
     if box_source == "truth" and given:
         raise InputDataError(f"{', '.join(given)}: detector options, not used with --boxes truth (the "
@@ -230,9 +240,10 @@ def _evaluate(
     rec.setup = describe_setup(src, model, config=config)
     rec.extra.update(ego_motion=ego_motion.source, truth=gt.source)
     total = src.n_frames if max_frames is None else min(src.n_frames or max_frames, max_frames)
-    det = None
+    det, start = None, None
     if box_source == "detector":
-        det, det_text = cli_detector(detector, classes, score, tiles, enhance)
+        det, det_text, start = cli_detector(detector, classes, score, tiles, enhance=enhance,
+                                            extend_score=extend_score)  # fmt: skip
     with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
         if note:  # after the folder is claimed: a refused --out is the only line
             logging.getLogger("frontal3d.cli").warning("%s", note)  # -q hides it
@@ -241,8 +252,10 @@ def _evaluate(
                 src, gt, ego=ego_motion, boxes=box_source, filters=filters, cues=cue_list,  # type: ignore[arg-type]
                 ablation=ablation, config=config, vertical=kind,  # type: ignore[arg-type]
                 out_dir=out, video=video, plots=plots, detect_every=detect_every, max_frames=max_frames,
-                progress=progress, detector=det, tentative_min_score=tentative_score, formats=formats,
-                rerun=rerun,
+                progress=progress, detector=det, start_score=start,
+                tentative_min_score=tentative_min_score(tentative_score) if det is not None else None,
+                schedule=schedule,  # type: ignore[arg-type]
+                formats=formats, rerun=rerun,
             )  # fmt: skip
         written = write_outputs(ev, out, plots=plots)
         boxes_text = ev.boxes if det is None else f"{ev.boxes} ({det_text})"
