@@ -239,14 +239,16 @@ def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
     assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.135
     assert doc["results_near"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.14
     assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.75
-    # tracking quality (measured: MOTA 0.053, IDF1 0.590, 190 track boxes in DontCare regions); the same
-    # numbers from the tracks.csv written (its box columns) and the KITTI truth: one path
+    # tracking quality (measured with the adaptive schedule: MOTA -0.126, IDF1 0.511, recall 0.863, 256
+    # false positives, 306 track boxes in DontCare regions; the fixed schedule gave MOTA 0.053, IDF1
+    # 0.590, recall 0.69); the same numbers from the tracks.csv written (its box columns) and the KITTI
+    # truth: one path
     from frontal3d.eval.mot import tracking_metrics
     from frontal3d.eval.truth import kitti_truth
     from frontal3d.io.kitti import KittiSequence
 
     t = doc["tracking"]
-    assert t["mota"] > 0.02 and t["idf1"] > 0.55 and t["n_ignored_regions"] > 150
+    assert t["mota"] > -0.16 and t["idf1"] > 0.48 and t["recall"] > 0.83 and t["n_ignored_regions"] > 250
     gt = kitti_truth(KittiSequence.open(kitti_dir))
     again = tracking_metrics(pd.read_csv(out / "tracks.csv"), gt.table, scored=gt.table["scored"].to_numpy(),
                              ignore_regions=gt.ignore_regions).to_dict()  # fmt: skip

@@ -196,7 +196,7 @@ def test_run_with_times_that_repeat_or_go_backwards(tmp_path):
     assert s.status == "completed" and s.n_frames == 8
     df = read_tracks_csv(paths.csv)
     # the box and score columns are empty: these batches carry contact points only, no boxes
-    box_score = list(TRACK_COLUMNS[TRACK_COLUMNS.index("confirmed") + 1:])
+    box_score = list(TRACK_COLUMNS[TRACK_COLUMNS.index("confirmed") + 1 : TRACK_COLUMNS.index("score") + 1])
     assert box_score == ["box_x1_px", "box_y1_px", "box_x2_px", "box_y2_px", "score"]
     assert df[box_score].isna().all().all()
     assert len(df) == 8 and df.drop(columns=[*TTC_COLUMNS, *box_score]).notna().all().all()
