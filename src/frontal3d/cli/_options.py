@@ -12,7 +12,8 @@ __all__ = ["ClassesOption", "DetectorOption", "ExtendScoreOption", "FormatOption
            "check_schedule", "cli_detector", "TENTATIVE_SCORE", "tentative_min_score",
            "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg", "Timestamps",
            "camera_argument", "checked_formats", "pitch_rad", "HorizonOption", "horizon_settings",
-           "DrivesOption", "BackendOption", "WorkersOption", "RayAddressOption"]  # fmt: skip
+           "DrivesOption", "BackendOption", "WorkersOption", "RayAddressOption",
+           "check_one_drive"]  # fmt: skip
 
 #: ``--overwrite``: replace an earlier run's outputs in ``--out`` (only those files).
 Overwrite = Annotated[bool, typer.Option(
@@ -210,3 +211,13 @@ def horizon_settings(horizon: str | None, no_horizon_state: bool = False) -> dic
     if mode not in ("track", "scene", "fixed"):
         raise InputDataError(f"--horizon: expected track, scene or fixed, got {horizon!r}")
     return {"estimate_horizon": mode != "fixed", "scene_horizon": mode == "scene"}
+
+
+def check_one_drive(*, backend: str, workers: int, ray_address: str | None) -> None:
+    """Refuse the options of ``--drives`` (``--backend``, ``--workers``, ``--ray-address``) for one SOURCE."""
+    from frontal3d.errors import InputDataError
+
+    given = [o for o, v in (("--backend", backend != "local"), ("--workers", workers != 1),
+                            ("--ray-address", ray_address is not None)) if v]  # fmt: skip
+    if given:
+        raise InputDataError(f"{', '.join(given)}: options of --drives (many drives), not of one SOURCE")

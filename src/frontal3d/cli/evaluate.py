@@ -35,6 +35,7 @@ from frontal3d.cli._options import (
     Timestamps,
     WorkersOption,
     camera_argument,
+    check_one_drive,
     check_schedule,
     checked_formats,
     cli_detector,
@@ -149,12 +150,7 @@ def evaluate(
             run_drives(rec, "evaluate", drives=drives, out=out, backend=backend, workers=workers,
                        ray_address=ray_address, overwrite=overwrite)  # fmt: skip
             return
-        given = [o for o, v in (("--backend", backend != "local"), ("--workers", workers != 1),
-                                ("--ray-address", ray_address is not None)) if v]  # fmt: skip
-        if given:
-            from frontal3d.errors import InputDataError
-
-            raise InputDataError(f"{', '.join(given)}: options of --drives (many drives), not of one SOURCE")
+        check_one_drive(backend=backend, workers=workers, ray_address=ray_address)
         _evaluate(rec, source=source, out=out, truth=truth, kitti=kitti, boxes=boxes, filter_name=filter_name,
                   all_filters=all_filters, calib=camera_argument(calib, fx=fx, fy=fy, cx=cx, cy=cy,
                   hfov_deg=hfov_deg), vertical=vertical, cues=cues, camera_height=camera_height,

@@ -38,6 +38,7 @@ from frontal3d.cli._options import (
     Timestamps,
     WorkersOption,
     camera_argument,
+    check_one_drive,
     check_schedule,
     checked_formats,
     cli_detector,
@@ -236,10 +237,7 @@ def _many_or_one(source: Path | None, drives: Path | None, *, backend: str, work
         raise InputDataError(f"give SOURCE or --drives, not both (got {str(source)!r} and --drives "
                              f"{str(drives)!r})")  # fmt: skip
     if drives is None:
-        given = [o for o, v in (("--backend", backend != "local"), ("--workers", workers != 1),
-                                ("--ray-address", ray_address is not None)) if v]  # fmt: skip
-        if given:
-            raise InputDataError(f"{', '.join(given)}: options of --drives (many drives), not of one SOURCE")
+        check_one_drive(backend=backend, workers=workers, ray_address=ray_address)
 
 
 def _run(
