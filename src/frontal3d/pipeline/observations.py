@@ -106,14 +106,8 @@ def undistorted_cues(
         The row of the undistorted bottom centre minus that of the undistorted top centre
         ``((x1 + x2) / 2, y1)`` (px).
     """
-    b = np.asarray(box_xyxy, dtype=np.float64).reshape(-1, 4)
-    bottom = contact_points_uv(b)
-    if camera is None or camera.distortion is None or b.shape[0] == 0:
-        return bottom, b[:, 3] - b[:, 1]
-    top = np.stack([bottom[:, 0], b[:, 1]], axis=1)
-    und = camera.undistort_points(np.concatenate([bottom, top], axis=0))
-    n = b.shape[0]
-    return und[:n], und[:n, 1] - und[n:, 1]
+    contact, height, _ = _undistorted_box(box_xyxy, camera)
+    return contact, height
 
 
 def undistorted_edges(box_xyxy: ArrayLike, camera: CameraIntrinsics | None) -> NDArray[np.float64]:
@@ -132,14 +126,27 @@ def undistorted_edges(box_xyxy: ArrayLike, camera: CameraIntrinsics | None) -> N
         Columns of the undistorted midpoints of the left and right sides, rows of those of the top
         and bottom sides (px).
     """
+    return _undistorted_box(box_xyxy, camera)[2]
+
+
+def _undistorted_box(
+    box_xyxy: ArrayLike, camera: CameraIntrinsics | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``(contact_uv_px, box_height_px, edges_px)`` of :func:`undistorted_cues` and :func:`undistorted_edges`.
+
+    One undistortion of the four side midpoints serves both: the bottom and top ones are the
+    contact point and the top centre.
+    """
     b = np.asarray(box_xyxy, dtype=np.float64).reshape(-1, 4)
+    bottom = contact_points_uv(b)
     if camera is None or camera.distortion is None or b.shape[0] == 0:
-        return b.copy()
-    xm, ym = 0.5 * (b[:, 0] + b[:, 2]), 0.5 * (b[:, 1] + b[:, 3])
+        return bottom, b[:, 3] - b[:, 1], b.copy()
+    xm, ym = bottom[:, 0], 0.5 * (b[:, 1] + b[:, 3])
     pts = np.concatenate([np.stack([b[:, 0], ym], 1), np.stack([xm, b[:, 1]], 1),
-                          np.stack([b[:, 2], ym], 1), np.stack([xm, b[:, 3]], 1)])  # fmt: skip
+                          np.stack([b[:, 2], ym], 1), bottom])  # fmt: skip
     und = camera.undistort_points(pts).reshape(4, -1, 2)
-    return np.stack([und[0, :, 0], und[1, :, 1], und[2, :, 0], und[3, :, 1]], axis=1)
+    edges = np.stack([und[0, :, 0], und[1, :, 1], und[2, :, 0], und[3, :, 1]], axis=1)
+    return und[3].copy(), und[3, :, 1] - und[1, :, 1], edges
 
 
 def observation_batch(
@@ -207,7 +214,7 @@ def observation_batch(
             f"frame {frame_index}: expected one box [x1, y1, x2, y2] (px) and one class per track: "
             f"{ids.size} track ids, box_xyxy of shape {boxes.shape}, {len(names)} class names"
         )
-    contact, height = undistorted_cues(boxes, camera)
+    contact, height, edges = _undistorted_box(boxes, camera)  # one undistortion for all the cues
     return ObservationBatch(
         frame_index=frame_index,
         t_s=t_s,
@@ -221,7 +228,7 @@ def observation_batch(
         sources=None if sources is None else tuple(sources),
         confirmed=None if confirmed is None else np.asarray(confirmed, dtype=bool).reshape(-1),
         scores=None if scores is None else np.asarray(scores, dtype=np.float64).reshape(-1),
-        edges_px=undistorted_edges(boxes, camera),
+        edges_px=edges,
         visibility=box_visibility(boxes, image_size, margin_px=bottom_margin_px),
     )
 
