@@ -142,6 +142,15 @@ def test_drive_argv_replaces_source_and_out_and_drops_the_drive_options(tmp_path
                    "20", "--no-video"]  # fmt: skip
 
 
+
+@pytest.mark.parametrize("form", [["--rerun", "rec/all.rrd"], ["--rerun=rec/all.rrd"]])
+def test_drive_argv_gives_each_drive_its_own_rerun_file(tmp_path, form):
+    argv = ["run", "--drives", "l.txt", "--out", "runs", *form, "--no-video"]
+    out_dir = tmp_path / "runs" / "s"
+    got = drive_argv(argv, command="run", source=tmp_path / "s", out_dir=out_dir)
+    assert got == ["run", str(tmp_path / "s"), "--out", str(out_dir), "--rerun", str(out_dir / "all.rrd"),
+                   "--no-video"]  # fmt: skip
+
 @pytest.mark.slow  # a local Ray starts
 @pytest.mark.skipif(not HAS_RAY, reason='ray is not installed (pip install "frontal3d[ray]"); the local '
                     "backend is tested without it")  # fmt: skip

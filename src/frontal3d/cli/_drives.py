@@ -33,10 +33,13 @@ from frontal3d.parallel import check_backend, parallel_map
 from frontal3d.pipeline.drives import Drive, DriveOutcome, list_drives, write_drives_table
 from frontal3d.pipeline.folder import claim_output_folder
 
-__all__ = ["DRIVE_OPTIONS", "DriveJob", "drive_argv", "run_drive", "run_drives"]
+__all__ = ["DRIVE_OPTIONS", "PER_DRIVE_FILES", "DriveJob", "drive_argv", "run_drive", "run_drives"]
 
 #: Options of the many-drives form, not passed on to each drive's command (all take a value).
 DRIVE_OPTIONS = ("--drives", "--backend", "--workers", "--ray-address", "--out")
+#: Output-file options of the one-drive command: with many drives each drive writes its own file, the
+#: given file's name in the drive's folder (``--rerun rec.rrd`` -> ``OUT/NAME/rec.rrd``).
+PER_DRIVE_FILES = ("--rerun",)
 #: Options of the root command (flags, before the command name).
 _ROOT_FLAGS = ("--debug", "--verbose", "-v", "--quiet", "-q")
 
@@ -69,7 +72,9 @@ def drive_argv(argv: Sequence[str], *, command: str, source: Path, out_dir: Path
     Returns
     -------
     list of str
-        E.g. ``["-q", "run", SOURCE, "--out", OUT/NAME, "--max-frames", "20"]``.
+        E.g. ``["-q", "run", SOURCE, "--out", OUT/NAME, "--max-frames", "20"]``; an output file of
+        :data:`PER_DRIVE_FILES` moves into the drive's folder (``--rerun OUT/NAME/rec.rrd``), so the
+        drives do not write one file.
 
     Raises
     ------
@@ -85,9 +90,15 @@ def drive_argv(argv: Sequence[str], *, command: str, source: Path, out_dir: Path
     rest: list[str] = []
     tail = iter(args[i + 1:])
     for tok in tail:
+        name, eq, value = tok.partition("=")
         if tok in DRIVE_OPTIONS:
             next(tail, None)  # its value
-        elif not tok.startswith(tuple(f"{o}=" for o in DRIVE_OPTIONS)):
+        elif name in DRIVE_OPTIONS and eq:
+            continue
+        elif name in PER_DRIVE_FILES:
+            value = value if eq else next(tail, "")
+            rest += [name, str(out_dir / Path(value).name)]
+        else:
             rest.append(tok)
     return [*args[:i], command, str(source), "--out", str(out_dir), *rest]
 
