@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from relhelpers import CAMERA_JSON, frame_image, image_folder, video
 
+from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError, OutputError
 from frontal3d.io.files import write_atomic
 from frontal3d.pipeline import FrameResult, ObservationBatch, open_source, resolve_ego
@@ -191,6 +192,21 @@ def test_tracks_csv_on_a_full_disk_keeps_whole_rows_and_says_where(tmp_path):
     assert all(len(line.split(",")) == len(TRACK_COLUMNS) for line in lines)
     assert not (tmp_path / "tracks.csv.partial").exists()
 
+
+
+def test_the_text_formats_on_a_full_disk_keep_whole_lines_too(tmp_path):
+    from frontal3d.pipeline.formats.motchallenge import motchallenge_writer
+
+    path = tmp_path / "tracks_mot.txt"
+    w = motchallenge_writer(path, camera=CameraIntrinsics(fx=700, fy=700, cx=600, cy=180, width_px=1242,
+                                                          height_px=375))  # fmt: skip
+    w.write(_result(0, 3))
+    w._f = _FillsUp(w._f, budget=20)
+    with pytest.raises(OutputError, match=r"tracks_mot.txt'.*\(the file keeps its 3 whole rows"):
+        w.write(_result(1, 3))
+    lines = path.read_text().splitlines()
+    assert len(lines) == 3 and all(line.startswith("1,") for line in lines)  # frame 0 is MOT frame 1
+    assert not (tmp_path / "tracks_mot.txt.partial").exists()
 
 def test_write_atomic_leaves_the_old_file_when_it_fails(tmp_path, monkeypatch):
     p = tmp_path / "metrics.json"

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 from frontal3d.errors import InputDataError, OutputError
 
-__all__ = ["write_atomic", "output_error", "read_csv_table"]
+__all__ = ["RowFile", "write_atomic", "output_error", "read_csv_table"]
 
 
 def output_error(
@@ -56,6 +56,66 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
             tmp.unlink()
         raise output_error(exc, p) from None
     return p
+
+
+class RowFile:
+    """A file of whole rows written while a run lasts, straight to disk, renamed into place at the end.
+
+    The rows go to ``NAME.partial`` (after a crash that file holds every whole row written);
+    :meth:`close` renames it to ``NAME``, so a finished file is never half written. When a write fails
+    (a full disk) the file is cut back to its last whole row, closed and renamed into place, and
+    :class:`~frontal3d.errors.OutputError` says where and how many rows it keeps. The base of the
+    run's text outputs (``tracks.csv``, the KITTI and MOTChallenge results files).
+
+    Parameters
+    ----------
+    path : path
+        The file (its folder must exist); overwritten.
+    header : str, optional
+        A first line, with its newline.
+    """
+
+    def __init__(self, path: str | Path, header: str | None = None) -> None:
+        self.path = Path(path)
+        self.partial = self.path.with_name(self.path.name + ".partial")
+        self.n_rows = 0
+        try:
+            self._f = open(self.partial, "wb", buffering=0)  # noqa: SIM115 - closed in close()
+        except OSError as exc:
+            raise output_error(exc, self.path) from None
+        if header:
+            self._append(header.encode("utf-8"))
+
+    def _append(self, data: bytes) -> None:
+        f = self._f
+        start = f.tell()
+        try:
+            view = memoryview(data)
+            while view:
+                n = f.write(view)
+                view = view[n or 0:]
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                f.truncate(start)
+            self.close()
+            kept = f"the file keeps its {self.n_rows} whole rows written before"
+            raise output_error(exc, self.path, detail=kept) from None
+
+    def append_rows(self, text: str, n_rows: int) -> None:
+        """Append ``n_rows`` whole rows (``text``, each ending in a newline) in one write."""
+        if n_rows:
+            self._append(text.encode("utf-8"))
+            self.n_rows += n_rows
+
+    def close(self) -> None:
+        """Close the file and give it its name."""
+        if self._f.closed:
+            return
+        self._f.close()
+        try:
+            os.replace(self.partial, self.path)
+        except OSError as exc:
+            raise output_error(exc, self.path, "cannot rename the finished") from None
 
 
 def read_csv_table(path: str | Path, *, what: str) -> pd.DataFrame:

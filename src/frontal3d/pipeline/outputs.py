@@ -91,7 +91,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.camera import CameraIntrinsics
 from frontal3d.errors import InputDataError
-from frontal3d.io.files import output_error
+from frontal3d.io.files import RowFile, output_error
 from frontal3d.pipeline.annotate import AnnotatedVideoWriter, cue_suffix, dashed_rectangle, track_colour_bgr
 from frontal3d.pipeline.birdseye import BirdseyeView, TrailBuffer
 from frontal3d.pipeline.formats import format_sinks
@@ -196,13 +196,14 @@ def _fmt(value: float, decimals: int) -> str:
     return "inf" if value == math.inf else ""  # an unbounded interval end; NaN: no value
 
 
-class TracksCsvWriter:
+class TracksCsvWriter(RowFile):
     """``tracks.csv``, written incrementally: one write of whole rows per frame, straight to disk.
 
-    The rows go to ``tracks.csv.partial`` while the run lasts (after a crash that file holds every
-    whole row written); :meth:`close` renames it to ``tracks.csv``. When the disk fills up (or any
-    write fails) the file is cut back to its last whole row, renamed into place, and
-    :class:`~frontal3d.errors.OutputError` says where and how many rows it holds.
+    A :class:`~frontal3d.io.files.RowFile`: the rows go to ``tracks.csv.partial`` while the run
+    lasts (after a crash that file holds every whole row written); :meth:`close` renames it to
+    ``tracks.csv``. When the disk fills up (or any write fails) the file is cut back to its last
+    whole row, renamed into place, and :class:`~frontal3d.errors.OutputError` says where and how many
+    rows it holds.
 
     Parameters
     ----------
@@ -211,29 +212,7 @@ class TracksCsvWriter:
     """
 
     def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
-        self.partial = self.path.with_name(self.path.name + ".partial")
-        self.n_rows = 0
-        try:
-            self._f = open(self.partial, "wb", buffering=0)  # noqa: SIM115 - closed in close()
-        except OSError as exc:
-            raise output_error(exc, self.path) from None
-        self._append((",".join(TRACK_COLUMNS) + "\n").encode())
-
-    def _append(self, data: bytes) -> None:
-        f = self._f
-        start = f.tell()
-        try:
-            view = memoryview(data)
-            while view:
-                n = f.write(view)
-                view = view[n or 0:]
-        except OSError as exc:
-            with contextlib.suppress(OSError):
-                f.truncate(start)
-            self.close()
-            kept = f"the file keeps its {self.n_rows} whole rows written before"
-            raise output_error(exc, self.path, detail=kept) from None
+        super().__init__(path, ",".join(TRACK_COLUMNS) + "\n")
 
     def write(self, result: FrameResult) -> None:
         """Append the rows of one frame (all of them in one write)."""
@@ -255,18 +234,7 @@ class TracksCsvWriter:
                 else:
                     row.append(_fmt(float(v), _FLOAT_DECIMALS[c]))
             w.writerow(row)
-        self._append(buf.getvalue().encode("utf-8"))
-        self.n_rows += len(result)
-
-    def close(self) -> None:
-        """Close the file and give it its name."""
-        if self._f.closed:
-            return
-        self._f.close()
-        try:
-            os.replace(self.partial, self.path)
-        except OSError as exc:
-            raise output_error(exc, self.path, "cannot rename the finished") from None
+        self.append_rows(buf.getvalue(), len(result))
 
 
 @dataclass
