@@ -180,6 +180,35 @@ def test_kitti_twice_with_the_detector_gives_each_drive_as_alone(kitti_dir, tmp_
     assert [int(r["frames"]) for r in _table(out).values()] == [6, 6]
 
 
+
+def test_evaluate_drives_scores_each_video_or_folder_against_its_own_truth_file(synthetic, tmp_path,
+                                                                                  monkeypatch, capsys):
+    root, opts = synthetic
+    opts = [o for o in opts if o not in ("--boxes",) and not o.endswith("boxes.csv")]
+    for name, n in (("a", 12), ("b", 8)):  # truth.csv inside each image folder, the format of --truth
+        rows = ["frame,object_id,class,z_m,x_m,x1_px,y1_px,x2_px,y2_px"]
+        for k in range(n):
+            w, y2 = 20 + k, 60 + k
+            rows.append(f"{k},1,car,{100 * 1.75 / w:.3f},0.0,{54 - w / 2:.1f},{y2 - 0.8 * w:.1f},"
+                        f"{54 + w / 2:.1f},{y2:.1f}")  # fmt: skip
+        (root / name / "truth.csv").write_text("\n".join(rows) + "\n")
+    (root / "c").mkdir()  # a third drive without truth fails alone, with evaluate's own message
+    cv2.imwrite(str(root / "c" / "0000.png"), np.full((96, 128, 3), 100, np.uint8))
+    opts += ["--boxes", "truth", "--no-ablation", "--filter", "geometry"]
+    out = tmp_path / "out"
+    assert cli(monkeypatch, "evaluate", "--drives", str(root), "--out", str(out), *opts) == 1
+    table = _table(out)
+    assert [table[d]["status"] for d in ("a", "b", "c")] == ["completed", "completed", "failed"]
+    assert "--truth" in table["c"]["error"]
+    for name in ("a", "b"):
+        alone = tmp_path / f"alone_{name}"
+        assert cli(monkeypatch, "evaluate", str(root / name), "--truth", str(root / name / "truth.csv"),
+                   "--out", str(alone), *opts) == 0, capsys.readouterr().err  # fmt: skip
+        want = json.loads((alone / "metrics.json").read_text())["results"]
+        assert json.loads((out / name / "metrics.json").read_text())["results"] == want
+        assert float(table[name]["abs_rel_pct_geometry"]) == pytest.approx(
+            100 * want["geometry"]["overall"]["long_abs_rel"], rel=1e-3)
+
 @pytest.mark.slow  # two evaluations and one alone
 def test_evaluate_drives_tables_each_filters_overall_abs_rel(kitti_dir, tmp_path, monkeypatch, capsys):
     lst = tmp_path / "list.txt"

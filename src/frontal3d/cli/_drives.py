@@ -56,7 +56,9 @@ class DriveJob:
     cwd: str
 
 
-def drive_argv(argv: Sequence[str], *, command: str, source: Path, out_dir: Path) -> list[str]:
+def drive_argv(
+    argv: Sequence[str], *, command: str, source: Path, out_dir: Path, truth: Path | None = None
+) -> list[str]:
     """The command line of one drive: ``argv`` with SOURCE and ``--out`` its own.
 
     Parameters
@@ -68,6 +70,9 @@ def drive_argv(argv: Sequence[str], *, command: str, source: Path, out_dir: Path
         ``"run"`` or ``"evaluate"``.
     source, out_dir : pathlib.Path
         The drive and its output folder.
+    truth : pathlib.Path, optional
+        ``evaluate``: the drive's truth CSV (:func:`~frontal3d.pipeline.drives.truth_sidecar`), passed
+        as ``--truth``.
 
     Returns
     -------
@@ -100,6 +105,8 @@ def drive_argv(argv: Sequence[str], *, command: str, source: Path, out_dir: Path
             rest += [name, str(out_dir / Path(value).name)]
         else:
             rest.append(tok)
+    if truth is not None and command == "evaluate":
+        rest += ["--truth", str(truth)]
     return [*args[:i], command, str(source), "--out", str(out_dir), *rest]
 
 
@@ -228,7 +235,8 @@ def run_drives(
     jobs = [DriveJob(drive=d, command=command, out_dir=out / d.name, log_path=out / f"{d.name}.log",
                      cwd=os.getcwd(),
                      argv=tuple(drive_argv(argv, command=command, source=d.source.absolute(),
-                                           out_dir=out / d.name)))
+                                           out_dir=out / d.name,
+                                           truth=None if d.truth is None else d.truth.absolute())))
             for d in items]  # fmt: skip
     err = Console(stderr=True, soft_wrap=True)
     console = Console(soft_wrap=True)

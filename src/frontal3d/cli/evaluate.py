@@ -133,8 +133,9 @@ def evaluate(
     writes OUT/metrics.json, metrics.md (with the tracking quality: MOTA, IDF1...), estimates.csv, the
     figures and run.json (versions, options, the camera and mounting used, warnings). --classes
     person,bicycle scores KITTI's Pedestrian and Cyclist labels. --format and --rerun as for `run`.
-    With --drives (a .txt list or a folder of KITTI sequence folders, each with its labels) each drive
-    is such an evaluation into OUT/NAME/, in parallel (--workers, --backend), with the combined
+    With --drives (a .txt list or a folder of drives, each with its truth: a KITTI sequence folder's
+    labels, NAME.truth.csv beside a video NAME.mp4, truth.csv in an image folder) each drive is such
+    an evaluation into OUT/NAME/, in parallel (--workers, --backend), with the combined
     OUT/drives.csv and drives.md (the overall abs-rel error per filter).
     """
     with recorded("evaluate", locals()) as rec:
@@ -146,7 +147,8 @@ def evaluate(
                      if v is not None]  # fmt: skip
             if given:
                 raise InputDataError(f"{', '.join(given)}: not with --drives (each drive is a SOURCE; its "
-                                     "truth: a KITTI sequence folder's labels)")  # fmt: skip
+                                     "truth: a KITTI sequence folder's labels, NAME.truth.csv beside a "
+                                     "video NAME.mp4, truth.csv in an image folder)")  # fmt: skip
             run_drives(rec, "evaluate", drives=drives, out=out, backend=backend, workers=workers,
                        ray_address=ray_address, overwrite=overwrite)  # fmt: skip
             return

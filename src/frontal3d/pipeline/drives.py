@@ -11,6 +11,10 @@
   A folder that is itself a drive (a KITTI sequence folder, or a folder holding images) is refused
   with a message saying to pass it as SOURCE.
 
+A drive that is not a KITTI sequence carries its truth for ``evaluate --drives`` in a file beside
+it (:func:`truth_sidecar`): ``NAME.truth.csv`` next to the video ``NAME.mp4``, ``truth.csv`` inside an
+image folder; ``evaluate`` then scores that drive with ``--truth`` that file.
+
 Each drive writes into ``OUT/NAME/``: ``NAME`` is the folder's name or the video's stem (characters
 other than letters, digits, ``.``, ``_`` and ``-`` become ``_``), with ``-2``, ``-3``... for a name
 already taken (the same folder listed twice).
@@ -31,22 +35,41 @@ from frontal3d.io.files import write_atomic
 from frontal3d.io.video import IMAGE_SUFFIXES
 from frontal3d.pipeline.sources import is_kitti_sequence_dir
 
-__all__ = ["VIDEO_SUFFIXES", "DRIVES_CSV", "DRIVES_MD", "Drive", "DriveOutcome", "list_drives",
-           "write_drives_table"]  # fmt: skip
+__all__ = ["VIDEO_SUFFIXES", "DRIVES_CSV", "DRIVES_MD", "TRUTH_NAME", "Drive", "DriveOutcome", "list_drives",
+           "truth_sidecar", "write_drives_table"]  # fmt: skip
 
 #: File suffixes (lower case) of the videos a folder of drives may hold.
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg")
 #: The combined tables written into ``--out``.
 DRIVES_CSV = "drives.csv"
 DRIVES_MD = "drives.md"
+#: The truth CSV of a drive (``evaluate --drives``): inside an image folder; ``STEM.`` + it beside a video.
+TRUTH_NAME = "truth.csv"
 
 
 @dataclass(frozen=True)
 class Drive:
-    """One drive of a ``--drives`` list: its output folder name and its SOURCE."""
+    """One drive of a ``--drives`` list: its output folder name, its SOURCE and its truth file, if any."""
 
     name: str
     source: Path
+    truth: Path | None = None
+
+
+def truth_sidecar(source: str | Path) -> Path | None:
+    """The truth CSV that goes with a drive (the format of ``evaluate --truth``), or None.
+
+    ``NAME.truth.csv`` beside a video ``NAME.mp4``; ``truth.csv`` inside an image folder. A KITTI
+    sequence folder carries its truth in its labels: None.
+    """
+    src = Path(source)
+    if src.suffix.lower() in VIDEO_SUFFIXES:
+        cand = src.with_name(f"{src.stem}.{TRUTH_NAME}")
+    elif src.is_dir() and not is_kitti_sequence_dir(src):
+        cand = src / TRUTH_NAME
+    else:
+        return None
+    return cand if cand.is_file() else None
 
 
 @dataclass(frozen=True)
@@ -106,7 +129,7 @@ def _named(sources: Sequence[Path]) -> list[Drive]:
             k += 1
             name = f"{base}-{k}"
         taken.add(name.lower())
-        drives.append(Drive(name=name, source=src))
+        drives.append(Drive(name=name, source=src, truth=truth_sidecar(src)))
     return drives
 
 
