@@ -12,6 +12,7 @@ from frontal3d.pipeline.visibility import (
     CUT_LEFT,
     CUT_RIGHT,
     CUT_TOP,
+    EDGE_TOL_PX,
     HIDDEN_BOTTOM,
     box_visibility,
     cue_labels,
@@ -42,9 +43,15 @@ def test_a_bottom_on_a_nearer_box_top_edge_is_hidden_one_inside_it_or_beside_it_
     f = box_visibility([near, on_top, inside, beside, below], SIZE)
     # near's bottom (90) lies 20 px under below's top (70), outside the band of 0.15 x 50 px: not hidden
     assert f.tolist() == [0, HIDDEN_BOTTOM, 0, 0, 0]
-    moved = box_visibility([near, [80, 20, 120, 46]], SIZE)  # 6 px into near, band 0.15 x 26 = 3.9 px
-    assert moved.tolist() == [0, 0]
-    assert box_visibility([near, [80, 20, 120, 43]], SIZE).tolist() == [0, HIDDEN_BOTTOM]  # 3 px: yes
+    # the band: 0.15 of the box height, at least EDGE_TOL_PX (two box edges' noise, 6.4 px)
+    assert EDGE_TOL_PX == pytest.approx(6.364, abs=1e-3)
+    for bottom, hidden in ((43, True), (46, True), (46.3, True), (46.5, False), (48, False)):
+        got = box_visibility([near, [80, 20, 120, bottom]], SIZE)  # 26-26.5 px tall: 0.15 of it < 6.4
+        assert got.tolist() == [0, HIDDEN_BOTTOM if hidden else 0], bottom
+    tall = [80, -20, 120, 48]  # 68 px tall (cut at the top): band 0.15 x 68 = 10.2 px > 6.4 px
+    assert box_visibility([near, tall], SIZE).tolist() == [0, HIDDEN_BOTTOM | CUT_TOP]
+    assert box_visibility([near, tall], SIZE, edge_tol_px=0.0).tolist() == [0, HIDDEN_BOTTOM | CUT_TOP]
+    assert box_visibility([near, [80, 20, 120, 46]], SIZE, edge_tol_px=0.0).tolist() == [0, 0]
 
 
 def test_valid_rows_follow_the_rules():

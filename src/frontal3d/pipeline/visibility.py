@@ -12,7 +12,8 @@ bit flags:
 * :data:`CUT_TOP`: the top at the upper border: no height cue (nor top row);
 * :data:`HIDDEN_BOTTOM`: the box's bottom sits on a nearer object -- another box whose bottom is
   lower in the image (by more than ``margin_px``), whose top edge is within a band of
-  ``band_fraction`` of this box's height (at least ``margin_px``) of this box's bottom, and which
+  ``band_fraction`` of this box's height (at least ``edge_tol_px``: the two edges' noise) of this
+  box's bottom, and which
   covers at least ``min_overlap`` of this box's width: the bottom row is the occluder's edge, not
   the road, and the box is the object's visible part, so its height is not the object's either:
   the top (roof) row and the width remain, as for a box cut at the bottom. A bottom deep inside
@@ -46,6 +47,7 @@ __all__ = [
     "BORDER_MARGIN_PX",
     "MIN_OVERLAP",
     "BAND_FRACTION",
+    "EDGE_TOL_PX",
     "DEPTH_ROWS",
     "box_visibility",
     "valid_rows",
@@ -64,8 +66,13 @@ CUT_TOP = 16
 BORDER_MARGIN_PX = 2.0
 #: A nearer box hides a bottom when it covers at least this fraction of the box's width.
 MIN_OVERLAP = 0.5
-#: ... and the bottom lies within this fraction of the box's height of the nearer box's top edge.
+#: ... and the bottom lies within this fraction of the box's height of the nearer box's top edge,
 BAND_FRACTION = 0.15
+#: ... or within this many px (the least band): three standard deviations of the difference of two
+#: box edges, each with the estimator's pixel noise of 1.5 px (``EstimatorConfig.pixel_std_px``):
+#: 3 · √2 · 1.5 ≈ 6.4 px. A visible part a few rows tall (a van over a car's roof shows 15-25 px)
+#: needs it: there 0.15 of the box height is 2-4 px, less than the edges' noise.
+EDGE_TOL_PX = 3.0 * np.sqrt(2.0) * 1.5
 
 #: Row -> the cue name it is reported under (``u``, the centre column, is the lateral position).
 _ROW_CUE = {"v": "contact", "h": "height", "vt": "top", "w": "width", "ul": "edge", "ur": "edge"}
@@ -81,6 +88,7 @@ def box_visibility(
     margin_px: float = BORDER_MARGIN_PX,
     min_overlap: float = MIN_OVERLAP,
     band_fraction: float = BAND_FRACTION,
+    edge_tol_px: float = EDGE_TOL_PX,
 ) -> NDArray[np.uint8]:
     """The visibility flags of each box of one frame (module docstring).
 
@@ -96,7 +104,9 @@ def box_visibility(
         Fraction of the box's width a nearer box must cover to hide its bottom.
     band_fraction : float, keyword-only
         Half-height of the band around the nearer box's top edge in which the bottom lies, as a
-        fraction of the box's height (at least ``margin_px``).
+        fraction of the box's height ...
+    edge_tol_px : float, keyword-only
+        ... and at least this (px): the noise of two box edges (:data:`EDGE_TOL_PX`).
 
     Returns
     -------
@@ -119,7 +129,7 @@ def box_visibility(
         overlap = np.minimum(x2[:, None], x2[None, :]) - np.maximum(x1[:, None], x1[None, :])
         width = np.maximum(x2 - x1, 1e-9)[:, None]
         nearer = y2[None, :] > y2[:, None] + margin_px
-        band = np.maximum(margin_px, band_fraction * (y2 - y1))[:, None]
+        band = np.maximum(max(margin_px, edge_tol_px), band_fraction * (y2 - y1))[:, None]
         on_top = np.abs(y2[:, None] - y1[None, :]) <= band  # the bottom sits on j's top edge
         hides = nearer & on_top & (overlap >= min_overlap * width)
         np.fill_diagonal(hides, False)
