@@ -76,3 +76,25 @@ def test_bad_input_is_a_clear_error():
         box_visibility(np.zeros((1, 4)), (0, 10))
     with pytest.raises(InputDataError, match="unknown measurement rows"):
         valid_rows([0], ("u", "z"))
+
+
+def test_a_box_cut_at_the_bottom_stays_cut_while_it_drifts_a_band_off_the_border():
+    from frontal3d.pipeline.visibility import BottomCutMemory
+
+    memory = BottomCutMemory()
+    # track 1: 60 px tall, cut (bottom at 99 of 100), then 5 px off the border (< 0.15 x 60 = 9 px):
+    # still cut; then 12 px off: seen. Track 2 was never cut: 5 px off the border is seen.
+    seq = [([1], [[50, 39, 80, 99]]), ([1, 2], [[50, 35, 80, 95], [100, 35, 130, 95]]),
+           ([1], [[50, 28, 80, 88]]), ([1], [[50, 35, 80, 95]])]  # fmt: skip
+    got = []
+    for ids, boxes in seq:
+        f = box_visibility(boxes, SIZE, was_cut_bottom=memory.previous(ids))
+        memory.record(ids, f)
+        got.append(f.tolist())
+    assert got == [[CUT_BOTTOM], [CUT_BOTTOM, 0], [0], [0]]  # once seen, the plain margin again
+    memory.record([3], [CUT_BOTTOM])
+    assert memory.previous([3, 1]).tolist() == [True, False]
+    memory.record([], [], ended_track_ids=[3])  # an ended track is forgotten
+    assert memory.previous([3]).tolist() == [False]
+    with pytest.raises(InputDataError, match="was_cut_bottom: expected 1 flags"):
+        box_visibility([[50, 39, 80, 99]], SIZE, was_cut_bottom=[True, False])

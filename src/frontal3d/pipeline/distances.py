@@ -32,6 +32,7 @@ from frontal3d.pipeline.outputs import TRACK_COLUMNS, ResultRecorder
 from frontal3d.pipeline.run import make_bank, run_source
 from frontal3d.pipeline.sources import OpenedSource
 from frontal3d.pipeline.types import FrameResult
+from frontal3d.pipeline.visibility import BottomCutMemory
 
 __all__ = ["DistanceEstimator", "estimate_distances"]
 
@@ -78,6 +79,7 @@ class DistanceEstimator:
         self.bank = make_bank(camera, dt_s=self.dt_s, camera_height_m=camera_height_m, pitch_rad=pitch_rad,
                               config=config)  # fmt: skip
         self.frame_index = -1
+        self._cut = BottomCutMemory()  # the tracks cut at the image bottom before
 
     def update(
         self,
@@ -145,7 +147,7 @@ class DistanceEstimator:
         batch = observation_batch(
             k, k * self.dt_s, track_ids=ids, box_xyxy=boxes, class_names=names,
             image_size=(self.camera.width_px, self.camera.height_px), ended_track_ids=ended_track_ids,
-            camera=self.camera,
+            camera=self.camera, memory=self._cut,
         )  # fmt: skip
         u = np.concatenate([v, w, [1.0]])
         bank = self.bank

@@ -44,7 +44,7 @@ from frontal3d.io.video import Frame
 from frontal3d.perception.detections import contact_points_uv
 from frontal3d.perception.tracked_boxes import TrackedBoxes
 from frontal3d.pipeline.types import ObservationBatch
-from frontal3d.pipeline.visibility import box_visibility
+from frontal3d.pipeline.visibility import BottomCutMemory, box_visibility
 
 if TYPE_CHECKING:
     from frontal3d.perception.tracking import MultiObjectTracker
@@ -164,6 +164,7 @@ def observation_batch(
     confirmed: ArrayLike | None = None,
     camera: CameraIntrinsics | None = None,
     scores: ArrayLike | None = None,
+    memory: BottomCutMemory | None = None,
 ) -> ObservationBatch:
     """One frame's observations from its track boxes (the one builder every source uses).
 
@@ -192,6 +193,9 @@ def observation_batch(
     camera : CameraIntrinsics, optional, keyword-only
         The camera of the frames: with lens distortion, the contact point and the height are
         undistorted (:func:`undistorted_cues`; module docstring).
+    memory : BottomCutMemory, optional, keyword-only
+        The tracks cut at the image bottom before (the flag's hysteresis); read and updated. One
+        per run; without it each frame is decided alone.
 
     Returns
     -------
@@ -215,6 +219,11 @@ def observation_batch(
             f"{ids.size} track ids, box_xyxy of shape {boxes.shape}, {len(names)} class names"
         )
     contact, height, edges = _undistorted_box(boxes, camera)  # one undistortion for all the cues
+    ended = np.asarray(ended_track_ids, dtype=np.int64).reshape(-1)
+    flags = box_visibility(boxes, image_size, margin_px=bottom_margin_px,
+                           was_cut_bottom=None if memory is None else memory.previous(ids))  # fmt: skip
+    if memory is not None:
+        memory.record(ids, flags, ended)
     return ObservationBatch(
         frame_index=frame_index,
         t_s=t_s,
@@ -223,13 +232,13 @@ def observation_batch(
         contact_uv_px=contact,
         box_height_px=height,
         box_xyxy=boxes,
-        ended_track_ids=np.asarray(ended_track_ids, dtype=np.int64).reshape(-1),
+        ended_track_ids=ended,
         image_bgr=image_bgr,
         sources=None if sources is None else tuple(sources),
         confirmed=None if confirmed is None else np.asarray(confirmed, dtype=bool).reshape(-1),
         scores=None if scores is None else np.asarray(scores, dtype=np.float64).reshape(-1),
         edges_px=edges,
-        visibility=box_visibility(boxes, image_size, margin_px=bottom_margin_px),
+        visibility=flags,
     )
 
 
@@ -291,6 +300,7 @@ def perception_observations(
                                 due=tracker.is_detector_frame)  # fmt: skip
     else:
         feed = ((f, None) for f in frames)  # a generator, to be closed alike
+    memory = BottomCutMemory()
     try:
         for frame, dets in feed:
             if detect_ahead and (dets is not None) != tracker.is_detector_frame():
@@ -319,7 +329,7 @@ def perception_observations(
                 image_bgr=frame.image_bgr if keep_images else None,
                 sources=[str(s) for s in st.source[sel]],
                 bottom_margin_px=bottom_margin_px, confirmed=st.confirmed[sel], camera=camera,
-                scores=st.score[sel],
+                scores=st.score[sel], memory=memory,
             )  # fmt: skip
     finally:
         feed.close()  # a detector thread ahead ends with it
@@ -372,6 +382,7 @@ def tracked_box_observations(
     none = np.zeros(0, dtype=np.int64)
     images: Iterator[Any] = iter(frames) if frames is not None else iter(())
     pending: Frame | None = None
+    memory = BottomCutMemory()
     for k in range(times.size):
         image = None
         if frames is not None:
@@ -386,5 +397,5 @@ def tracked_box_observations(
             class_names=[tracks.class_name[i] for i in r], image_size=image_size,
             ended_track_ids=ends.get(k, none), image_bgr=image, sources=[tracks.source] * r.size,
             bottom_margin_px=bottom_margin_px, camera=camera,
-            scores=tracks.score[r] if tracks.score is not None else None,
+            scores=tracks.score[r] if tracks.score is not None else None, memory=memory,
         )  # fmt: skip

@@ -5,7 +5,11 @@ bit flags:
 
 * :data:`CUT_BOTTOM`: the box's bottom is within ``margin_px`` of the image's lower border: the road
   under it is outside the image, no contact row; the box height spans a cut edge, no height cue;
-  the top (roof) row with the height state and the camera height (row ``vt``) and the width remain;
+  the top (roof) row with the height state and the camera height (row ``vt``) and the width remain.
+  A track whose box was cut at the bottom in its previous observation stays cut while its bottom
+  is within ``band_fraction`` of its height of the border (:class:`BottomCutMemory`): a tracked
+  box of a vehicle a few metres ahead drifts a few px up off the border (the queue's lead car at
+  3 m: 2-7 px), and its bottom row then reads the car 35 % too far;
 * :data:`CUT_LEFT` / :data:`CUT_RIGHT`: a side at the left/right border: the box centre is not the
   object's, nor is its width; the visible edge (row ``ur`` / ``ul``) with the width state gives the
   lateral position;
@@ -49,6 +53,7 @@ __all__ = [
     "BAND_FRACTION",
     "EDGE_TOL_PX",
     "DEPTH_ROWS",
+    "BottomCutMemory",
     "box_visibility",
     "valid_rows",
     "depth_observed",
@@ -89,6 +94,7 @@ def box_visibility(
     min_overlap: float = MIN_OVERLAP,
     band_fraction: float = BAND_FRACTION,
     edge_tol_px: float = EDGE_TOL_PX,
+    was_cut_bottom: ArrayLike | None = None,
 ) -> NDArray[np.uint8]:
     """The visibility flags of each box of one frame (module docstring).
 
@@ -107,6 +113,10 @@ def box_visibility(
         fraction of the box's height ...
     edge_tol_px : float, keyword-only
         ... and at least this (px): the noise of two box edges (:data:`EDGE_TOL_PX`).
+    was_cut_bottom : array_like of bool, shape (N,), optional, keyword-only
+        Which boxes' tracks were cut at the bottom in their previous observation
+        (:class:`BottomCutMemory`): those stay cut while their bottom is within ``band_fraction``
+        of their height (at least ``margin_px``) of the lower border.
 
     Returns
     -------
@@ -120,7 +130,13 @@ def box_visibility(
         raise InputDataError(f"image_size: expected (width, height) > 0 in px, got {image_size!r}")
     x1, y1, x2, y2 = b.T
     flags = np.zeros(b.shape[0], dtype=np.uint8)
-    flags |= np.where(y2 >= h_img - margin_px, CUT_BOTTOM, 0).astype(np.uint8)
+    cut = y2 >= h_img - margin_px
+    if was_cut_bottom is not None:
+        was = np.asarray(was_cut_bottom, dtype=bool).reshape(-1)
+        if was.shape != y2.shape:
+            raise InputDataError(f"was_cut_bottom: expected {y2.size} flags, one per box, got {was.size}")
+        cut |= was & (y2 >= h_img - np.maximum(margin_px, band_fraction * (y2 - y1)))
+    flags |= np.where(cut, CUT_BOTTOM, 0).astype(np.uint8)
     flags |= np.where(x1 <= margin_px, CUT_LEFT, 0).astype(np.uint8)
     flags |= np.where(x2 >= w_img - margin_px, CUT_RIGHT, 0).astype(np.uint8)
     flags |= np.where(y1 <= margin_px, CUT_TOP, 0).astype(np.uint8)
@@ -135,6 +151,34 @@ def box_visibility(
         np.fill_diagonal(hides, False)
         flags |= np.where(hides.any(axis=1), HIDDEN_BOTTOM, 0).astype(np.uint8)
     return flags
+
+
+class BottomCutMemory:
+    """Which tracks had their box cut at the image's lower border in their last observation.
+
+    The hysteresis of :data:`CUT_BOTTOM` (module docstring): one per run, fed every frame's flags
+    by :func:`~frontal3d.pipeline.observations.observation_batch`; a track keeps its state while
+    unobserved and forgets it when it ends.
+    """
+
+    def __init__(self) -> None:
+        self._cut: set[int] = set()
+
+    def previous(self, track_ids: ArrayLike) -> NDArray[np.bool_]:
+        """Per track id: was its box cut at the bottom when last observed."""
+        ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
+        return np.array([int(t) in self._cut for t in ids], dtype=bool)
+
+    def record(self, track_ids: ArrayLike, flags: ArrayLike, ended_track_ids: ArrayLike = ()) -> None:
+        """Remember this frame's flags of ``track_ids``; forget the ended tracks."""
+        ids = np.asarray(track_ids, dtype=np.int64).reshape(-1)
+        f = np.asarray(flags, dtype=np.int64).reshape(-1)
+        for t, v in zip(ids.tolist(), f.tolist(), strict=True):
+            if v & CUT_BOTTOM:
+                self._cut.add(t)
+            else:
+                self._cut.discard(t)
+        self._cut.difference_update(np.asarray(ended_track_ids, dtype=np.int64).reshape(-1).tolist())
 
 
 def valid_rows(flags: ArrayLike, rows: Sequence[str]) -> NDArray[np.bool_]:
