@@ -21,7 +21,10 @@ from types import MappingProxyType
 
 from frontal3d.errors import InputDataError
 
-__all__ = ["CLASS_PRIORS", "FALLBACK_CLASS", "HEIGHT_PRIORS_M", "WIDTH_PRIORS_M", "SizePrior", "size_prior"]
+__all__ = [
+    "CLASS_PRIORS", "FALLBACK_CLASS", "HEIGHT_PRIORS_M", "WIDTH_PRIORS_M", "LENGTH_PRIORS_M", "SizePrior",
+    "size_prior",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -90,6 +93,17 @@ HEIGHT_PRIORS_M: Mapping[str, tuple[float, float]] = MappingProxyType(
 WIDTH_PRIORS_M: Mapping[str, tuple[float, float]] = MappingProxyType(
     {name: p.width_m for name, p in CLASS_PRIORS.items()}
 )
+
+#: Class -> (mean, std) of the length (m), for placing an oblique vehicle's footprint
+#: (:mod:`frontal3d.models.footprint`). Passenger cars 3.6-5.0 m (city cars to saloons and SUVs,
+#: manufacturers' specifications), vans 4.5-6 m (minivans to long panel vans), trucks from pickups
+#: (5.3 m) to rigid lorries (10-12 m), buses 12 m (city buses; coaches 12-15 m), motorcycles about
+#: 2.1 m, bicycles 1.7-1.8 m, a walking person's stride about 0.3 m deep; the fallback a generic
+#: car-sized vehicle with a wider spread.
+LENGTH_PRIORS_M: Mapping[str, tuple[float, float]] = MappingProxyType({
+    "car": (4.4, 0.4), "van": (5.0, 0.5), "truck": (8.0, 3.0), "bus": (12.0, 1.0),
+    "motorcycle": (2.1, 0.2), "person": (0.3, 0.1), "bicycle": (1.75, 0.1), "vehicle": (4.5, 1.0),
+})
 
 
 def size_prior(class_name: str) -> SizePrior:
