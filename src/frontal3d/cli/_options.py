@@ -12,6 +12,7 @@ __all__ = ["ClassesOption", "DetectorOption", "ExtendScoreOption", "FormatOption
            "check_schedule", "cli_detector", "TENTATIVE_SCORE", "tentative_min_score",
            "Fx", "Fy", "Cx", "Cy", "HfovDeg", "CameraHeightM", "PitchDeg", "Timestamps",
            "camera_argument", "checked_formats", "pitch_rad", "HorizonOption", "horizon_settings",
+           "LateralOption", "lateral_settings",
            "DrivesOption", "BackendOption", "WorkersOption", "RayAddressOption",
            "check_one_drive"]  # fmt: skip
 
@@ -199,6 +200,24 @@ HorizonOption = Annotated[str | None, typer.Option(
     "--horizon", help="The ground plane's horizon row: track (a state in each track, the default), scene "
     "(one horizon line, pitch and roll, shared by all tracks and fed by their box heights through the "
     "class height priors; docs/evaluation.md) or fixed (the camera file's / level).")]  # fmt: skip
+
+
+#: ``--lateral``: which point of the vehicle ``x_lat_m`` reports.
+LateralOption = Annotated[str, typer.Option(
+    "--lateral", help="The point x_m reports: bottom-centre (the box's bottom-centre column, the default) "
+    "or nearest (the footprint point nearest the camera, placed from the box's sides with the heading "
+    "from the track's motion or a parked vehicle's parallax; the bottom centre until the heading is "
+    "observable; docs/evaluation.md §5).")]  # fmt: skip
+
+
+def lateral_settings(lateral: str) -> dict[str, str]:
+    """``EstimatorConfig`` fields of ``--lateral``."""
+    from frontal3d.errors import InputDataError
+
+    names = {"bottom-centre": "bottom_centre", "nearest": "nearest"}
+    if lateral not in names:
+        raise InputDataError(f"--lateral: expected bottom-centre or nearest, got {lateral!r}")
+    return {"lateral_point": names[lateral]}
 
 
 def horizon_settings(horizon: str | None, no_horizon_state: bool = False) -> dict[str, bool]:

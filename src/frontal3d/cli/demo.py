@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from frontal3d.cli._options import HorizonOption, Overwrite, horizon_settings
+from frontal3d.cli._options import HorizonOption, LateralOption, Overwrite, horizon_settings, lateral_settings
 from frontal3d.cli._runinfo import recorded
 from frontal3d.cli._text import lit
 from frontal3d.pipeline.estimation import FILTERS
@@ -42,6 +42,7 @@ def demo(
     no_horizon_state: Annotated[bool, typer.Option(
         "--no-horizon-state", help="Same as --horizon fixed: keep the ground plane's horizon fixed (it is "
         "exact in the simulation) instead of estimating it; not the default.")] = False,
+    lateral: LateralOption = "bottom-centre",
     video: Annotated[bool, typer.Option("--video/--no-video", help="Write annotated.mp4.")] = True,
     plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the figures.")] = True,
     overwrite: Overwrite = False,
@@ -91,7 +92,8 @@ def demo(
         opts = DemoOptions(out_dir=out, scenario=spec.name, n_frames=frames, seed=seed, filters=filters,
                            detector=detector, detect_every=detect_every, video=video, plots=plots,
                            config=replace(EstimatorConfig(),
-                                          **horizon_settings(horizon, no_horizon_state)))  # fmt: skip
+                                          **horizon_settings(horizon, no_horizon_state),
+                                          **lateral_settings(lateral)))  # fmt: skip
         with claim_output_folder(out, overwrite=overwrite), rec.writing(out):
             with Progress(
                 TextColumn("[bold]demo[/]"), BarColumn(), MofNCompleteColumn(),

@@ -24,6 +24,7 @@ from frontal3d.cli._options import (
     Fy,
     HfovDeg,
     HorizonOption,
+    LateralOption,
     Overwrite,
     PitchDeg,
     RayAddressOption,
@@ -40,6 +41,7 @@ from frontal3d.cli._options import (
     checked_formats,
     cli_detector,
     horizon_settings,
+    lateral_settings,
     pitch_rad,
     tentative_min_score,
 )
@@ -100,6 +102,7 @@ def evaluate(
     horizon: HorizonOption = None,
     no_horizon_state: Annotated[bool, typer.Option(
         "--no-horizon-state", help="Same as --horizon fixed.")] = False,
+    lateral: LateralOption = "bottom-centre",
     ablation: Annotated[bool, typer.Option(
         "--ablation/--no-ablation", help="Also run contact alone, height alone and both.")] = True,
     detect_every: Annotated[int, typer.Option("--detect-every", min=1, help="Detector every N frames.")] = 5,
@@ -156,7 +159,7 @@ def evaluate(
                   hfov_deg=hfov_deg), vertical=vertical, cues=cues, camera_height=camera_height,
                   pitch_deg=pitch_deg, camera=camera, fps=fps, timestamps=timestamps, ego=ego,
                   ego_kitti_poses=ego_kitti_poses, no_ego=no_ego, horizon=horizon,
-                  no_horizon_state=no_horizon_state,
+                  no_horizon_state=no_horizon_state, lateral=lateral,
                   ablation=ablation, detect_every=detect_every, detector=detector, classes=classes,
                   score=score, tiles=tiles, enhance=enhance, extend_score=extend_score,
                   tentative_score=tentative_score, schedule=schedule, max_frames=max_frames, video=video,
@@ -168,7 +171,8 @@ def _evaluate(
     filter_name: list[str] | None, all_filters: bool, calib: object, vertical: str, cues: str,
     camera_height: float | None, pitch_deg: float | None, camera: int | None, fps: float | None,
     timestamps: Path | None, ego: Path | None, ego_kitti_poses: Path | None, no_ego: bool,
-    horizon: str | None, no_horizon_state: bool, ablation: bool, detect_every: int, detector: str | None,
+    horizon: str | None, no_horizon_state: bool, lateral: str,
+    ablation: bool, detect_every: int, detector: str | None,
     classes: str | None,
     score: float | None, tiles: int | None, enhance: str | None, extend_score: float | None,
     tentative_score: float, schedule: str, max_frames: int | None,
@@ -231,7 +235,8 @@ def _evaluate(
         "fitted" if cam is not None and cam.calibration is not None
         and cam.calibration.double_exponential is not None else "ground_plane")  # fmt: skip
     ego_motion, note = resolve_ego(src, twist_csv=ego, kitti_poses=ego_kitti_poses, no_ego=no_ego)
-    config = replace(EstimatorConfig(), **horizon_settings(horizon, no_horizon_state))
+    config = replace(EstimatorConfig(), **horizon_settings(horizon, no_horizon_state),
+                     **lateral_settings(lateral))
     model = src.vertical_model(kind)  # type: ignore[arg-type]
     rec.setup = describe_setup(src, model, config=config)
     rec.extra.update(ego_motion=ego_motion.source, truth=gt.source)

@@ -27,6 +27,7 @@ from frontal3d.cli._options import (
     Fy,
     HfovDeg,
     HorizonOption,
+    LateralOption,
     Overwrite,
     PitchDeg,
     RayAddressOption,
@@ -43,6 +44,7 @@ from frontal3d.cli._options import (
     checked_formats,
     cli_detector,
     horizon_settings,
+    lateral_settings,
     pitch_rad,
     tentative_min_score,
 )
@@ -131,6 +133,7 @@ def run(
         str, typer.Option("--filter", help=f"Estimator: {', '.join(FILTERS)}.")
     ] = "switched_sdre",
     horizon: HorizonOption = None,
+    lateral: LateralOption = "bottom-centre",
     detector: DetectorOption = None,
     classes: ClassesOption = None,
     score: ScoreOption = None,
@@ -204,7 +207,7 @@ def run(
         _run(rec, source=source, out=out, calib=camera_argument(calib, fx=fx, fy=fy, cx=cx, cy=cy,
              hfov_deg=hfov_deg), vertical=vertical, ego=ego, ego_kitti_poses=ego_kitti_poses, no_ego=no_ego,
              boxes=boxes, filter_name=filter_name, horizon=horizon, detector=detector, classes=classes,
-             score=score,
+             score=score, lateral=lateral,
              tiles=tiles, enhance=enhance, extend_score=extend_score, tentative_score=tentative_score,
              detect_every=detect_every, schedule=schedule, detect_mode=detect_mode,
              sync_detect=sync_detect, detect_latency=detect_latency, camera_height=camera_height,
@@ -243,7 +246,7 @@ def _many_or_one(source: Path | None, drives: Path | None, *, backend: str, work
 def _run(
     rec: RunRecord, *, source: Path, out: Path, calib: object, vertical: str, ego: Path | None,
     ego_kitti_poses: Path | None, no_ego: bool, boxes: Path | None, filter_name: str, horizon: str | None,
-    detector: str | None,
+    lateral: str, detector: str | None,
     classes: str | None, score: float | None, tiles: int | None, enhance: str | None,
     extend_score: float | None, tentative_score: float, detect_every: int, schedule: str,
     detect_mode: str, sync_detect: bool, detect_latency: int | None, camera_height: float | None,
@@ -295,7 +298,7 @@ def _run(
         detector_text = f"{det_text}, every {detect_every} frames ({schedule}), {mode}"
     else:
         detector_text = f"none (tracks: {boxes})"
-    config = EstimatorConfig(filter=filter_name, **horizon_settings(horizon))
+    config = EstimatorConfig(filter=filter_name, **horizon_settings(horizon), **lateral_settings(lateral))
     rec.setup = describe_setup(src, model, config=config)
     rows = setup_rows(rec.setup)
     vertical_text = describe_vertical(model)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -282,6 +282,8 @@ def config_doc(config: EstimatorConfig) -> dict[str, Any]:
             val = {k: list(v) if isinstance(v, tuple) else v for k, v in val.items()}
         elif isinstance(val, tuple):
             val = list(val)
+        elif is_dataclass(val) and not isinstance(val, type):  # e.g. the heading thresholds
+            val = asdict(val)
         elif isinstance(val, float) and not math.isfinite(val):
             val = str(val)  # e.g. max_coast_s = inf ("never dropped"): JSON has no infinity
         cfg[fld.name] = val

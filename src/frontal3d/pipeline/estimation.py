@@ -35,17 +35,23 @@ from frontal3d.errors import InputDataError
 from frontal3d.filters.registry import FILTERS as REGISTERED_FILTERS
 from frontal3d.filters.riccati import FilterStep
 from frontal3d.filters.step import StepResult
+from frontal3d.models.footprint import placed_nearest_point
 from frontal3d.models.masked import MaskedRows, masked_measurement
 from frontal3d.models.observation import GroundPlane, VerticalModel
 from frontal3d.models.planar import PlanarCarModel
-from frontal3d.models.priors import FALLBACK_CLASS, HEIGHT_PRIORS_M, WIDTH_PRIORS_M
+from frontal3d.models.priors import FALLBACK_CLASS, HEIGHT_PRIORS_M, LENGTH_PRIORS_M, WIDTH_PRIORS_M
+from frontal3d.pipeline.heading import HeadingConfig, HeadingEstimator
 from frontal3d.pipeline.visibility import cue_labels, depth_observed, valid_rows
 
-__all__ = ["FILTERS", "Z95", "EstimatorConfig", "TrackEstimates", "TrackEstimatorBank", "HEIGHT_PRIORS_M"]
+__all__ = ["FILTERS", "LATERAL_POINTS", "Z95", "EstimatorConfig", "TrackEstimates", "TrackEstimatorBank",
+           "HEIGHT_PRIORS_M"]
 
 log = logging.getLogger(__name__)
 
 FILTERS = ("switched_sdre", "sdre", "ekf", "geometry")
+
+#: Values of :attr:`EstimatorConfig.lateral_point`.
+LATERAL_POINTS = ("bottom_centre", "nearest")
 
 #: The two-sided 95 % quantile of the normal distribution (the intervals of :class:`TrackEstimates`).
 Z95 = 1.959963984540054
@@ -121,6 +127,20 @@ class EstimatorConfig:
     width_priors_m : mapping of str to (float, float)
         Class -> (mean, std) of the object width (m), the width state's start; default
         :data:`frontal3d.models.priors.WIDTH_PRIORS_M`.
+    lateral_point : {"bottom_centre", "nearest"}
+        The point whose lateral position ``x_lat_m`` reports. ``"bottom_centre"`` (default): the
+        box's bottom-centre column at the estimated depth. ``"nearest"``: the footprint point
+        nearest the camera, placed from the box's side columns, the estimated depth (that of the
+        corner the bottom row shows), the class's width and length priors and the vehicle's
+        heading (:mod:`frontal3d.models.footprint`), the heading from the track's own motion or,
+        for a parked vehicle, from the parallax of its boxes over the frames so far
+        (:mod:`frontal3d.pipeline.heading`); where the heading is not yet observable, or a side of
+        the box is cut, the bottom centre. Only models with the width cue (the side columns).
+    heading : HeadingConfig
+        Thresholds of the heading estimate (``lateral_point="nearest"``).
+    length_priors_m : mapping of str to (float, float)
+        Class -> (mean, std) of the object length (m), for ``lateral_point="nearest"``; default
+        :data:`frontal3d.models.priors.LENGTH_PRIORS_M`.
     lane_half_width_m : float
         Half the width of the host's lane (m): a time to collision is reported for closing objects
         whose lateral 95 % interval overlaps ``[−w, w]``. Default 1.75 m: half of the 3.5 m lane of
@@ -145,6 +165,10 @@ class EstimatorConfig:
     max_depth_m: float = 200.0
     max_coast_s: float = 0.5
     lane_half_width_m: float = 1.75
+    lateral_point: str = "bottom_centre"
+    heading: HeadingConfig = field(default_factory=HeadingConfig)
+    length_priors_m: Mapping[str, tuple[float, float]] = field(
+        default_factory=lambda: LENGTH_PRIORS_M)
     height_priors_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: HEIGHT_PRIORS_M)
     width_priors_m: Mapping[str, tuple[float, float]] = field(default_factory=lambda: WIDTH_PRIORS_M)
 
@@ -169,9 +193,13 @@ class EstimatorConfig:
             raise InputDataError(
                 f"oncoming_prior_fraction: expected a number >= 0, got {self.oncoming_prior_fraction!r}"
             )
+        if self.lateral_point not in LATERAL_POINTS:
+            raise InputDataError(
+                f"lateral_point: expected one of {LATERAL_POINTS}, got {self.lateral_point!r}"
+            )
         if not self.max_coast_s >= 0:  # also refuses NaN; inf: never dropped
             raise InputDataError(f"max_coast_s: expected a number of s >= 0, got {self.max_coast_s!r}")
-        for name in ("height_priors_m", "width_priors_m"):
+        for name in ("height_priors_m", "width_priors_m", "length_priors_m"):
             if FALLBACK_CLASS not in getattr(self, name):
                 raise InputDataError(
                     f"{name}: expected an entry {FALLBACK_CLASS!r} (the prior of any other class), got "
@@ -272,6 +300,8 @@ class TrackEstimatorBank:
         self.scene_line_P = np.diag([(fy_px * self.config.pitch_prior_std_rad) ** 2,
                                      np.tan(self.config.roll_prior_std_rad) ** 2])  # fmt: skip
         self._scene_frame = -1
+        nearest = self.config.lateral_point == "nearest" and "ul" in self.model.rows
+        self._heading = HeadingEstimator(dt_s=dt_s, config=self.config.heading) if nearest else None
         self._n_scene = np.zeros(0, dtype=np.int64)
         m, c = self.model, self.config
         n = m.n_x
@@ -511,6 +541,8 @@ class TrackEstimatorBank:
         usable = np.all(np.isfinite(y) | ~valid, axis=1) & depth_observed(valid, m.rows)
         ids, y, valid = ids[usable], y[usable], valid[usable]
         names = [n for n, ok in zip(names, usable, strict=True) if ok]
+        if self._heading is not None:
+            self._heading.advance(frame_index, u)
 
         if c.filter == "geometry":
             return self._geometry(ids, y, names, u, valid)
@@ -590,7 +622,46 @@ class TrackEstimatorBank:
             r = m.rows
             seen = (live >= 0) & valid[keep][:, r.index("v")] & valid[keep][:, r.index("h")]
             self._scene_update(live[seen], y[keep][seen], [n for n, f in zip(kept, seen, strict=True) if f])
-        return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels[keep])
+        kept = [n for n, k in zip(names, keep, strict=True) if k]
+        dx = self._lateral_offset(ids[keep], xf[keep], y[keep], seen[keep], kept)
+        return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels[keep], dx)
+
+    def _lateral_offset(
+        self, ids: NDArray, x: NDArray, y: NDArray, seen: NDArray, names: list[str]
+    ) -> NDArray:
+        """Per track, the shift (m) from the bottom centre to the placed nearest footprint point.
+
+        Zero unless :attr:`EstimatorConfig.lateral_point` is ``"nearest"``, the box shows both sides
+        (``seen``: its rows as the box shows them) and the track's heading is observable; the
+        observation is recorded for the heading estimate either way. The shift is the placed
+        point's ``x`` minus the bottom-centre column's at the estimated depth ``1 / s3``, both from
+        this frame's side columns, so the filter's own lateral ratio is kept and moved by it.
+        """
+        dx = np.zeros(ids.size)
+        if self._heading is None or ids.size == 0:
+            return dx
+        m, c = self.model, self.config
+        r = m.rows
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = 1.0 / x[:, 1]
+        both = seen[:, r.index("u")]
+        sl = np.where(both, (y[:, r.index("ul")] - m.cx_px) / m.fx_px, np.nan)
+        sr = np.where(both, (y[:, r.index("ur")] - m.cx_px) / m.fx_px, np.nan)
+        self._heading.record(ids, sl, sr, x[:, 0] * z, z)
+        wl = self._priors(c.width_priors_m, names)[:, 0]
+        ll = self._priors(c.length_priors_m, names)[:, 0]
+        psi, _ = self._heading.headings(ids, wl, ll)
+        place = np.isfinite(psi) & both & np.isfinite(z)
+        if not place.any():
+            return dx
+        near = placed_nearest_point(sl[place], sr[place], z[place], psi[place], wl[place], ll[place],
+                                    max_mismatch_m=c.heading.max_mismatch_m)
+        shift = near[:, 0] - 0.5 * (sl[place] + sr[place]) * z[place]
+        # seen end on, which corners make the columns flips with a small heading error: fade the shift
+        delta = np.abs(np.angle(np.exp(2j * (psi[place] - np.arctan(0.5 * (sl[place] + sr[place])))))) / 2
+        shift *= np.clip(delta / c.heading.end_on_rad, 0.0, 1.0)
+        dx[place] = np.where(np.isfinite(shift), shift, 0.0)
+        return dx
 
     def _edge_centre(self, x: NDArray, y: NDArray, valid: NDArray) -> tuple[NDArray, NDArray]:
         """A box cut at one side: its centre column from the visible edge and the width state.
@@ -828,15 +899,18 @@ class TrackEstimatorBank:
         keep = ~np.isin(self.ids, np.asarray(track_ids, dtype=np.int64))
         for name in ("ids", "x", "P", "P0", "k", "last_frame", "last_seen", "_n_scene"):
             setattr(self, name, getattr(self, name)[keep])
+        if self._heading is not None:
+            self._heading.remove(track_ids)
 
     # -- outputs ------------------------------------------------------------------------------
     def _estimates(
-        self, ids: NDArray, x: NDArray, P: NDArray, u: NDArray, reinit: NDArray, cues: NDArray
+        self, ids: NDArray, x: NDArray, P: NDArray, u: NDArray, reinit: NDArray, cues: NDArray,
+        x_offset_m: NDArray | None = None,
     ) -> TrackEstimates:
         m = self.model
         s1, s3 = x[:, 0], x[:, 1]
         z = 1.0 / s3
-        xl = s1 * z
+        xl = s1 * z if x_offset_m is None else s1 * z + x_offset_m
         # Delta method: z = 1/s3, x = s1/s3; the Jacobians of (z, x) with respect to (s1, s3).
         jz = np.stack([np.zeros_like(s3), -1.0 / s3**2], axis=1)
         jx = np.stack([1.0 / s3, -s1 / s3**2], axis=1)
@@ -886,4 +960,5 @@ class TrackEstimatorBank:
         P = np.zeros((n, self.model.n_x, self.model.n_x))
         P[:, 0, 0] = (self.config.pixel_std_px[0] / self.model.fx_px) ** 2
         P[:, 1, 1] = s3_var
-        return self._estimates(ids, x, P, u, np.ones(n, dtype=bool), cue_labels(valid, self.model.rows))
+        dx = self._lateral_offset(ids, x, y[ok], valid, [nm for nm, k in zip(names, ok, strict=True) if k])
+        return self._estimates(ids, x, P, u, np.ones(n, dtype=bool), cue_labels(valid, self.model.rows), dx)
