@@ -301,7 +301,9 @@ class TrackEstimatorBank:
                                      np.tan(self.config.roll_prior_std_rad) ** 2])  # fmt: skip
         self._scene_frame = -1
         nearest = self.config.lateral_point == "nearest" and "ul" in self.model.rows
-        self._heading = HeadingEstimator(dt_s=dt_s, config=self.config.heading) if nearest else None
+        col_std = np.sqrt(2.0) * self.config.pixel_std_px[0] / fx_px  # a side column's, normalised
+        self._heading = (HeadingEstimator(dt_s=dt_s, column_std=col_std, config=self.config.heading)
+                         if nearest else None)  # fmt: skip
         self._n_scene = np.zeros(0, dtype=np.int64)
         m, c = self.model, self.config
         n = m.n_x
