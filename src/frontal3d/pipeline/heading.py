@@ -294,16 +294,17 @@ class HeadingEstimator:
             h = self._tracks.get(int(t))
             if h is None or not h.frame or h.frame[-1] != self._frame:
                 continue
-            if h.fit is not None and self._frame - h.fit[1] < self.config.refit_frames:
-                phi = h.fit[0]  # a converged parked heading, refitted every refit_frames
-            else:
-                phi, self.why_not[int(t)] = self._parallax_heading(h, float(w[i]), float(l_[i]))
-                h.fit = (phi, self._frame) if np.isfinite(phi) else None
+            phi = self._motion_heading(h)
             if np.isfinite(phi):
-                src[i] = 2
+                src[i] = 1
+                h.fit = None
             else:
-                phi = self._motion_heading(h)
-                src[i] = 1 if np.isfinite(phi) else 0
+                if h.fit is not None and self._frame - h.fit[1] < self.config.refit_frames:
+                    phi = h.fit[0]  # a converged parked heading, refitted every refit_frames
+                else:
+                    phi, self.why_not[int(t)] = self._parallax_heading(h, float(w[i]), float(l_[i]))
+                    h.fit = (phi, self._frame) if np.isfinite(phi) else None
+                src[i] = 2 if np.isfinite(phi) else 0
             out[i] = np.mod(phi - self.pose[2], np.pi) if np.isfinite(phi) else np.nan
         return out, src
 
