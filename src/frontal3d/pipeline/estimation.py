@@ -657,11 +657,11 @@ class TrackEstimatorBank:
         if not place.any():
             return dx
         near = placed_nearest_point(sl[place], sr[place], z[place], psi[place], wl[place], ll[place],
-                                    max_mismatch_m=c.heading.max_mismatch_m)
+                                    max_mismatch_m=self._heading.config.max_mismatch_m)
         shift = near[:, 0] - 0.5 * (sl[place] + sr[place]) * z[place]
         # seen end on, which corners make the columns flips with a small heading error: fade the shift
         delta = np.abs(np.angle(np.exp(2j * (psi[place] - np.arctan(0.5 * (sl[place] + sr[place])))))) / 2
-        shift *= np.clip(delta / c.heading.end_on_rad, 0.0, 1.0)
+        shift *= np.clip(delta / self._heading.config.end_on_rad, 0.0, 1.0)
         dx[place] = np.where(np.isfinite(shift), shift, 0.0)
         return dx
 
