@@ -21,11 +21,12 @@ HWL = (1.52, 1.80, 4.40)  # the car priors' height and width, the length prior
 
 
 def _drive(filt: str, lateral: str, *, speed_mps: float = 8.0, ego: bool = True, n: int = 30,
-           seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+           seed: int = 0, scene_horizon: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Per frame: the bank's x_lat_m and the true nearest point's x (m)."""
     rng = np.random.default_rng(seed)
     bank = TrackEstimatorBank(fx_px=FX, fy_px=FY, cx_px=CX, vertical=GP, dt_s=DT,
-                              config=EstimatorConfig(filter=filt, lateral_point=lateral))
+                              config=EstimatorConfig(filter=filt, lateral_point=lateral,
+                                                     scene_horizon=scene_horizon))
     u = np.array([0.0, 0.0, speed_mps if ego else 0.0, 0.0, 0.0, 0.0, 1.0])
     got, truth = [], []
     for k in range(n):
@@ -49,6 +50,12 @@ def test_the_nearest_point_is_placed_once_the_parallax_shows_the_heading(filt: s
     assert err_near < 0.25
     # before the views span enough angle the heading is not observable: the bottom centre
     np.testing.assert_array_equal(near[:3], base[:3])
+
+
+def test_the_placement_runs_with_the_scene_horizon() -> None:
+    base, truth = _drive("sdre", "bottom_centre", scene_horizon=True)
+    near, _ = _drive("sdre", "nearest", scene_horizon=True)
+    assert np.abs(near - truth)[15:].mean() < 0.5 * np.abs(base - truth)[15:].mean()
 
 
 def test_without_ego_motion_the_bottom_centre_is_kept() -> None:

@@ -622,8 +622,8 @@ class TrackEstimatorBank:
             live = np.array([pos.get(int(t), -1) for t in ids[keep]], dtype=np.int64)
             kept = [n for n, k in zip(names, keep, strict=True) if k]
             r = m.rows
-            seen = (live >= 0) & valid[keep][:, r.index("v")] & valid[keep][:, r.index("h")]
-            self._scene_update(live[seen], y[keep][seen], [n for n, f in zip(kept, seen, strict=True) if f])
+            fed = (live >= 0) & valid[keep][:, r.index("v")] & valid[keep][:, r.index("h")]
+            self._scene_update(live[fed], y[keep][fed], [n for n, f in zip(kept, fed, strict=True) if f])
         kept = [n for n, k in zip(names, keep, strict=True) if k]
         dx = self._lateral_offset(ids[keep], xf[keep], y[keep], seen[keep], kept)
         return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels[keep], dx)
