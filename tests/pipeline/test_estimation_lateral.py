@@ -65,6 +65,13 @@ def test_without_ego_motion_the_bottom_centre_is_kept() -> None:
 
 
 def test_the_default_is_the_bottom_centre_and_the_option_is_checked() -> None:
+    from frontal3d.cli._options import lateral_settings
+    from frontal3d.errors import InputDataError
+
     assert EstimatorConfig().lateral_point == "bottom_centre"
-    with pytest.raises(ValueError, match="lateral_point"):
+    with pytest.raises(InputDataError, match="lateral_point"):
         EstimatorConfig(lateral_point="corner")
+    assert lateral_settings("bottom-centre") == {"lateral_point": "bottom_centre"}
+    assert lateral_settings("nearest") == {"lateral_point": "nearest"}
+    with pytest.raises(InputDataError, match="--lateral: expected bottom-centre or nearest"):
+        lateral_settings("corner")
