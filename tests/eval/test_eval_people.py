@@ -49,9 +49,11 @@ def test_detector_recall_and_distance_of_people(kitti_dir):
     ego, _ = resolve_ego(src)
     ev = evaluate(src, gt, ego=ego, classes=("person", "bicycle"), filters=("switched_sdre", "geometry"),
                   ablation=False, handle_sigint=False)  # fmt: skip
-    # measured: 71 of 135 scored labels observed (0.53), all of them the cyclist's rider as `person`
-    assert ev.label_recall >= 0.45
+    # measured: 97 of 135 scored labels observed (0.72; 74, 0.55, before the rider and its bicycle were
+    # joined into one cyclist box); the target for labels >= 40 px tall (all of them): 0.6
+    assert ev.label_recall >= 0.68
     assert ev.summary.warnings == ()
-    # measured overall longitudinal abs-rel vs the nearest point: switched SDRE 0.121, geometry 0.086
-    assert ev.main("switched_sdre").headline.overall.long_abs_rel < 0.16
-    assert ev.main("geometry").headline.overall.long_abs_rel < 0.11
+    # measured overall longitudinal abs-rel vs the nearest point: switched SDRE 0.094, geometry 0.077
+    # (0.138 and 0.081 with the rider's box alone)
+    assert ev.main("switched_sdre").headline.overall.long_abs_rel < 0.11
+    assert ev.main("geometry").headline.overall.long_abs_rel < 0.09

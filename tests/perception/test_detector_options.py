@@ -22,6 +22,7 @@ from frontal3d.perception.detectors import (
     score_thresholds,
 )
 from frontal3d.perception.detectors.base import COCO_NAMES, COCO_TF_IDS, VEHICLE_CLASSES, class_ids_for
+from frontal3d.perception.detectors.riders import PARTNER_MIN_SCORE, RiderJoiningDetector
 
 
 @pytest.mark.parametrize(
@@ -82,9 +83,12 @@ def test_class_mappings_keep_truck_and_bus_apart():
 
 
 def test_ssd_spec_classes_score_and_tiles():
-    det = build_detector("ssd", classes=("person", "bicycle", "motorcycle"), score_threshold=0.25, tiles=3)
-    assert det.class_names == {1: "person", 2: "bicycle", 4: "motorcycle"}
-    assert det.score_threshold == 0.25 and len(det.windows(621, 187)) == 3
+    det = build_detector("ssd", classes=("person", "motorcycle"), score_threshold=0.25, tiles=3)
+    assert isinstance(det, RiderJoiningDetector)  # riders and what they ride: joined
+    assert det.class_names == {1: "person", 4: "motorcycle"} and det.score_threshold == 0.25
+    assert det.inner.score_threshold == PARTNER_MIN_SCORE and len(det.inner.windows(621, 187)) == 3
+    alone = build_detector("ssd", classes=("person",), score_threshold=0.25)  # nothing to join
+    assert not isinstance(alone, RiderJoiningDetector) and alone.score_threshold == 0.25
     assert len(build_detector("ssd", tiles=1).windows(621, 187)) == 1  # the whole frame
     default = build_detector()
     assert default.class_names == {3: "car", 6: "bus", 8: "truck"} and default.score_threshold == 0.4

@@ -160,7 +160,9 @@ class Detections:
         """
         return contact_points_uv(self.boxes_xyxy)
 
-    def nms(self, iou_threshold: float = 0.45, *, class_agnostic: bool = True) -> Detections:
+    def nms(
+        self, iou_threshold: float = 0.45, *, class_agnostic: bool = True, groups: ArrayLike | None = None
+    ) -> Detections:
         """Greedy non-maximum suppression (``cv2.dnn.NMSBoxes``).
 
         Parameters
@@ -169,6 +171,10 @@ class Detections:
             A box is suppressed when its IoU with a higher-scoring kept box exceeds this.
         class_agnostic : bool, default True
             Suppress across classes (one NMS over the merged vehicle classes) or within each class.
+        groups : array_like of int, shape (N,), optional
+            With ``class_agnostic``: suppress across classes only within each group (e.g. riders
+            apart from their bicycles, :func:`~frontal3d.perception.detectors.riders.suppression_groups`);
+            default one group.
 
         Returns
         -------
@@ -184,10 +190,16 @@ class Detections:
         rects = [tuple(map(float, r)) for r in xywh]
         # shifted by +1 so that score 0 survives the (strict) score threshold of OpenCV
         scores = [float(s) + 1.0 for s in self.scores]
-        if class_agnostic:
+        if groups is not None:
+            g = np.asarray(groups).reshape(-1)
+            if g.shape != (len(self),):
+                raise ShapeError(f"groups: expected shape ({len(self)},), one per detection, got {g.shape}")
+            if not class_agnostic:
+                raise ShapeError("groups: only with class_agnostic=True (else each class is its own group)")
+        if class_agnostic and (groups is None or np.all(g == g[0])):
             keep = np.asarray(cv2.dnn.NMSBoxes(rects, scores, 0.0, float(iou_threshold)))
         else:
-            ids = [int(c) for c in self.class_ids]
+            ids = [int(c) for c in (self.class_ids if groups is None else g)]
             keep = np.asarray(cv2.dnn.NMSBoxesBatched(rects, scores, ids, 0.0, float(iou_threshold)))
         keep = keep.reshape(-1).astype(np.int64)
         keep = keep[np.argsort(-self.scores[keep], kind="stable")]

@@ -143,6 +143,12 @@ def build_detector(
         wrapped in a
         :class:`~frontal3d.perception.detectors.conditioned.ConditionedDetector` (docs/adverse.md).
 
+    With ``person`` and ``bicycle`` or ``motorcycle`` among the classes, the detector runs with the
+    threshold :data:`~frontal3d.perception.detectors.riders.PARTNER_MIN_SCORE` inside a
+    :class:`~frontal3d.perception.detectors.riders.RiderJoiningDetector`: a rider and the
+    two-wheeler it sits on come out as one box of the two-wheeler's class, every other detection
+    needs ``score_threshold`` as before.
+
     Returns
     -------
     Detector
@@ -157,9 +163,16 @@ def build_detector(
         ``pip install 'frontal3d[onnx]'``, ``pip install 'frontal3d[ultralytics]'``).
     """
     from frontal3d.perception.detectors.conditioned import ConditionedDetector, parse_enhance
+    from frontal3d.perception.detectors.riders import PARTNER_MIN_SCORE, RiderJoiningDetector, joins_riders
 
     mode = parse_enhance(enhance)
-    det = _build(spec, classes=classes, score_threshold=score_threshold, tiles=tiles)
+    parsed = spec if isinstance(spec, DetectorSpec) else parse_detector_spec(spec)
+    if joins_riders(classes):  # the inner detector lets low-scoring two-wheelers through to the join
+        start = DEFAULT_SCORES[parsed.kind] if score_threshold is None else _check_score(score_threshold)
+        inner = _build(parsed, classes=classes, score_threshold=min(start, PARTNER_MIN_SCORE), tiles=tiles)
+        det: Detector = RiderJoiningDetector(inner, min_score=start)
+    else:
+        det = _build(parsed, classes=classes, score_threshold=score_threshold, tiles=tiles)
     return det if mode == "none" else ConditionedDetector(det, mode)
 
 

@@ -25,6 +25,7 @@ from frontal3d.perception.detectors.base import (
     class_ids_for,
     letterbox,
 )
+from frontal3d.perception.detectors.riders import suppression_groups
 
 __all__ = ["DarknetYoloDetector", "read_darknet_input_size"]
 
@@ -144,4 +145,4 @@ class DarknetYoloDetector:
         boxes = np.clip(boxes, 0.0, [w, h, w, h])
         boxes[:, 2:] = np.maximum(boxes[:, 2:], boxes[:, :2])
         dets = Detections(boxes, np.clip(conf, 0.0, 1.0), best, self.class_names)
-        return dets.nms(self.nms_iou, class_agnostic=True)
+        return dets.nms(self.nms_iou, groups=suppression_groups(dets.class_ids, dets.class_names))

@@ -47,6 +47,7 @@ from frontal3d.perception.detectors.base import (
     class_ids_for,
     tile_windows,
 )
+from frontal3d.perception.detectors.riders import suppression_groups
 
 __all__ = ["SsdMobilenetDetector", "auto_tile_count", "find_ssd_model_files", "merge_tile_seams"]
 
@@ -227,7 +228,7 @@ class SsdMobilenetDetector:
         dets = Detections(boxes, np.clip(out[:, 2], 0.0, 1.0), out[:, 1], self.class_names)
         if len(wins) > 1:
             dets = merge_tile_seams(dets, win, w, containment=self.seam_containment)
-        return dets.nms(self.nms_iou, class_agnostic=True)
+        return dets.nms(self.nms_iou, groups=suppression_groups(dets.class_ids, dets.class_names))
 
 
 def merge_tile_seams(

@@ -32,6 +32,7 @@ from frontal3d.perception.detectors.base import (
     class_ids_for,
     letterbox,
 )
+from frontal3d.perception.detectors.riders import suppression_groups
 
 __all__ = ["YoloOnnxDetector", "decode_yolo_output"]
 
@@ -126,7 +127,7 @@ def decode_yolo_output(
     boxes = np.clip(boxes, 0.0, [iw, ih, iw, ih])
     boxes[:, 2:] = np.maximum(boxes[:, 2:], boxes[:, :2])
     dets = Detections(boxes, np.clip(conf, 0.0, 1.0), best, class_names)
-    return dets.nms(nms_iou, class_agnostic=True)
+    return dets.nms(nms_iou, groups=suppression_groups(dets.class_ids, dets.class_names))
 
 
 def _metadata_names(meta: dict[str, str]) -> list[str] | None:
