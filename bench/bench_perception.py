@@ -13,7 +13,9 @@ Configurations (frames decoded once beforehand; decoding is not timed):
   (:func:`~frontal3d.perception.lookahead.detections_ahead`; the tracks of ``combined_n5``);
 * ``combined_n5_async``: the detector in a worker thread, its detections applied late, as soon as
   ready (``detect_mode="async"``); ``combined_n5_async_l1``: applied exactly one frame late;
-* ``run_n5`` / ``run_n5_ahead``: what ``frontal3d run`` does at n=5 -- the adaptive schedule
+* ``run_n5`` / ``run_n5_ahead``: what ``frontal3d run`` does at n=5 (but for its default input
+  conditioning: every configuration here runs the SSD on the frames as they are, ``--enhance none``;
+  ``bench/bench_adverse.py`` measures the conditioning) -- the adaptive schedule
   (``schedule="adaptive"``: every frame while no track is confirmed, while a track born on a grid
   frame is tentative and for 2 frames after a loss), sync and ahead; ``run_n5_extend``: the same
   with the two-threshold association (the detector at ``--extend-score 0.2``, a detection needs

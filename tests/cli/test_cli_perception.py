@@ -40,7 +40,7 @@ def test_run_finding_nothing_warns_and_exits_0(tmp_path, monkeypatch, capsys):
     )
     assert "--detect-every 1" in cap.err and "--classes" in cap.err
     out = " ".join(cap.out.split())
-    assert "ssd (car,person; score >= 0.3), every 5 frames (adaptive), ahead" in out
+    assert "ssd (car,person; score >= 0.3; enhance auto), every 5 frames (adaptive), ahead" in out
     assert "in 0 of 12 detector frames" in out and "warning" in out and "completed" in out
 
 
@@ -120,7 +120,7 @@ def test_run_kitti_people_writes_their_class(kitti_dir, tmp_path, monkeypatch, c
     assert code == 0, cap.err
     df = read_tracks_csv(out / "tracks.csv")
     assert len(df) > 0 and set(df["class"]) <= {"person", "bicycle"} and "person" in set(df["class"])
-    assert "ssd (person,bicycle; score >= 0.4)" in " ".join(cap.out.split())
+    assert "ssd (person,bicycle; score >= 0.4; enhance auto)" in " ".join(cap.out.split())
 
 
 @pytest.mark.data

@@ -49,11 +49,15 @@ def test_detector_recall_and_distance_of_people(kitti_dir):
     ego, _ = resolve_ego(src)
     ev = evaluate(src, gt, ego=ego, classes=("person", "bicycle"), filters=("switched_sdre", "geometry"),
                   ablation=False, handle_sigint=False)  # fmt: skip
-    # measured: 97 of 135 scored labels observed (0.72; 74, 0.55, before the rider and its bicycle were
-    # joined into one cyclist box); the target for labels >= 40 px tall (all of them): 0.6
-    assert ev.label_recall >= 0.68
+    # measured (the API's default: confirmed rows only, so one label fewer than the CLI's 108): 107 of
+    # 135 scored labels observed (0.79; with enhance="none" 96, 0.71; with the rider's box alone, before
+    # the rider and its bicycle were joined into one cyclist box, and the fixed schedule: 71, 0.53); the
+    # issue's target for labels >= 40 px tall (all of them): 0.6
+    assert ev.label_recall >= 0.76
     assert ev.summary.warnings == ()
-    # measured overall longitudinal abs-rel vs the nearest point: switched SDRE 0.094, geometry 0.077
-    # (0.138 and 0.081 with the rider's box alone)
-    assert ev.main("switched_sdre").headline.overall.long_abs_rel < 0.11
-    assert ev.main("geometry").headline.overall.long_abs_rel < 0.09
+    # measured overall longitudinal abs-rel vs the nearest point: switched SDRE 0.157, geometry 0.066
+    # (enhance="none": 0.093 and 0.076; the rider's box alone, fixed schedule: 0.121 and 0.086). The
+    # switched SDRE drifts far on the one long cyclist track the conditioned frames keep whole
+    # (docs/evaluation.md §7)
+    assert ev.main("switched_sdre").headline.overall.long_abs_rel < 0.17
+    assert ev.main("geometry").headline.overall.long_abs_rel < 0.075

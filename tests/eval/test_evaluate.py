@@ -232,23 +232,24 @@ def test_evaluate_with_detector_boxes_is_the_run(kitti_dir, tmp_path):
     for name in ("tracks_kitti.txt", "tracks_mot.txt"):
         assert len((out / name).read_text().splitlines()) == n_rows > 0, name
     m = doc["matching"]
-    # measured (adaptive schedule, tentative rows from 0.7): 226 of the 262 scored labels matched
-    # (IoU >= 0.5; 180 with the fixed schedule); depth abs-rel vs the nearest footprint point
-    # 12.4 %, lateral 0.90 m (vs the near-edge midpoint 13.0 %, 0.70 m; fixed: 13.1 %, 0.65 m)
-    assert m["n_matched_scored"] >= 215
-    assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.135
-    assert doc["results_near"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.14
-    assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.75
-    # tracking quality (measured with the adaptive schedule: MOTA -0.126, IDF1 0.511, recall 0.863, 256
-    # false positives, 306 track boxes in DontCare regions; the fixed schedule gave MOTA 0.053, IDF1
-    # 0.590, recall 0.69); the same numbers from the tracks.csv written (its box columns) and the KITTI
-    # truth: one path
+    # measured (adaptive schedule, tentative rows from 0.7, --enhance auto): 237 of the 262 scored
+    # labels matched (IoU >= 0.5; 226 with --enhance none, 180 with the fixed schedule); depth abs-rel
+    # vs the nearest footprint point 11.3 %, lateral 0.85 m (vs the near-edge midpoint 12.1 %, 0.66 m;
+    # --enhance none: 12.4 %, 0.90 m and 13.0 %, 0.70 m)
+    assert m["n_matched_scored"] >= 230
+    assert doc["results"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.125
+    assert doc["results_near"]["switched_sdre"]["overall"]["long_abs_rel"] < 0.13
+    assert doc["results_near"]["switched_sdre"]["overall"]["lat_mae_m"] < 0.72
+    # tracking quality (measured with the adaptive schedule and --enhance auto: MOTA -0.011, IDF1 0.511,
+    # recall 0.905, 237 false positives, 315 track boxes in DontCare regions; --enhance none: MOTA
+    # -0.126, IDF1 0.511, recall 0.863; the fixed schedule and none: MOTA 0.053, IDF1 0.590, recall
+    # 0.69); the same numbers from the tracks.csv written (its box columns) and the KITTI truth: one path
     from frontal3d.eval.mot import tracking_metrics
     from frontal3d.eval.truth import kitti_truth
     from frontal3d.io.kitti import KittiSequence
 
     t = doc["tracking"]
-    assert t["mota"] > -0.16 and t["idf1"] > 0.48 and t["recall"] > 0.83 and t["n_ignored_regions"] > 250
+    assert t["mota"] > -0.05 and t["idf1"] > 0.48 and t["recall"] > 0.88 and t["n_ignored_regions"] > 250
     gt = kitti_truth(KittiSequence.open(kitti_dir))
     again = tracking_metrics(pd.read_csv(out / "tracks.csv"), gt.table, scored=gt.table["scored"].to_numpy(),
                              ignore_regions=gt.ignore_regions).to_dict()  # fmt: skip

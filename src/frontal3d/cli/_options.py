@@ -90,9 +90,10 @@ TilesOption = Annotated[int | None, typer.Option(
     "at one inference each.")]  # fmt: skip
 #: ``--enhance``: the detector's input conditioning (haze, low contrast).
 EnhanceOption = Annotated[str | None, typer.Option(
-    "--enhance", help="Detector input conditioning: none (default), auto (dehaze a frame the dark-channel "
-    "statistic finds hazy, brighten a dark one), clahe, gamma, stretch or dehaze (dark channel prior). The "
-    "tracker and outputs keep the original frames; docs/adverse.md.")]  # fmt: skip
+    "--enhance", help="Detector input conditioning: auto (default: dehaze a frame the dark-channel "
+    "statistic finds hazy, brighten a dark one, else the frame as it is), none, clahe, gamma, stretch "
+    "or dehaze (dark channel prior). The tracker and outputs keep the original frames; "
+    "docs/adverse.md.")]  # fmt: skip
 
 
 def checked_formats(formats: list[str] | tuple[str, ...] | None, rerun: Path | None) -> tuple[str, ...]:

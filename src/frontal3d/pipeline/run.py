@@ -208,8 +208,8 @@ def run_source(
         With the ``ssd`` spec (or none): detector windows across the frame (``--tiles``; default
         2 for a KITTI frame, 1 for 16:9).
     enhance : str, optional, keyword-only
-        With a spec (or none): the detector's input conditioning (``--enhance``: ``none`` (default),
-        ``auto``, ``clahe``, ``gamma``, ``stretch``, ``dehaze``;
+        With a spec (or none): the detector's input conditioning (``--enhance``: ``none``,
+        ``auto`` (default), ``clahe``, ``gamma``, ``stretch``, ``dehaze``;
         :mod:`frontal3d.perception.detectors.conditioned`, docs/adverse.md).
     tentative_min_score : float, optional, keyword-only
         Also report the tentative tracks (one detector hit so far) whose detection scored at least

@@ -138,9 +138,9 @@ def build_detector(
         ``ssd`` only: windows side by side across the frame, each run at 300x300 (1: the whole
         frame in one pass); default ``round(aspect / 1.6)`` (2 for a KITTI frame, 1 for 16:9).
     enhance : str, optional, keyword-only
-        Detector input conditioning, one of ``none`` (default), ``auto`` (dehaze a hazy frame,
-        brighten a dark one), ``clahe``, ``gamma``, ``stretch``, ``dehaze``: the detector is then
-        wrapped in a
+        Detector input conditioning, one of ``auto`` (default: dehaze a hazy frame, brighten a
+        dark one), ``none``, ``clahe``, ``gamma``, ``stretch``, ``dehaze``: but for ``none`` the
+        detector is wrapped in a
         :class:`~frontal3d.perception.detectors.conditioned.ConditionedDetector` (docs/adverse.md).
 
     With ``person`` and ``bicycle`` or ``motorcycle`` among the classes, the detector runs with the

@@ -36,11 +36,16 @@ from frontal3d.perception.detectors.conditioning import (
     stretch_contrast,
 )
 
-__all__ = ["AUTO_DARK_THRESHOLD", "AUTO_HAZE_THRESHOLD", "ENHANCE_MODES", "ConditionedDetector",
-           "choose_operation", "condition_frame", "haze_statistic", "parse_enhance"]  # fmt: skip
+__all__ = ["AUTO_DARK_THRESHOLD", "AUTO_HAZE_THRESHOLD", "DEFAULT_ENHANCE", "ENHANCE_MODES",
+           "ConditionedDetector", "choose_operation", "condition_frame", "haze_statistic",
+           "parse_enhance"]  # fmt: skip
 
 #: The names ``--enhance`` takes.
 ENHANCE_MODES: tuple[str, ...] = ("none", "auto", "clahe", "gamma", "stretch", "dehaze")
+#: The mode when none is given (``--enhance``, ``build_detector(enhance=None)``, ``run_source``): on
+#: the clear frames of KITTI 0000 it raised the detector-box label recall from 0.863 to 0.905 and
+#: lowered every filter's depth error on the labels both runs matched (docs/adverse.md, "The default").
+DEFAULT_ENHANCE = "auto"
 #: ``"auto"`` dehazes a frame whose :func:`haze_statistic` exceeds this (measured gap on KITTI
 #: 0000: clear <= 0.204, hazy >= 0.373).
 AUTO_HAZE_THRESHOLD = 0.29
@@ -57,8 +62,8 @@ _OPERATIONS: dict[str, Callable[[NDArray[np.uint8]], NDArray[np.uint8]]] = {
 
 
 def parse_enhance(mode: str | None) -> str:
-    """Check an ``--enhance`` name (None: ``"none"``) and return it lower-cased."""
-    name = "none" if mode is None else str(mode).strip().lower()
+    """Check an ``--enhance`` name (None: :data:`DEFAULT_ENHANCE`) and return it lower-cased."""
+    name = DEFAULT_ENHANCE if mode is None else str(mode).strip().lower()
     if name not in ENHANCE_MODES:
         raise InputDataError(f"enhance: expected one of {', '.join(ENHANCE_MODES)}, got {mode!r}")
     return name
