@@ -12,6 +12,7 @@ from frontal3d.perception.detectors import build_detector
 from frontal3d.perception.detectors.conditioned import (
     AUTO_DARK_THRESHOLD,
     AUTO_HAZE_THRESHOLD,
+    DEFAULT_ENHANCE,
     ENHANCE_MODES,
     ConditionedDetector,
     choose_operation,
@@ -77,12 +78,13 @@ def test_auto_dehazes_hazy_frames_and_brightens_dark_ones(scene):
     assert grey[1] > grey[0]
 
 
-def test_build_detector_wraps_only_when_asked():
+def test_build_detector_wraps_unless_told_none():
     det = build_detector("ssd", enhance="auto")
     assert isinstance(det, ConditionedDetector) and det.mode == "auto"
     assert set(det.class_names.values()) == {"car", "bus", "truck"}
     assert not isinstance(build_detector("ssd", enhance="none"), ConditionedDetector)
-    assert not isinstance(build_detector("ssd"), ConditionedDetector)
+    default = build_detector("ssd")  # the default conditioning is auto (docs/adverse.md, "The default")
+    assert isinstance(default, ConditionedDetector) and default.mode == DEFAULT_ENHANCE == "auto"
 
 
 @pytest.mark.parametrize("bad", ["fog", "", "dehaze2"])
@@ -94,7 +96,7 @@ def test_unknown_mode_is_one_clear_error(bad):
 
 
 def test_modes_parse():
-    assert parse_enhance(None) == "none" and parse_enhance(" CLAHE ") == "clahe"
+    assert parse_enhance(None) == DEFAULT_ENHANCE and parse_enhance(" CLAHE ") == "clahe"
     assert all(parse_enhance(m) == m for m in ENHANCE_MODES)
     with pytest.raises(InputDataError, match="inner: expected a detector"):
         ConditionedDetector(object(), "clahe")  # type: ignore[arg-type]

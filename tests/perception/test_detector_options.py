@@ -83,14 +83,17 @@ def test_class_mappings_keep_truck_and_bus_apart():
 
 
 def test_ssd_spec_classes_score_and_tiles():
-    det = build_detector("ssd", classes=("person", "motorcycle"), score_threshold=0.25, tiles=3)
+    det = build_detector("ssd", classes=("person", "motorcycle"), score_threshold=0.25, tiles=3,
+                         enhance="none")
     assert isinstance(det, RiderJoiningDetector)  # riders and what they ride: joined
     assert det.class_names == {1: "person", 4: "motorcycle"} and det.score_threshold == 0.25
     assert det.inner.score_threshold == PARTNER_MIN_SCORE and len(det.inner.windows(621, 187)) == 3
-    alone = build_detector("ssd", classes=("person",), score_threshold=0.25)  # nothing to join
+    conditioned = build_detector("ssd", classes=("person", "bicycle"))  # the default enhance: auto
+    assert isinstance(conditioned.inner, RiderJoiningDetector) and conditioned.score_threshold == 0.4
+    alone = build_detector("ssd", classes=("person",), score_threshold=0.25, enhance="none")  # no pair
     assert not isinstance(alone, RiderJoiningDetector) and alone.score_threshold == 0.25
-    assert len(build_detector("ssd", tiles=1).windows(621, 187)) == 1  # the whole frame
-    default = build_detector()
+    assert len(build_detector("ssd", tiles=1, enhance="none").windows(621, 187)) == 1  # the whole frame
+    default = build_detector(enhance="none")
     assert default.class_names == {3: "car", 6: "bus", 8: "truck"} and default.score_threshold == 0.4
     assert len(default.windows(621, 187)) == 2 and len(default.windows(1280, 720)) == 1  # auto
     d = default.detect(np.zeros((187, 621, 3), np.uint8))
