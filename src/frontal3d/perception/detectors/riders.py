@@ -22,7 +22,9 @@ cyclist scores 0.08 in the median, the rider 0.43; docs/evaluation.md §7), so a
 part as a rider's partner from :data:`PARTNER_MIN_SCORE` up: the rider's own score carries the pair.
 A two-wheeler without a rider needs the detector's threshold as before. Riders and two-wheelers
 are different objects that overlap by nature, so the detectors' class-agnostic suppression keeps
-them apart (:func:`suppression_groups`); otherwise a rider's box suppresses its bicycle's.
+them apart (:func:`suppression_groups`; the SSD, ONNX and Darknet adapters); otherwise a rider's box
+suppresses its bicycle's. The Ultralytics adapter runs Ultralytics' own class-agnostic NMS, which
+still may.
 """
 
 from __future__ import annotations
