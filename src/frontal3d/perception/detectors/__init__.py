@@ -138,10 +138,16 @@ def build_detector(
         ``ssd`` only: windows side by side across the frame, each run at 300x300 (1: the whole
         frame in one pass); default ``round(aspect / 1.6)`` (2 for a KITTI frame, 1 for 16:9).
     enhance : str, optional, keyword-only
-        Detector input conditioning, one of ``none`` (default), ``auto`` (dehaze a hazy frame,
-        brighten a dark one), ``clahe``, ``gamma``, ``stretch``, ``dehaze``: the detector is then
-        wrapped in a
+        Detector input conditioning, one of ``auto`` (default: dehaze a hazy frame, brighten a
+        dark one), ``none``, ``clahe``, ``gamma``, ``stretch``, ``dehaze``: but for ``none`` the
+        detector is wrapped in a
         :class:`~frontal3d.perception.detectors.conditioned.ConditionedDetector` (docs/adverse.md).
+
+    With ``person`` and ``bicycle`` or ``motorcycle`` among the classes, the detector runs with the
+    threshold :data:`~frontal3d.perception.detectors.riders.PARTNER_MIN_SCORE` inside a
+    :class:`~frontal3d.perception.detectors.riders.RiderJoiningDetector`: a rider and the
+    two-wheeler it sits on come out as one box of the two-wheeler's class, every other detection
+    needs ``score_threshold`` as before.
 
     Returns
     -------
@@ -157,9 +163,16 @@ def build_detector(
         ``pip install 'frontal3d[onnx]'``, ``pip install 'frontal3d[ultralytics]'``).
     """
     from frontal3d.perception.detectors.conditioned import ConditionedDetector, parse_enhance
+    from frontal3d.perception.detectors.riders import PARTNER_MIN_SCORE, RiderJoiningDetector, joins_riders
 
     mode = parse_enhance(enhance)
-    det = _build(spec, classes=classes, score_threshold=score_threshold, tiles=tiles)
+    parsed = spec if isinstance(spec, DetectorSpec) else parse_detector_spec(spec)
+    if joins_riders(classes):  # the inner detector lets low-scoring two-wheelers through to the join
+        start = DEFAULT_SCORES[parsed.kind] if score_threshold is None else _check_score(score_threshold)
+        inner = _build(parsed, classes=classes, score_threshold=min(start, PARTNER_MIN_SCORE), tiles=tiles)
+        det: Detector = RiderJoiningDetector(inner, min_score=start)
+    else:
+        det = _build(parsed, classes=classes, score_threshold=score_threshold, tiles=tiles)
     return det if mode == "none" else ConditionedDetector(det, mode)
 
 
