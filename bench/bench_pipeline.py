@@ -77,7 +77,7 @@ class PerObjectBanks:
         self.template = make_bank(INTR, dt_s=DT_S, camera_height_m=H_CAM)
         self.config, self.model = self.template.config, self.template.model
 
-    def update(self, frame_index, track_ids, y, class_names, u):
+    def update(self, frame_index, track_ids, y, class_names, u, valid=None):
         from frontal3d.pipeline.estimation import TrackEstimates
 
         parts = []
@@ -85,9 +85,10 @@ class PerObjectBanks:
             b = self._banks.get(int(t))
             if b is None:
                 b = self._banks[int(t)] = make_bank(INTR, dt_s=DT_S, camera_height_m=H_CAM)
-            parts.append(b.update(frame_index, [t], y[i : i + 1], [class_names[i]], u))
+            v = None if valid is None else valid[i : i + 1]
+            parts.append(b.update(frame_index, [t], y[i : i + 1], [class_names[i]], u, v))
         if not parts:
-            return self.template.update(frame_index, [], np.zeros((0, 3)), [], u)
+            return self.template.update(frame_index, [], np.zeros((0, y.shape[1])), [], u)
         return TrackEstimates(*[np.concatenate([getattr(p, f) for p in parts]) for f in
                                 TrackEstimates.__dataclass_fields__])  # fmt: skip
 
