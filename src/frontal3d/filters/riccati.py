@@ -71,12 +71,12 @@ def _transpose(M: NDArray) -> NDArray:
 
 
 def _solve_general(
-    S: NDArray, K: NDArray, innovation: NDArray
-) -> tuple[NDArray, NDArray, NDArray]:
-    """``p > 2``: Cholesky definiteness test, ``G = S⁻¹ Kᵀ`` by LU; returns ok, ``L v``, ``K G``."""
+    S: NDArray, Ms: tuple[NDArray, ...], innovation: NDArray
+) -> tuple[NDArray, list[tuple[NDArray, NDArray]]]:
+    """``p > 2``: Cholesky definiteness test, ``G = S⁻¹ Mᵀ`` by LU for every ``M`` in one solve."""
     finite = np.isfinite(S).all(axis=(-2, -1))
     eye = np.eye(S.shape[-1])
-    S_safe = np.where(finite[..., None, None], S, eye)
+    S_safe = S if finite.all() else np.where(finite[..., None, None], S, eye)
     try:
         Lc = np.linalg.cholesky(S_safe)
     except np.linalg.LinAlgError:
@@ -86,19 +86,38 @@ def _solve_general(
         d = np.diagonal(Lc, axis1=-2, axis2=-1)
         # Cholesky succeeded; still reject numerically singular S (condition ~ (dmax/dmin)^2).
         ok = finite & (d.min(axis=-1) ** 2 > SINGULAR_RTOL * d.max(axis=-1) ** 2)
-    S_safe = np.where(ok[..., None, None], S, eye)
-    G = np.linalg.solve(S_safe, np.swapaxes(K, -1, -2))  # (..., p, n); L = Gᵀ
-    return ok, (innovation[..., None, :] @ G)[..., 0, :], K @ G
+    if not ok.all():
+        S_safe = np.where(ok[..., None, None], S, eye)
+    n = [M.shape[-2] for M in Ms]
+    rhs = [np.swapaxes(M, -1, -2) for M in Ms]
+    rhs = np.concatenate(rhs, axis=-1) if len(rhs) > 1 else rhs[0]
+    G_all = np.linalg.solve(S_safe, rhs)  # (..., p, sum n); one LU of S for every M
+    vG = (innovation[..., None, :] @ G_all)[..., 0, :]
+    out, i = [], 0
+    for M, m in zip(Ms, n, strict=True):
+        G = G_all[..., i : i + m]
+        out.append((vG[..., i : i + m], M @ G))
+        i += m
+    return ok, out
 
 
-def _s_inverse_terms(S: NDArray, M: NDArray, v: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-    """``ok``, ``M S⁻¹ v`` and ``M S⁻¹ Mᵀ`` for ``M`` of shape ``(..., n, p)``, never forming ``S⁻¹``."""
+def _s_inverse_terms(
+    S: NDArray, Ms: tuple[NDArray, ...], v: NDArray
+) -> tuple[NDArray, list[tuple[NDArray, NDArray]]]:
+    """``ok`` and, for each ``M`` of ``Ms`` (shape ``(..., n, p)``), ``M S⁻¹ v`` and ``M S⁻¹ Mᵀ``.
+
+    One factorisation (closed form for ``p <= 2``) serves every ``M``; ``S⁻¹`` is never formed.
+    """
     p = S.shape[-1]
     if p == 1:
         s = S[..., 0, 0]
         ok = s > 0.0
-        m0 = M[..., 0]
-        return ok, m0 * (v[..., 0] / s)[..., None], m0[..., :, None] * (m0 / s[..., None])[..., None, :]
+        r = (v[..., 0] / s)[..., None]
+        out = []
+        for M in Ms:
+            m0 = M[..., 0]
+            out.append((m0 * r, m0[..., :, None] * (m0 / s[..., None])[..., None, :]))
+        return ok, out
     if p == 2:
         a, d = S[..., 0, 0], S[..., 1, 1]
         b = 0.5 * (S[..., 0, 1] + S[..., 1, 0])
@@ -106,13 +125,16 @@ def _s_inverse_terms(S: NDArray, M: NDArray, v: NDArray) -> tuple[NDArray, NDArr
         tr = a + d
         ok = (det > SINGULAR_RTOL * (tr * tr)) & (a > 0.0) & (d > 0.0)
         # S G = Mᵀ by Cramer's rule, adj(S) = [[d, -b], [-b, a]]: rows g0, g1 of G
-        m0, m1 = M[..., 0], M[..., 1]
         r = (1.0 / det)[..., None]
-        g0 = (d[..., None] * m0 - b[..., None] * m1) * r
-        g1 = (a[..., None] * m1 - b[..., None] * m0) * r
-        gain = g0 * v[..., 0, None] + g1 * v[..., 1, None]
-        return ok, gain, m0[..., :, None] * g0[..., None, :] + m1[..., :, None] * g1[..., None, :]
-    return _solve_general(0.5 * (S + np.swapaxes(S, -1, -2)), M, v)
+        out = []
+        for M in Ms:
+            m0, m1 = M[..., 0], M[..., 1]
+            g0 = (d[..., None] * m0 - b[..., None] * m1) * r
+            g1 = (a[..., None] * m1 - b[..., None] * m0) * r
+            gain = g0 * v[..., 0, None] + g1 * v[..., 1, None]
+            out.append((gain, m0[..., :, None] * g0[..., None, :] + m1[..., :, None] * g1[..., None, :]))
+        return ok, out
+    return _solve_general(0.5 * (S + np.swapaxes(S, -1, -2)), Ms, v)
 
 
 def _riccati(
@@ -125,11 +147,12 @@ def _riccati(
         S = C @ PCT + R  # (..., p, p), symmetrised in the solve
         K = A @ PCT  # A P Cᵀ, (..., n, p)
         APAT = (A @ P) @ _transpose(A)
-        ok, gain, KG = _s_inverse_terms(S, K, innovation)
+        ok, terms = _s_inverse_terms(S, (K, PCT) if filtered else (K,), innovation)
+        gain, KG = terms[0]
         x_new = x_pred + gain
         P_new = symmetrize(APAT + Q - KG)
         if filtered:
-            _, fgain, PG = _s_inverse_terms(S, PCT, innovation)
+            fgain, PG = terms[1]
             x_f = x + fgain
             P_f = symmetrize(P - PG)
     if not ok.shape == x_new.shape[:-1] == P_new.shape[:-2]:  # e.g. one P, a batch of predictions
