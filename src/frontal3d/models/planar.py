@@ -117,6 +117,8 @@ class PlanarCarModel:
     n_y: int = field(init=False)
     index: dict = field(init=False, repr=False)
     rows: tuple[str, ...] = field(init=False)
+    _row_index: dict = field(init=False, repr=False, compare=False)
+    _eye: NDArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt_s) and self.dt_s > 0):
@@ -142,6 +144,8 @@ class PlanarCarModel:
         object.__setattr__(self, "rows", rows)
         object.__setattr__(self, "n_x", len(index))
         object.__setattr__(self, "n_y", len(rows))
+        object.__setattr__(self, "_row_index", {name: i for i, name in enumerate(rows)})
+        object.__setattr__(self, "_eye", np.eye(len(index)))
 
     @property
     def has_horizon_state(self) -> bool:
@@ -150,16 +154,18 @@ class PlanarCarModel:
 
     # -- dynamics -----------------------------------------------------------------------------
     def _batch(self, x: NDArray, u: NDArray) -> tuple[int, ...]:
-        return np.broadcast_shapes(np.shape(x)[:-1], np.shape(u)[:-1])
+        bx, bu = np.shape(x)[:-1], np.shape(u)[:-1]
+        if bx == bu or not bu:  # the bank's and the study's calls: no broadcasting to work out
+            return bx
+        return np.broadcast_shapes(bx, bu)
 
     def A(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
         x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
         dt = self.dt_s
         s1, s3 = x[..., 0], x[..., 1]
         v1, v3, w2 = u[..., _V1], u[..., _V3], u[..., _W2]
-        A = np.zeros(self._batch(x, u) + (self.n_x, self.n_x))
-        idx = np.arange(self.n_x)
-        A[..., idx, idx] = 1.0
+        A = np.empty(self._batch(x, u) + (self.n_x, self.n_x))
+        A[...] = self._eye
         A[..., 0, 0] = 1.0 - dt * w2 * s1
         A[..., 0, 1] = dt * (v3 * s1 - v1)
         A[..., 0, 2] = dt * s3
@@ -190,9 +196,8 @@ class PlanarCarModel:
         dt = self.dt_s
         s1, s3, q1, q3 = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
         v1, v3, w2 = u[..., _V1], u[..., _V3], u[..., _W2]
-        J = np.zeros(self._batch(x, u) + (self.n_x, self.n_x))
-        idx = np.arange(self.n_x)
-        J[..., idx, idx] = 1.0
+        J = np.empty(self._batch(x, u) + (self.n_x, self.n_x))
+        J[...] = self._eye
         J[..., 0, 0] = 1.0 + dt * (-2 * w2 * s1 + v3 * s3 - q3 * s3)
         J[..., 0, 1] = dt * (v3 * s1 - v1 + q1 - s1 * q3)
         J[..., 0, 2] = dt * s3
@@ -203,40 +208,40 @@ class PlanarCarModel:
         return J
 
     # -- measurement --------------------------------------------------------------------------
-    def _rows(self, x: NDArray) -> tuple[NDArray, NDArray]:
-        """Contact row and its slope ``dv/ds3`` (fixed-horizon part only)."""
-        s3 = x[..., 1]
-        v = self.vertical.row(s3)
+    def _contact_row(self, x: NDArray) -> NDArray:
+        """Contact row (px) of state ``x`` (its slope ``dv/ds3``: ``vertical.row_slope``)."""
+        v = self.vertical.row(x[..., 1])
         if self.has_horizon_state:
             v = v - self.vertical.horizon_row_px + x[..., self.index["v_h"]]
-        return v, self.vertical.row_slope(s3)
+        return v
 
     def measure(self, x: NDArray, u: NDArray) -> NDArray:
         """The rows :attr:`rows` of state ``x`` (px), stacked on the last axis."""
         x = np.asarray(x, dtype=float)
-        batch = self._batch(x, u)
+        out = np.empty(self._batch(x, u) + (self.n_y,))
+        r = self._row_index
         s1, s3 = x[..., 0], x[..., 1]
         uc = self.fx_px * s1 + self.cx_px
-        vals: dict[str, NDArray] = {"u": uc}
+        out[..., r["u"]] = uc
         if "contact" in self.cues:
-            vals["v"] = self._rows(x)[0]
+            out[..., r["v"]] = v = self._contact_row(x)
         if "height" in self.cues:
-            vals["h"] = self.fy_px * x[..., self.index["h_obj"]] * s3
-        if "vt" in self.rows:
-            vals["vt"] = vals["v"] - vals["h"]
+            out[..., r["h"]] = h = self.fy_px * x[..., self.index["h_obj"]] * s3
+        if "vt" in r:
+            out[..., r["vt"]] = v - h
         if "width" in self.cues:
             half = 0.5 * self.fx_px * x[..., self.index["w_obj"]] * s3
-            vals.update(w=2.0 * half, ul=uc - half, ur=uc + half)
-        return np.stack([np.broadcast_to(vals[r], batch) for r in self.rows], axis=-1)
+            out[..., r["w"]], out[..., r["ul"]], out[..., r["ur"]] = 2.0 * half, uc - half, uc + half
+        return out
 
     def measure_jacobian(self, x: NDArray, u: NDArray) -> NDArray:  # noqa: D102
         x = np.asarray(x, dtype=float)
         H = np.zeros(self._batch(x, u) + (self.n_y, self.n_x))
-        r = {name: i for i, name in enumerate(self.rows)}
+        r = self._row_index
         s3 = x[..., 1]
         H[..., r["u"], 0] = self.fx_px
         if "contact" in self.cues:
-            H[..., r["v"], 1] = self._rows(x)[1]
+            H[..., r["v"], 1] = self.vertical.row_slope(s3)
             if self.has_horizon_state:
                 H[..., r["v"], self.index["v_h"]] = 1.0
         if "height" in self.cues:
