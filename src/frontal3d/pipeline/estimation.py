@@ -225,10 +225,14 @@ class TrackEstimates:
             object.__setattr__(self, "cues", np.full(np.shape(self.track_ids), "", dtype=object))
 
 
-def _positive_definite(P: NDArray) -> NDArray[np.bool_]:
-    """Per matrix of ``P (N, n, n)``: finite and numerically positive definite (Cholesky)."""
-    finite = np.isfinite(P).all(axis=(-2, -1))
-    safe = np.where(finite[:, None, None], P, np.eye(P.shape[-1]))
+def _positive_definite(P: NDArray, finite: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
+    """Per matrix of ``P (N, n, n)``: finite and numerically positive definite (Cholesky).
+
+    ``finite``: ``np.isfinite(P).all(axis=(-2, -1))`` when the caller has it.
+    """
+    if finite is None:
+        finite = np.isfinite(P).all(axis=(-2, -1))
+    safe = P if finite.all() else np.where(finite[:, None, None], P, np.eye(P.shape[-1]))
     try:
         np.linalg.cholesky(safe)
     except np.linalg.LinAlgError:  # at least one is not: find which
@@ -666,27 +670,37 @@ class TrackEstimatorBank:
         """Per track, the code (index into ``_REASONS``) of the first check it fails, 0 if none.
 
         ``x``, ``P`` are the estimate and its covariance; ``res`` the filter step (its ``ok`` and
-        the predicted state and covariance it stores), when there was one.
+        the predicted state and covariance it stores), when there was one. One pass: the
+        covariances of both are tested by one Cholesky of the two stacks together (each stack on
+        its own only when that one finds a matrix that is not positive definite).
         """
         c = self.config
+        n = x.shape[0]
         s3 = x[:, 1]
-        finite = np.isfinite(x).all(axis=1) & np.isfinite(P).all(axis=(1, 2))
-        pd = _positive_definite(P)
-        if res is not None:
-            finite &= np.isfinite(res.x).all(axis=1) & np.isfinite(res.P).all(axis=(1, 2))
-            pd &= _positive_definite(res.P)
-        checks = (
-            np.ones(s3.shape, dtype=bool) if res is None else res.ok,
-            finite,
-            pd,
-            ~(s3 <= 0),
-            ~(s3 < 1 / c.max_depth_m),
-            ~(s3 > 1 / c.min_depth_m),
-        )
-        code = np.zeros(s3.shape, dtype=np.int64)
-        for i, passed in reversed(list(enumerate(checks, start=1))):
-            code = np.where(passed, code, i)
-        return code
+        if res is None:
+            finite = np.isfinite(x).all(axis=1)
+            finite_P = np.isfinite(P).all(axis=(1, 2))
+            pd = _positive_definite(P, finite_P)
+        else:
+            Ps = np.concatenate([P, res.P])
+            finite = np.isfinite(x).all(axis=1) & np.isfinite(res.x).all(axis=1)
+            finite_P = np.isfinite(Ps).all(axis=(1, 2))
+            safe = Ps if finite_P.all() else np.where(finite_P[:, None, None], Ps, np.eye(Ps.shape[-1]))
+            try:
+                np.linalg.cholesky(safe)
+                pd = finite_P[:n] & finite_P[n:]
+            except np.linalg.LinAlgError:  # as the two stacks were tested on their own
+                pd = _positive_definite(P, finite_P[:n]) & _positive_definite(res.P, finite_P[n:])
+            finite_P = finite_P[:n] & finite_P[n:]
+        fails = np.stack([
+            np.zeros(n, dtype=bool) if res is None else ~res.ok,
+            ~(finite & finite_P),
+            ~pd,
+            s3 <= 0,
+            s3 < 1 / c.max_depth_m,
+            s3 > 1 / c.min_depth_m,
+        ])  # fmt: skip
+        return np.where(fails.any(axis=0), fails.argmax(axis=0) + 1, 0)
 
     def _step(
         self, x: NDArray, P: NDArray, y: NDArray, u: NDArray, k: NDArray, P0: NDArray, valid: NDArray
