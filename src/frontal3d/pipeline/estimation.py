@@ -277,6 +277,7 @@ class TrackEstimatorBank:
                                      np.tan(self.config.roll_prior_std_rad) ** 2])  # fmt: skip
         self._scene_frame = -1
         self._n_scene = np.zeros(0, dtype=np.int64)
+        self._label_of: dict[tuple[bool, ...], str] = {}  # valid-row pattern -> its cue label
         m, c = self.model, self.config
         n = m.n_x
         self.ids = np.zeros(0, dtype=np.int64)
@@ -500,9 +501,9 @@ class TrackEstimatorBank:
                 f"track_ids, y and class_names must have one row per track, got {ids.size}, "
                 f"{y.shape[0]} and {len(names)}"
             )
-        if np.unique(ids).size != ids.size:
+        if ids.size > 1 and len(set(ids.tolist())) != ids.size:
             raise InputDataError(f"track_ids must be unique within a frame, got {ids.tolist()}")
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             raise InputDataError(f"ego-motion input must be finite, got {u.tolist()}")
         if valid is None:
             valid = self.clear_rows(ids.size)
@@ -512,9 +513,10 @@ class TrackEstimatorBank:
                 f"valid: expected shape {y.shape}, one flag per observation and row "
                 f"[{', '.join(self.observation_columns)}], got {valid.shape}"
             )
-        usable = np.all(np.isfinite(y) | ~valid, axis=1) & depth_observed(valid, m.rows)
-        ids, y, valid = ids[usable], y[usable], valid[usable]
-        names = [n for n, ok in zip(names, usable, strict=True) if ok]
+        usable = (np.isfinite(y) | ~valid).all(axis=1) & depth_observed(valid, m.rows)
+        if not usable.all():
+            ids, y, valid = ids[usable], y[usable], valid[usable]
+            names = [n for n, ok in zip(names, usable, strict=True) if ok]
 
         if c.filter == "geometry":
             return self._geometry(ids, y, names, u, valid)
@@ -524,30 +526,32 @@ class TrackEstimatorBank:
         # Frames no call was made for: open-loop steps with this frame's input (ends those that diverge).
         self._catch_up(frame_index, u)
         self._drop_stale(frame_index)
-        pos = {int(t): i for i, t in enumerate(self.ids)}
-        known = np.array([int(t) in pos for t in ids], dtype=bool)
-        # New tracks.
-        new = ~known
+        pos = {t: i for i, t in enumerate(self.ids.tolist())}
+        id_list = ids.tolist()
         reinit = np.zeros(ids.size, dtype=bool)
-        if new.any():
+        if not all(t in pos for t in id_list):  # new tracks
+            new = np.array([t not in pos for t in id_list], dtype=bool)
             x0, P0 = self._init_states(y[new], u, [n for n, f in zip(names, new, strict=True) if f],
                                        valid[new])  # fmt: skip
             ok0 = self._failure(x0, P0) == 0
             sel = np.flatnonzero(new)[ok0]
             self._append(ids[sel], x0[ok0], P0[ok0], frame_index)
             reinit[sel] = True
-            pos = {int(t): i for i, t in enumerate(self.ids)}
-        rows = np.array([pos.get(int(t), -1) for t in ids], dtype=np.int64)
+            pos = {t: i for i, t in enumerate(self.ids.tolist())}
+        rows = np.array([pos.get(t, -1) for t in id_list], dtype=np.int64)
         have = rows >= 0
-        ids, y, rows, reinit, valid = ids[have], y[have], rows[have], reinit[have], valid[have]
-        names = [n for n, h in zip(names, have, strict=True) if h]
+        if not have.all():
+            ids, y, rows, reinit, valid = ids[have], y[have], rows[have], reinit[have], valid[have]
+            names = [n for n, h in zip(names, have, strict=True) if h]
 
-        labels = cue_labels(valid, m.rows)
+        labels = self._cue_labels(valid)
         seen = valid  # the rows the boxes show (the width is learned where both sides are seen)
-        y, valid = self._edge_centre(self.x[rows], y, valid)
+        x_rows = self.x[rows]
+        y, valid = self._edge_centre(x_rows, y, valid)
         if self._scene:
             self._scene_anchor(rows, y[:, 0])
-        res = self._step(self.x[rows], self.P[rows], y, u, self.k[rows], self.P0[rows], valid)
+            x_rows = self.x[rows]
+        res = self._step(x_rows, self.P[rows], y, u, self.k[rows], self.P0[rows], valid)
         xf, Pf = res.x_now, res.P_now
         # Failed steps: re-initialise from this observation, or end the track when it cannot.
         why = self._failure(xf, Pf, res)
@@ -575,9 +579,11 @@ class TrackEstimatorBank:
             self.k[rows[sel]] = 0
             reinit[sel] = True
             keep[b_idx[~ok0]] = False
-        if "w_obj" in m.index:
-            x_next, P_next = self._learn_width(x_next, P_next, y, seen)
-            xf, Pf = self._learn_width(xf, Pf, y, seen)
+        if "w_obj" in m.index:  # the predicted and the filtered state learn alike: one stacked pass
+            n_obs = ids.size
+            x2, P2 = self._learn_width(np.concatenate([x_next, xf]), np.concatenate([P_next, Pf]),
+                                       np.concatenate([y, y]), np.concatenate([seen, seen]))  # fmt: skip
+            x_next, xf, P_next, Pf = x2[:n_obs], x2[n_obs:], P2[:n_obs], P2[n_obs:]
         self.x[rows], self.P[rows] = x_next, P_next
         self.k[rows] += 1
         self.last_frame[rows] = frame_index
@@ -595,6 +601,20 @@ class TrackEstimatorBank:
             seen = (live >= 0) & valid[keep][:, r.index("v")] & valid[keep][:, r.index("h")]
             self._scene_update(live[seen], y[keep][seen], [n for n, f in zip(kept, seen, strict=True) if f])
         return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels[keep])
+
+    def _cue_labels(self, valid: NDArray) -> NDArray:
+        """:func:`~frontal3d.pipeline.visibility.cue_labels` of ``valid``, each pattern of rows named once."""
+        names = self._label_of
+        out = []
+        for row in valid.tolist():
+            key = tuple(row)
+            label = names.get(key)
+            if label is None:
+                label = names[key] = str(cue_labels(np.array([row], dtype=bool), self.model.rows)[0])
+            out.append(label)
+        labels = np.empty(len(out), dtype=object)
+        labels[:] = out
+        return labels
 
     def _edge_centre(self, x: NDArray, y: NDArray, valid: NDArray) -> tuple[NDArray, NDArray]:
         """A box cut at one side: its centre column from the visible edge and the width state.
@@ -851,16 +871,18 @@ class TrackEstimatorBank:
         s1, s3 = x[:, 0], x[:, 1]
         z = 1.0 / s3
         xl = s1 * z
-        # Delta method: z = 1/s3, x = s1/s3; the Jacobians of (z, x) with respect to (s1, s3).
-        jz = np.stack([np.zeros_like(s3), -1.0 / s3**2], axis=1)
-        jx = np.stack([1.0 / s3, -s1 / s3**2], axis=1)
-        Pxs = P[:, :2, :2]
-        var_z = P[:, 1, 1] / s3**4
-        var_x = np.einsum("ni,nij,nj->n", jx, Pxs, jx)
-        cov_zx = np.einsum("ni,nij,nj->n", jz, Pxs, jx)
+        # Delta method: z = 1/s3, x = s1/s3; the Jacobians (0, jz1) of z and (jx0, jx1) of x with
+        # respect to (s1, s3), the quadratic forms written out over the 2x2 block of P.
+        s3sq = s3**2
+        jz1 = -1.0 / s3sq
+        jx0, jx1 = 1.0 / s3, -s1 / s3sq
+        P00, P01, P10, P11 = P[:, 0, 0], P[:, 0, 1], P[:, 1, 0], P[:, 1, 1]
+        var_z = P11 / s3**4
+        var_x = ((jx0 * P00 * jx0 + jx0 * P01 * jx1) + jx1 * P10 * jx0) + jx1 * P11 * jx1
+        cov_zx = jz1 * P10 * jx0 + jz1 * P11 * jx1
         std_x = np.sqrt(np.maximum(var_x, 0))
         # 95 % intervals: z through the monotonic 1/s3, x by the delta method
-        sd3 = np.sqrt(np.maximum(P[:, 1, 1], 0))
+        sd3 = np.sqrt(np.maximum(P11, 0))
         lo3, hi3 = s3 - Z95 * sd3, s3 + Z95 * sd3
         with np.errstate(divide="ignore"):
             z_lo, z_hi = 1.0 / hi3, np.where(lo3 > 0, 1.0 / np.where(lo3 > 0, lo3, 1.0), np.inf)
@@ -869,21 +891,25 @@ class TrackEstimatorBank:
         vx = x[:, m.index["q1"]] - u[0]
         # time to collision of a closing object in the host's lane
         var_vz = P[:, iq3, iq3]
-        cov_z_vz = -P[:, 1, iq3] / s3**2
         w = self.config.lane_half_width_m
-        in_lane = (xl - Z95 * std_x <= w) & (xl + Z95 * std_x >= -w)
+        x_lo, x_hi = xl - Z95 * std_x, xl + Z95 * std_x
+        in_lane = (x_lo <= w) & (x_hi >= -w)
         # closing: the 95 % interval of the closing speed excludes 0 (else z / -vz is unbounded)
         closing = (vz + Z95 * np.sqrt(np.maximum(var_vz, 0)) < 0) & in_lane
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ttc = np.where(closing, z / -vz, np.nan)
-            var_ttc = var_z / vz**2 + z**2 * var_vz / vz**4 - 2.0 * z * cov_z_vz / vz**3
-            sd_ttc = np.sqrt(np.maximum(var_ttc, 0))
-            ttc_lo = np.where(closing, np.maximum(ttc - Z95 * sd_ttc, 0.0), np.nan)
-            ttc_hi = np.where(closing, ttc + Z95 * sd_ttc, np.nan)
+        if closing.any():
+            cov_z_vz = -P[:, 1, iq3] / s3sq
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ttc = np.where(closing, z / -vz, np.nan)
+                var_ttc = var_z / vz**2 + z**2 * var_vz / vz**4 - 2.0 * z * cov_z_vz / vz**3
+                sd_ttc = np.sqrt(np.maximum(var_ttc, 0))
+                ttc_lo = np.where(closing, np.maximum(ttc - Z95 * sd_ttc, 0.0), np.nan)
+                ttc_hi = np.where(closing, ttc + Z95 * sd_ttc, np.nan)
+        else:
+            ttc = np.full(ids.size, np.nan)
+            ttc_lo, ttc_hi = ttc.copy(), ttc.copy()
         hgt = x[:, m.index["h_obj"]] if "h_obj" in m.index else np.full(ids.size, np.nan)
         return TrackEstimates(ids, z, xl, vz, vx, np.sqrt(np.maximum(var_z, 0)), std_x, reinit, hgt,
-                              z_lo, z_hi, xl - Z95 * std_x, xl + Z95 * std_x, cov_zx,
-                              ttc, ttc_lo, ttc_hi, cues)  # fmt: skip
+                              z_lo, z_hi, x_lo, x_hi, cov_zx, ttc, ttc_lo, ttc_hi, cues)  # fmt: skip
 
     def _geometry(
         self, ids: NDArray, y: NDArray, names: list[str], u: NDArray, valid: NDArray
