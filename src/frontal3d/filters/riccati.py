@@ -167,10 +167,12 @@ def _riccati(
         P_new = np.where(ok[..., None, None], P_new, np.broadcast_to(P, P_new.shape))
     if not filtered:
         return FilterStep(x_new, P_new, ok), None, None
-    x_f = np.broadcast_to(x_f, x_new.shape)
-    P_f = np.broadcast_to(P_f, P_new.shape)
-    x_f = np.where(ok[..., None], x_f, np.broadcast_to(x, x_new.shape))
-    P_f = np.where(ok[..., None, None], P_f, np.broadcast_to(P, P_new.shape))
+    if x_f.shape != x_new.shape or P_f.shape != P_new.shape:
+        x_f = np.broadcast_to(x_f, x_new.shape)
+        P_f = np.broadcast_to(P_f, P_new.shape)
+    if not ok.all():
+        x_f = np.where(ok[..., None], x_f, np.broadcast_to(x, x_new.shape))
+        P_f = np.where(ok[..., None, None], P_f, np.broadcast_to(P, P_new.shape))
     return FilterStep(x_new, P_new, ok), x_f, P_f
 
 

@@ -67,13 +67,14 @@ def reset_due(
     """
     _check_period(period)
     k_next = np.asarray(k_next)
-    due = np.zeros(k_next.shape, dtype=bool)
+    due = None
     if period is not None:
-        p = np.asarray(period, dtype=np.int64)
-        due = due | ((k_next > 0) & (k_next % p == 0))
+        p = period if type(period) is int else np.asarray(period, dtype=np.int64)
+        due = (k_next > 0) & (k_next % p == 0)
     if schedule is not None:
-        due |= np.isin(k_next, schedule)
-    return due
+        listed = np.isin(k_next, schedule)
+        due = listed if due is None else due | listed
+    return np.zeros(k_next.shape, dtype=bool) if due is None else due
 
 
 def switched_sdre_step(
@@ -137,7 +138,9 @@ def switched_sdre(
     if period is None and schedule is None:
         raise ShapeError("switched filter needs a reset period or a schedule, got neither")
     res = riccati_terms_step(sdre_terms(model, x, y, u), x, P, Q, R, filtered=filtered)
-    due = np.broadcast_to(reset_due(np.asarray(k) + 1, period=period, schedule=schedule), res.ok.shape)
+    due = reset_due(np.asarray(k) + 1, period=period, schedule=schedule)
+    if due.shape != res.ok.shape:
+        due = np.broadcast_to(due, res.ok.shape)
     return res._replace(P=reset_covariance(res.predictor(), P0, due).P, reset=due)
 
 
@@ -153,7 +156,9 @@ def switched_sdre_predict(
     if P0 is None:
         raise InputDataError("switched_sdre: give P0, the covariance the switching resets to")
     res = sdre_predict(model, x, P, u, Q=Q)
-    due = np.broadcast_to(reset_due(np.asarray(k) + 1, period=period, schedule=schedule), res.ok.shape)
+    due = reset_due(np.asarray(k) + 1, period=period, schedule=schedule)
+    if due.shape != res.ok.shape:
+        due = np.broadcast_to(due, res.ok.shape)
     return reset_covariance(res, P0, due)
 
 

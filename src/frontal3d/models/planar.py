@@ -186,7 +186,8 @@ class PlanarCarModel:
         v1, v3, w2 = u[..., _V1], u[..., _V3], u[..., _W2]
         ds1 = -w2 - w2 * s1**2 + (v3 * s1 - v1) * s3 + q1 * s3 - s1 * q3 * s3
         ds3 = v3 * s3**2 - w2 * s1 * s3 - q3 * s3**2
-        out = np.broadcast_to(x, self._batch(x, u) + (self.n_x,)).copy()
+        shape = self._batch(x, u) + (self.n_x,)
+        out = x.copy() if x.shape == shape else np.broadcast_to(x, shape).copy()
         out[..., 0] += self.dt_s * ds1
         out[..., 1] += self.dt_s * ds3
         return out
