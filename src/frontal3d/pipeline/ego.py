@@ -25,7 +25,9 @@ def ego_input(ego: EgoMotion, t_s: float) -> NDArray[np.float64]:
     numpy.ndarray, shape (7,)
     """
     v, w = ego.at(t_s)
-    return np.concatenate([np.asarray(v, float).reshape(3), np.asarray(w, float).reshape(3), [1.0]])
+    u = np.empty(7)
+    u[:3], u[3:6], u[6] = np.reshape(v, 3), np.reshape(w, 3), 1.0
+    return u
 
 
 

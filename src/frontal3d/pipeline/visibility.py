@@ -30,6 +30,7 @@ also shortens the box, so the height cue then reads the object farther than it i
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -149,6 +150,21 @@ def valid_rows(flags: ArrayLike, rows: Sequence[str]) -> NDArray[np.bool_]:
         the edge rows (no width cue) a box cut at a side keeps its centre column.
     """
     f = np.asarray(flags, dtype=np.int64).reshape(-1)
+    return _rows_of_flags(tuple(rows))[f & _ALL_FLAGS]  # the rules below, tabled by flag value
+
+
+_ALL_FLAGS = HIDDEN_BOTTOM | CUT_BOTTOM | CUT_LEFT | CUT_RIGHT | CUT_TOP
+
+
+@functools.lru_cache(maxsize=16)
+def _rows_of_flags(rows: tuple[str, ...]) -> NDArray[np.bool_]:
+    """:func:`valid_rows` of every flag value ``0 .. 31`` (read-only), one row each (a pure memo)."""
+    table = _rule_rows(np.arange(_ALL_FLAGS + 1), rows)
+    table.flags.writeable = False
+    return table
+
+
+def _rule_rows(f: NDArray[np.int64], rows: Sequence[str]) -> NDArray[np.bool_]:
     hidden, bottom = (f & HIDDEN_BOTTOM) > 0, (f & CUT_BOTTOM) > 0
     left, right, top = (f & CUT_LEFT) > 0, (f & CUT_RIGHT) > 0, (f & CUT_TOP) > 0
     side = left | right
