@@ -16,14 +16,21 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
-__all__ = ["FilterStep", "riccati_predictor_update", "riccati_update_filtered", "symmetrize", "mv"]
+__all__ = ["FilterStep", "riccati_predictor_update", "riccati_update_filtered", "symmetrize", "mv",
+           "cholesky_diagonal", "SMALL_BATCH"]  # fmt: skip
 
 #: Innovation covariances whose smallest eigenvalue is below (about) this fraction of the largest
 #: are treated as singular (about 1e4 times machine epsilon). For ``p = 2`` the test is
 #: ``det S > SINGULAR_RTOL (trace S)²``: ``det / trace² = λmin λmax / (λmin + λmax)²`` lies between
 #: ``λmin / (4 λmax)`` and ``λmin / λmax``.
 SINGULAR_RTOL = 1e-12
+
+#: Stacks of at most this many matrices are factored and solved by one LAPACK call per matrix:
+#: ``numpy.linalg``'s batched wrappers cost about ten such calls of a 7x7 matrix each, whatever the
+#: batch (the same LAPACK routines, ``potrf`` and ``gesv``).
+SMALL_BATCH = 4
 
 
 class FilterStep(NamedTuple):
@@ -70,6 +77,46 @@ def _transpose(M: NDArray) -> NDArray:
     return np.ascontiguousarray(np.swapaxes(M, -1, -2))
 
 
+def _small(S: NDArray) -> bool:
+    return S.ndim == 2 or (S.ndim == 3 and S.shape[0] <= SMALL_BATCH)
+
+
+def cholesky_diagonal(S: NDArray) -> NDArray | None:
+    """The diagonal of the lower Cholesky factor of every matrix of ``S (..., p, p)`` (finite).
+
+    None when one of them is not numerically positive definite (the factorisation fails), as
+    ``numpy.linalg.cholesky`` raises; the lower triangle is read. Small stacks
+    (:data:`SMALL_BATCH`) are factored one matrix at a time.
+    """
+    if _small(S):
+        flat = S.reshape(-1, *S.shape[-2:])
+        d = np.empty(flat.shape[:-1])
+        for i in range(flat.shape[0]):
+            c, info = lapack.dpotrf(flat[i], lower=1, clean=0)
+            if info != 0:
+                return None
+            d[i] = c.diagonal()
+        return d.reshape(S.shape[:-1])
+    try:
+        return np.diagonal(np.linalg.cholesky(S), axis1=-2, axis2=-1)
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _solve(S: NDArray, rhs: NDArray) -> NDArray:
+    """``numpy.linalg.solve(S, rhs)`` for ``rhs (..., p, k)``; small stacks one ``gesv`` per matrix."""
+    if not _small(S):
+        return np.linalg.solve(S, rhs)
+    flat_S, flat_b = S.reshape(-1, *S.shape[-2:]), np.broadcast_to(rhs, S.shape[:-2] + rhs.shape[-2:])
+    flat_b = flat_b.reshape(-1, *rhs.shape[-2:])
+    out = np.empty(flat_b.shape)
+    for i in range(flat_S.shape[0]):
+        _, _, out[i], info = lapack.dgesv(flat_S[i], flat_b[i])
+        if info > 0:
+            raise np.linalg.LinAlgError("Singular matrix")
+    return out.reshape(S.shape[:-2] + rhs.shape[-2:])
+
+
 def _solve_general(
     S: NDArray, Ms: tuple[NDArray, ...], innovation: NDArray
 ) -> tuple[NDArray, list[tuple[NDArray, NDArray]]]:
@@ -77,13 +124,11 @@ def _solve_general(
     finite = np.isfinite(S).all(axis=(-2, -1))
     eye = np.eye(S.shape[-1])
     S_safe = S if finite.all() else np.where(finite[..., None, None], S, eye)
-    try:
-        Lc = np.linalg.cholesky(S_safe)
-    except np.linalg.LinAlgError:
+    d = cholesky_diagonal(S_safe)
+    if d is None:
         ev = np.linalg.eigvalsh(S_safe)
         ok = finite & (ev[..., 0] > SINGULAR_RTOL * np.abs(ev[..., -1]))
     else:
-        d = np.diagonal(Lc, axis1=-2, axis2=-1)
         # Cholesky succeeded; still reject numerically singular S (condition ~ (dmax/dmin)^2).
         ok = finite & (d.min(axis=-1) ** 2 > SINGULAR_RTOL * d.max(axis=-1) ** 2)
     if not ok.all():
@@ -91,7 +136,7 @@ def _solve_general(
     n = [M.shape[-2] for M in Ms]
     rhs = [np.swapaxes(M, -1, -2) for M in Ms]
     rhs = np.concatenate(rhs, axis=-1) if len(rhs) > 1 else rhs[0]
-    G_all = np.linalg.solve(S_safe, rhs)  # (..., p, sum n); one LU of S for every M
+    G_all = _solve(S_safe, rhs)  # (..., p, sum n); one LU of S for every M
     vG = (innovation[..., None, :] @ G_all)[..., 0, :]
     out, i = [], 0
     for M, m in zip(Ms, n, strict=True):

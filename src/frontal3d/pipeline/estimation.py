@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from frontal3d.errors import InputDataError
 from frontal3d.filters.registry import FILTERS as REGISTERED_FILTERS
-from frontal3d.filters.riccati import FilterStep
+from frontal3d.filters.riccati import FilterStep, cholesky_diagonal
 from frontal3d.filters.step import StepResult
 from frontal3d.models.masked import MaskedRows, masked_measurement
 from frontal3d.models.observation import GroundPlane, VerticalModel
@@ -233,9 +233,7 @@ def _positive_definite(P: NDArray, finite: NDArray[np.bool_] | None = None) -> N
     if finite is None:
         finite = np.isfinite(P).all(axis=(-2, -1))
     safe = P if finite.all() else np.where(finite[:, None, None], P, np.eye(P.shape[-1]))
-    try:
-        np.linalg.cholesky(safe)
-    except np.linalg.LinAlgError:  # at least one is not: find which
+    if cholesky_diagonal(safe) is None:  # at least one is not: find which
         return finite & (np.linalg.eigvalsh(safe)[:, 0] > 0)
     return finite
 
@@ -706,10 +704,9 @@ class TrackEstimatorBank:
             finite = np.isfinite(x).all(axis=1) & np.isfinite(res.x).all(axis=1)
             finite_P = np.isfinite(Ps).all(axis=(1, 2))
             safe = Ps if finite_P.all() else np.where(finite_P[:, None, None], Ps, np.eye(Ps.shape[-1]))
-            try:
-                np.linalg.cholesky(safe)
+            if cholesky_diagonal(safe) is not None:
                 pd = finite_P[:n] & finite_P[n:]
-            except np.linalg.LinAlgError:  # as the two stacks were tested on their own
+            else:  # as the two stacks were tested on their own
                 pd = _positive_definite(P, finite_P[:n]) & _positive_definite(res.P, finite_P[n:])
             finite_P = finite_P[:n] & finite_P[n:]
         fails = np.stack([
