@@ -225,6 +225,11 @@ class TrackEstimates:
             object.__setattr__(self, "cues", np.full(np.shape(self.track_ids), "", dtype=object))
 
 
+def _every(b: NDArray[np.bool_]) -> bool:
+    """``b.all()`` (count_nonzero: a fraction of the reduction's per-call cost on a few elements)."""
+    return np.count_nonzero(b) == b.size
+
+
 def _positive_definite(P: NDArray, finite: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
     """Per matrix of ``P (N, n, n)``: finite and numerically positive definite (Cholesky).
 
@@ -695,6 +700,13 @@ class TrackEstimatorBank:
         c = self.config
         n = x.shape[0]
         s3 = x[:, 1]
+        inside = (s3 > 0) & (s3 > 1 / c.max_depth_m) & (s3 < 1 / c.min_depth_m)
+        if res is not None and _every(res.ok) and _every(inside):
+            # the usual frame: one test of every number and one Cholesky of every covariance
+            Ps = np.concatenate([P, res.P])
+            if (_every(np.isfinite(x)) and _every(np.isfinite(res.x)) and _every(np.isfinite(Ps))
+                    and cholesky_diagonal(Ps) is not None):  # fmt: skip
+                return np.zeros(n, dtype=np.int64)
         if res is None:
             finite = np.isfinite(x).all(axis=1)
             finite_P = np.isfinite(P).all(axis=(1, 2))
@@ -812,7 +824,10 @@ class TrackEstimatorBank:
 
     def _catch_up(self, frame_index: int, u: NDArray) -> None:
         """Frames between two calls (none when called every frame): open-loop steps with ``u``."""
-        rows = np.flatnonzero(frame_index - self.last_frame - 1 > 0)
+        behind = frame_index - self.last_frame - 1 > 0
+        if not np.count_nonzero(behind):
+            return
+        rows = np.flatnonzero(behind)
         failed: list[int] = []
         while rows.size:
             f, ok = self._advance_open_loop(rows, u, "over a frame with no update call")
@@ -837,7 +852,7 @@ class TrackEstimatorBank:
         """Drop tracks unobserved for longer than ``max_coast_s`` (re-initialised if they return)."""
         unseen_s = (frame_index - self.last_seen) * self.model.dt_s
         stale = unseen_s > self.config.max_coast_s + 1e-9
-        if stale.any():
+        if np.count_nonzero(stale):
             for t, s_ in zip(self.ids[stale], unseen_s[stale], strict=True):
                 log.info("track %d dropped: unobserved for %.2f s (max_coast_s %g s)", t, s_,
                          self.config.max_coast_s)  # fmt: skip
