@@ -74,7 +74,12 @@ def mv(M: NDArray, v: NDArray) -> NDArray:
 
 def _transpose(M: NDArray) -> NDArray:
     """``Mᵀ`` over the last two axes, C-contiguous (stacked matmul is ~3x slower on a view)."""
-    return np.ascontiguousarray(np.swapaxes(M, -1, -2))
+    return np.ascontiguousarray(M.swapaxes(-1, -2))
+
+
+def _every(b: NDArray) -> bool:
+    """``b.all()`` for a boolean array (count_nonzero: a fraction of a reduction's per-call cost)."""
+    return np.count_nonzero(b) == b.size
 
 
 def _small(S: NDArray) -> bool:
@@ -107,23 +112,33 @@ def _solve(S: NDArray, rhs: NDArray) -> NDArray:
     """``numpy.linalg.solve(S, rhs)`` for ``rhs (..., p, k)``; small stacks one ``gesv`` per matrix."""
     if not _small(S):
         return np.linalg.solve(S, rhs)
-    flat_S, flat_b = S.reshape(-1, *S.shape[-2:]), np.broadcast_to(rhs, S.shape[:-2] + rhs.shape[-2:])
-    flat_b = flat_b.reshape(-1, *rhs.shape[-2:])
+    shape = S.shape[:-2] + rhs.shape[-2:]
+    if S.ndim == 2 and rhs.ndim == 2:
+        _, _, out, info = lapack.dgesv(S, rhs)
+        if info > 0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return out
+    flat_S = S.reshape(-1, *S.shape[-2:])
+    flat_b = (rhs if rhs.shape == shape else np.broadcast_to(rhs, shape)).reshape(-1, *shape[-2:])
     out = np.empty(flat_b.shape)
     for i in range(flat_S.shape[0]):
         _, _, out[i], info = lapack.dgesv(flat_S[i], flat_b[i])
         if info > 0:
             raise np.linalg.LinAlgError("Singular matrix")
-    return out.reshape(S.shape[:-2] + rhs.shape[-2:])
+    return out.reshape(shape)
 
 
 def _solve_general(
     S: NDArray, Ms: tuple[NDArray, ...], innovation: NDArray
 ) -> tuple[NDArray, list[tuple[NDArray, NDArray]]]:
     """``p > 2``: Cholesky definiteness test, ``G = S⁻¹ Mᵀ`` by LU for every ``M`` in one solve."""
-    finite = np.isfinite(S).all(axis=(-2, -1))
     eye = np.eye(S.shape[-1])
-    S_safe = S if finite.all() else np.where(finite[..., None, None], S, eye)
+    finite = np.isfinite(S)
+    if _every(finite):
+        finite, S_safe = True, S
+    else:
+        finite = finite.all(axis=(-2, -1))
+        S_safe = np.where(finite[..., None, None], S, eye)
     d = cholesky_diagonal(S_safe)
     if d is None:
         ev = np.linalg.eigvalsh(S_safe)
@@ -131,10 +146,10 @@ def _solve_general(
     else:
         # Cholesky succeeded; still reject numerically singular S (condition ~ (dmax/dmin)^2).
         ok = finite & (d.min(axis=-1) ** 2 > SINGULAR_RTOL * d.max(axis=-1) ** 2)
-    if not ok.all():
+    if not _every(ok):
         S_safe = np.where(ok[..., None, None], S, eye)
     n = [M.shape[-2] for M in Ms]
-    rhs = [np.swapaxes(M, -1, -2) for M in Ms]
+    rhs = [M.swapaxes(-1, -2) for M in Ms]
     rhs = np.concatenate(rhs, axis=-1) if len(rhs) > 1 else rhs[0]
     G_all = _solve(S_safe, rhs)  # (..., p, sum n); one LU of S for every M
     vG = (innovation[..., None, :] @ G_all)[..., 0, :]
@@ -179,7 +194,7 @@ def _s_inverse_terms(
             gain = g0 * v[..., 0, None] + g1 * v[..., 1, None]
             out.append((gain, m0[..., :, None] * g0[..., None, :] + m1[..., :, None] * g1[..., None, :]))
         return ok, out
-    return _solve_general(0.5 * (S + np.swapaxes(S, -1, -2)), Ms, v)
+    return _solve_general(0.5 * (S + S.swapaxes(-1, -2)), Ms, v)
 
 
 def _riccati(
@@ -205,9 +220,10 @@ def _riccati(
         ok = np.broadcast_to(ok, batch).copy()
         x_new = np.broadcast_to(x_new, batch + x_new.shape[-1:]).copy()
         P_new = np.broadcast_to(P_new, batch + P_new.shape[-2:]).copy()
-    if not (np.isfinite(x_new).all() and np.isfinite(P_new).all()):
+    if not (_every(np.isfinite(x_new)) and _every(np.isfinite(P_new))):
         ok = ok & np.isfinite(x_new).all(axis=-1) & np.isfinite(P_new).all(axis=(-2, -1))
-    if not ok.all():
+    all_ok = _every(ok)
+    if not all_ok:
         x_new = np.where(ok[..., None], x_new, np.broadcast_to(x, x_new.shape))
         P_new = np.where(ok[..., None, None], P_new, np.broadcast_to(P, P_new.shape))
     if not filtered:
@@ -215,7 +231,7 @@ def _riccati(
     if x_f.shape != x_new.shape or P_f.shape != P_new.shape:
         x_f = np.broadcast_to(x_f, x_new.shape)
         P_f = np.broadcast_to(P_f, P_new.shape)
-    if not ok.all():
+    if not all_ok:
         x_f = np.where(ok[..., None], x_f, np.broadcast_to(x, x_new.shape))
         P_f = np.where(ok[..., None, None], P_f, np.broadcast_to(P, P_new.shape))
     return FilterStep(x_new, P_new, ok), x_f, P_f
