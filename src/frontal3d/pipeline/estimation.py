@@ -582,7 +582,10 @@ class TrackEstimatorBank:
             self.k[rows[sel]] = 0
             reinit[sel] = True
             keep[b_idx[~ok0]] = False
-        if "w_obj" in m.index:  # the predicted and the filtered state learn alike: one stacked pass
+        r_ = m.rows
+        if "w_obj" in m.index and np.count_nonzero(seen[:, r_.index("v")] & seen[:, r_.index("u")]
+                                                   & np.isfinite(y[:, r_.index("w")])):  # fmt: skip
+            # the predicted and the filtered state learn alike: one stacked pass
             n_obs = ids.size
             x2, P2 = self._learn_width(np.concatenate([x_next, xf]), np.concatenate([P_next, Pf]),
                                        np.concatenate([y, y]), np.concatenate([seen, seen]))  # fmt: skip
