@@ -2,15 +2,23 @@
 
 A program, not a test (STYLE.md §14)::
 
-    python bench/bench_pipeline.py [--repeats 5] [--quick] [--kitti DIR] [--threads 2]
+    python bench/bench_pipeline.py [--repeats 5] [--quick] [--only {all,estimator,kitti}]
+                                   [--kitti DIR] [--threads 2]
 
 1. **Estimator inside the framework.** A seeded synthetic observation source (cars at random
    positions on a flat road, exact pinhole contact points and box heights, no image) with 1, 10 and
    100 live tracks is run through :func:`~frontal3d.pipeline.runtime.run_pipeline` (producer
    thread, bounded queue, estimation stage; no sink). Reported: the switched-SDRE bank's cost per
-   object-step (``bank.update`` + ``bank.remove`` time / object-steps) and the framework's frame
-   rate. The baseline, measured in the same run through the same framework, is the paper's layout
-   (Remark 17): one estimator per object, stepped one after the other (a bank per track).
+   object-step (wall time of the estimation stage's call -- ego input, the batch's measurement
+   rows and valid rows, ``bank.update``, ``bank.remove`` -- over object-steps) and the framework's
+   frame rate. The baseline, measured in the same run through the same framework, is the paper's
+   layout (Remark 17): one estimator per object, stepped one after the other (a bank per track).
+   The wall time includes whatever else the machine runs meanwhile, the producer thread's turns at
+   the interpreter among them (at one track they are of the bank's own size), so the same calls
+   are also timed **alone** (``bank_alone``): the batches made beforehand, the calls in the main
+   thread, the thread's CPU time (``time.thread_time``) per object-step -- the bank's own cost,
+   the figure of issue 14's targets (<= 50 µs at 1 track, <= 10 µs at 10). ``--only estimator``
+   skips part 2.
 2. **End to end on KITTI.** ``run`` on the KITTI sequence (SSD-MobileNet-v2 detector every 5
    frames, Median-flow in between, switched SDRE, all outputs: CSV, Parquet, annotated MP4, plots)
    with the detector in each place -- ``sync`` (inside the perception thread, the baseline),
@@ -129,6 +137,30 @@ def bench_estimator(repeats: int, n_frames: int) -> dict[str, dict]:
     return out
 
 
+def bench_bank_alone(repeats: int, n_frames: int) -> dict[str, dict]:
+    """The estimation stage's calls on batches made beforehand, thread CPU time per object-step."""
+    from frontal3d.pipeline.ego import ego_input
+
+    ego = none_egomotion([0.0])
+    out: dict[str, dict] = {}
+    for n in SIZES:
+        us = []
+        for r in range(repeats):
+            batches = list(synthetic(n, n_frames, seed=r))
+            bank = make_bank(INTR, dt_s=DT_S, camera_height_m=H_CAM,
+                             config=EstimatorConfig(filter="switched_sdre"))  # fmt: skip
+            cues = bank.model.cues
+            t = time.thread_time()
+            for b in batches:
+                bank.update(b.frame_index, b.track_ids, b.measurements(cues), list(b.class_names),
+                            ego_input(ego, b.t_s), b.cue_validity(cues))  # fmt: skip
+                if b.ended_track_ids.size:
+                    bank.remove(b.ended_track_ids)
+            us.append((time.thread_time() - t) / (n * n_frames) * 1e6)
+        out[str(n)] = {"us_per_object_step_cpu": stats(us), "frames": n_frames}
+    return out
+
+
 MODES = ("sync", "ahead", "async", "ahead_fixed")
 
 
@@ -215,6 +247,7 @@ def main() -> int:
     repeats = 2 if args.quick else args.repeats
     frames = 60 if args.quick else args.frames
     est = bench_estimator(repeats, frames) if args.only != "kitti" else {}
+    alone = bench_bank_alone(repeats, frames) if args.only != "kitti" else {}
     kitti = None
     if args.kitti.is_dir() and args.only != "estimator":
         kitti = bench_kitti(args.kitti, max(1, min(repeats, 3)), 60 if args.quick else None)
@@ -223,7 +256,7 @@ def main() -> int:
         "bench": "pipeline", "python": sys.version.split()[0], "machine": platform.machine(),
         "cpus": os.cpu_count(), "load_avg_1min_at_start": load_start, "load_avg_1min": load,
         "opencv_threads": args.threads, "repeats": repeats, "target_fps": TARGET_FPS,
-        "estimator_in_framework": est, "kitti_run": kitti,
+        "estimator_in_framework": est, "bank_alone": alone, "kitti_run": kitti,
     }  # fmt: skip
     print(json.dumps(doc))
     parts = []
@@ -232,6 +265,9 @@ def main() -> int:
         p = row["per_object"]["us_per_object_step"]["median"]
         parts.append(f"{key} tracks {b:.0f} µs/object-step (per-object {p:.0f}, x{row['speedup']:.1f})")
     line = "estimator in framework: " + ("; ".join(parts) or "skipped")
+    if alone:
+        line += " | bank alone (CPU): " + ", ".join(
+            f"{k} tracks {v['us_per_object_step_cpu']['median']:.0f} µs" for k, v in alone.items())
     if kitti is not None:
         f, p = kitti["fps"], kitti["perception_only_fps"]
         line += (f" | KITTI run ({kitti['frames']} frames, detect every 5), FPS (perception alone): "
