@@ -561,7 +561,7 @@ class TrackEstimatorBank:
         bad = (why > 0) & ~reinit
         keep = np.ones(ids.size, dtype=bool)
         x_next, P_next = res.x, res.P
-        if bad.any():
+        if np.count_nonzero(bad):
             b_idx = np.flatnonzero(bad)
             x0, P0 = self._init_states(y[bad], u, [names[i] for i in b_idx], valid[bad])
             step0 = self._open_loop(x0, P0, u, np.zeros(b_idx.size, dtype=np.int64), P0)
@@ -594,7 +594,8 @@ class TrackEstimatorBank:
         self.k[rows] += 1
         self.last_frame[rows] = frame_index
         self.last_seen[rows] = frame_index
-        if not keep.all():
+        all_kept = _every(keep)
+        if not all_kept:
             self.n_ended += int((~keep).sum())
             self.remove(ids[~keep])
         # Live tracks not observed in this frame: the open-loop step with this frame's input.
@@ -606,6 +607,8 @@ class TrackEstimatorBank:
             r = m.rows
             seen = (live >= 0) & valid[keep][:, r.index("v")] & valid[keep][:, r.index("h")]
             self._scene_update(live[seen], y[keep][seen], [n for n, f in zip(kept, seen, strict=True) if f])
+        if all_kept:
+            return self._estimates(ids.copy(), xf, Pf, u, reinit, labels)  # ids: maybe the caller's
         return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels[keep])
 
     def _cue_labels(self, valid: NDArray) -> NDArray:
@@ -740,7 +743,7 @@ class TrackEstimatorBank:
         """The registered filter's step on the valid rows, with the filtered estimate (one solve of ``S``)."""
         m, c = self.model, self.config
         uu = np.broadcast_to(u, x.shape[:-1] + (m.n_u,))
-        model = m if valid.all() else MaskedRows(m, valid)
+        model = m if _every(valid) else MaskedRows(m, valid)
         return REGISTERED_FILTERS[c.filter].step(
             model, x, P, masked_measurement(y, valid), uu, Q=self.Q, R=self.R, k=k, P0=P0,
             period=c.switch_period_frames, filtered=True,
