@@ -132,13 +132,12 @@ def _solve_general(
     S: NDArray, Ms: tuple[NDArray, ...], innovation: NDArray
 ) -> tuple[NDArray, list[tuple[NDArray, NDArray]]]:
     """``p > 2``: Cholesky definiteness test, ``G = S⁻¹ Mᵀ`` by LU for every ``M`` in one solve."""
-    eye = np.eye(S.shape[-1])
     finite = np.isfinite(S)
     if _every(finite):
         finite, S_safe = True, S
     else:
         finite = finite.all(axis=(-2, -1))
-        S_safe = np.where(finite[..., None, None], S, eye)
+        S_safe = np.where(finite[..., None, None], S, np.eye(S.shape[-1]))
     d = cholesky_diagonal(S_safe)
     if d is None:
         ev = np.linalg.eigvalsh(S_safe)
@@ -147,7 +146,7 @@ def _solve_general(
         # Cholesky succeeded; still reject numerically singular S (condition ~ (dmax/dmin)^2).
         ok = finite & (d.min(axis=-1) ** 2 > SINGULAR_RTOL * d.max(axis=-1) ** 2)
     if not _every(ok):
-        S_safe = np.where(ok[..., None, None], S, eye)
+        S_safe = np.where(ok[..., None, None], S, np.eye(S.shape[-1]))
     n = [M.shape[-2] for M in Ms]
     rhs = [M.swapaxes(-1, -2) for M in Ms]
     rhs = np.concatenate(rhs, axis=-1) if len(rhs) > 1 else rhs[0]
