@@ -16,7 +16,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
 __all__ = ["FilterStep", "riccati_predictor_update", "riccati_update_filtered", "symmetrize", "mv",
            "cholesky_diagonal", "SMALL_BATCH"]  # fmt: skip
@@ -83,7 +82,14 @@ def _every(b: NDArray) -> bool:
 
 
 def _small(S: NDArray) -> bool:
-    return S.ndim == 2 or (S.ndim == 3 and S.shape[0] <= SMALL_BATCH)
+    return S.dtype == np.float64 and (S.ndim == 2 or (S.ndim == 3 and S.shape[0] <= SMALL_BATCH))
+
+
+def _lapack():  # noqa: ANN202
+    # imported when first needed: a Monte Carlo worker steps large stacks only and keeps SciPy out
+    from scipy.linalg import lapack
+
+    return lapack
 
 
 def cholesky_diagonal(S: NDArray) -> NDArray | None:
@@ -96,6 +102,7 @@ def cholesky_diagonal(S: NDArray) -> NDArray | None:
     if _small(S):
         flat = S.reshape(-1, *S.shape[-2:])
         d = np.empty(flat.shape[:-1])
+        lapack = _lapack()
         for i in range(flat.shape[0]):
             c, info = lapack.dpotrf(flat[i], lower=1, clean=0)
             if info != 0:
@@ -110,8 +117,9 @@ def cholesky_diagonal(S: NDArray) -> NDArray | None:
 
 def _solve(S: NDArray, rhs: NDArray) -> NDArray:
     """``numpy.linalg.solve(S, rhs)`` for ``rhs (..., p, k)``; small stacks one ``gesv`` per matrix."""
-    if not _small(S):
+    if not (_small(S) and rhs.dtype == np.float64):
         return np.linalg.solve(S, rhs)
+    lapack = _lapack()
     shape = S.shape[:-2] + rhs.shape[-2:]
     if S.ndim == 2 and rhs.ndim == 2:
         _, _, out, info = lapack.dgesv(S, rhs)
