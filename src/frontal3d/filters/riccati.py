@@ -5,9 +5,11 @@ here knows about cameras or models; the callers evaluate the matrices.
 
 For one or two outputs (``p <= 2``, every model of the package) ``S G = Kᵀ`` is solved in closed
 form (Cramer's rule, ``G = adj(S) Kᵀ / det S``) and the definiteness of ``S`` tested directly
-(``det``, diagonal); larger ``p`` use a batched Cholesky test and ``numpy.linalg.solve``. Either
-way ``S⁻¹`` is never formed and multiplied. Non-finite numbers are not screened on the way in:
-they reach ``x⁺`` or ``P⁺``, which are checked once at the end.
+(``det``, diagonal); larger ``p`` use a Cholesky test and an LU solve (``numpy.linalg``'s batched
+ones, or one LAPACK call per matrix for stacks of up to :data:`SMALL_BATCH`), one solve for the gains
+of both the predictor and the filtered estimate. Either way ``S⁻¹`` is never formed and
+multiplied. Non-finite numbers are not screened on the way in: they reach ``x⁺`` or ``P⁺``, which
+are checked once at the end.
 """
 
 from __future__ import annotations
