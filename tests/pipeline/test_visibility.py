@@ -9,6 +9,7 @@ from frontal3d.errors import InputDataError
 from frontal3d.models.planar import measurement_rows
 from frontal3d.pipeline.visibility import (
     CUT_BOTTOM,
+    CUT_DRIFT_FRACTION,
     CUT_LEFT,
     CUT_RIGHT,
     CUT_TOP,
@@ -82,16 +83,21 @@ def test_a_box_cut_at_the_bottom_stays_cut_while_it_drifts_a_band_off_the_border
     from frontal3d.pipeline.visibility import BottomCutMemory
 
     memory = BottomCutMemory()
-    # track 1: 60 px tall, cut (bottom at 99 of 100), then 5 px off the border (< 0.15 x 60 = 9 px):
-    # still cut; then 12 px off: seen. Track 2 was never cut: 5 px off the border is seen.
+    # track 1: 60 px tall, cut (bottom at 99 of 100), then 5 px off the border (< EDGE_TOL_PX 6.4 px):
+    # still cut; then 12 px off: seen. Track 2 was never cut: 5 px off the border is seen. Track 3,
+    # 300 px tall (cut at the top too), stays cut 12 px off the border (< 0.045 x 300 = 13.5 px).
     seq = [([1], [[50, 39, 80, 99]]), ([1, 2], [[50, 35, 80, 95], [100, 35, 130, 95]]),
-           ([1], [[50, 28, 80, 88]]), ([1], [[50, 35, 80, 95]])]  # fmt: skip
+           ([1], [[50, 28, 80, 88]]), ([1], [[50, 35, 80, 95]]),
+           ([3], [[0, -200, 60, 99]]), ([3], [[0, -212, 60, 88]]), ([3], [[0, -215, 60, 85]])]  # fmt: skip
     got = []
     for ids, boxes in seq:
         f = box_visibility(boxes, SIZE, was_cut_bottom=memory.previous(ids))
         memory.record(ids, f)
         got.append(f.tolist())
-    assert got == [[CUT_BOTTOM], [CUT_BOTTOM, 0], [0], [0]]  # once seen, the plain margin again
+    side = CUT_LEFT | CUT_TOP
+    assert CUT_DRIFT_FRACTION == pytest.approx(0.045)
+    assert got == [[CUT_BOTTOM], [CUT_BOTTOM, 0], [0], [0], [CUT_BOTTOM | side], [CUT_BOTTOM | side], [side]]
+    memory = BottomCutMemory()  # (frames 3-4: once seen, the plain margin again)
     memory.record([3], [CUT_BOTTOM])
     assert memory.previous([3, 1]).tolist() == [True, False]
     memory.record([], [], ended_track_ids=[3])  # an ended track is forgotten

@@ -7,9 +7,10 @@ bit flags:
   under it is outside the image, no contact row; the box height spans a cut edge, no height cue;
   the top (roof) row with the height state and the camera height (row ``vt``) and the width remain.
   A track whose box was cut at the bottom in its previous observation stays cut while its bottom
-  is within ``band_fraction`` of its height of the border (:class:`BottomCutMemory`): a tracked
-  box of a vehicle a few metres ahead drifts a few px up off the border (the queue's lead car at
-  3 m: 2-7 px), and its bottom row then reads the car 35 % too far;
+  is within the box edge's noise of the border (:class:`BottomCutMemory`; :data:`CUT_DRIFT_FRACTION`
+  of its height, at least :data:`EDGE_TOL_PX`): a box of a vehicle a few metres ahead drifts a few
+  px up off the border (the queue's lead car at 3 m, 290 px tall: 2-7 px), and its bottom row then
+  reads the car 35 % too far;
 * :data:`CUT_LEFT` / :data:`CUT_RIGHT`: a side at the left/right border: the box centre is not the
   object's, nor is its width; the visible edge (row ``ur`` / ``ul``) with the width state gives the
   lateral position;
@@ -53,6 +54,7 @@ __all__ = [
     "MIN_OVERLAP",
     "BAND_FRACTION",
     "EDGE_TOL_PX",
+    "CUT_DRIFT_FRACTION",
     "DEPTH_ROWS",
     "BottomCutMemory",
     "box_visibility",
@@ -79,6 +81,13 @@ BAND_FRACTION = 0.15
 #: 3 · √2 · 1.5 ≈ 6.4 px. A visible part a few rows tall (a van over a car's roof shows 15-25 px)
 #: needs it: there 0.15 of the box height is 2-4 px, less than the edges' noise.
 EDGE_TOL_PX = 3.0 * np.sqrt(2.0) * 1.5
+#: A box cut at the bottom before stays cut while its bottom is within this fraction of its height
+#: of the border (at least :data:`EDGE_TOL_PX`): three standard deviations of a box edge's error
+#: that grows with the box, taken as 1.5 % of its height (the simulated detector's; a box at IoU 0.9
+#: with its object is off by about 2.5 % of its size per edge). 0.15, the hidden-bottom band,
+#: dropped the contact of KITTI's pedestrians and cyclists walking off the bottom of the image (their
+#: truth-box depth error 1.4 -> 4.3 %).
+CUT_DRIFT_FRACTION = 3.0 * 0.015
 
 #: Row -> the cue name it is reported under (``u``, the centre column, is the lateral position).
 _ROW_CUE = {"v": "contact", "h": "height", "vt": "top", "w": "width", "ul": "edge", "ur": "edge"}
@@ -116,8 +125,8 @@ def box_visibility(
         ... and at least this (px): the noise of two box edges (:data:`EDGE_TOL_PX`).
     was_cut_bottom : array_like of bool, shape (N,), optional, keyword-only
         Which boxes' tracks were cut at the bottom in their previous observation
-        (:class:`BottomCutMemory`): those stay cut while their bottom is within ``band_fraction``
-        of their height (at least ``margin_px``) of the lower border.
+        (:class:`BottomCutMemory`): those stay cut while their bottom is within
+        :data:`CUT_DRIFT_FRACTION` of their height (at least ``edge_tol_px``) of the lower border.
 
     Returns
     -------
@@ -136,7 +145,7 @@ def box_visibility(
         was = np.asarray(was_cut_bottom, dtype=bool).reshape(-1)
         if was.shape != y2.shape:
             raise InputDataError(f"was_cut_bottom: expected {y2.size} flags, one per box, got {was.size}")
-        cut |= was & (y2 >= h_img - np.maximum(margin_px, band_fraction * (y2 - y1)))
+        cut |= was & (y2 >= h_img - np.maximum(max(margin_px, edge_tol_px), CUT_DRIFT_FRACTION * (y2 - y1)))
     flags |= np.where(cut, CUT_BOTTOM, 0).astype(np.uint8)
     flags |= np.where(x1 <= margin_px, CUT_LEFT, 0).astype(np.uint8)
     flags |= np.where(x2 >= w_img - margin_px, CUT_RIGHT, 0).astype(np.uint8)
