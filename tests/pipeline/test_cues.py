@@ -140,3 +140,23 @@ def test_the_hidden_van_read_from_its_visible_bottom_would_be_placed_far_beyond_
     # the rule before: the contact row of the visible part, i.e. of the car's roof
     z_contact = 1.0 / GP.inverse_depth(b.contact_uv_px[1, 1])
     assert z_contact > 4.0 * zv[0]
+
+
+@pytest.mark.parametrize("filt", ["switched_sdre", "sdre", "ekf", "geometry"])
+def test_a_contact_farther_than_the_box_width_allows_is_taken_as_a_hidden_bottom(filt):
+    """A van 12 m ahead seen over a nearer car's roof, the car not detected: nothing flags the box,
+    whose bottom (the roof line) reads the van far beyond what its width allows."""
+    van = _box(12.0, 0.2, 2.0, 2.1)
+    van[3] = CY + FY * H_CAM / 60.0  # the visible part ends on the roof line: a contact row of 60 m
+    frames = [([1], [van], ["van"])] * 5
+    got = _run(filt, frames)
+    for est in got:
+        z, x, cues = est[1]
+        assert cues == "top+width"  # no contact, no height (the visible part's)
+        assert z == pytest.approx(12.0, rel=0.01)  # the van has the priors' mean width and height
+    w_px = van[2] - van[0]
+    clear = _box(12.0, 0.2, 2.0, 2.1)  # the whole van: its contact agrees with its width
+    z, _, cues = _run(filt, [([1], [clear], ["van"])])[0][1]
+    assert cues == "contact+height" and z == pytest.approx(12.0, rel=0.02)
+    # the bound: the class's footprint diagonal at +3 sigma (2.3 x 6.5 m): 6.9 m of width at most
+    assert FX * np.hypot(2.3, 6.5) / w_px == pytest.approx(41.4, abs=0.5)

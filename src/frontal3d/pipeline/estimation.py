@@ -548,6 +548,7 @@ class TrackEstimatorBank:
                 f"valid: expected shape {y.shape}, one flag per observation and row "
                 f"[{', '.join(self.observation_columns)}], got {valid.shape}"
             )
+        valid = self._plausible_contact(ids, y, names, valid)
         usable = (np.isfinite(y) | ~valid).all(axis=1) & depth_observed(valid, m.rows)
         if not usable.all():
             ids, y, valid = ids[usable], y[usable], valid[usable]
@@ -647,6 +648,60 @@ class TrackEstimatorBank:
         kept = [n for n, k in zip(names, keep, strict=True) if k]
         dx = self._lateral_offset(ids[keep], xf[keep], y[keep], seen[keep], kept)
         return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels[keep], dx)
+
+    def _plausible_contact(self, ids: NDArray, y: NDArray, names: list[str], valid: NDArray) -> NDArray:
+        """``valid`` with the contact of an observation its box width rules out taken as hidden.
+
+        A box's width ``w`` is at most what the class's largest footprint shows at any yaw, its
+        diagonal ``√(W² + L²)`` (the width and length priors, each at its mean plus three standard
+        deviations), so the object is at most ``fx √(W² + L²) / w`` away. A contact row that puts it
+        farther, or above the horizon, is not on the road under it, and a box height that puts it
+        farther even at the class's height plus three standard deviations is not the object's: both
+        are the bottom of a visible part (a van seen over a nearer car's roof whose occluder was not
+        detected in that frame: its bottom above the horizon, its 32 px of box height read 4.3x too
+        far, and a track started there learned its width from it). Such an observation is used as
+        a hidden bottom: no contact, no height, the roof row and the width (``top+width``).
+        The contact row is inverted with the track's horizon state (the model's row for a new
+        track). Without the width cue's rows nothing changes.
+        """
+        m, c = self.model, self.config
+        r = m.rows
+        if ids.size == 0 or not {"v", "h", "vt", "w", "u"} <= set(r):
+            return valid
+        iv, ih, it, iw, iu = (r.index(k) for k in ("v", "h", "vt", "w", "u"))
+        w = y[:, iw]
+        has = valid[:, iv] & valid[:, iu] & np.isfinite(w) & (w > 0)
+        if not has.any():
+            return valid
+        wp, lp = self._priors(c.width_priors_m, names), self._priors(c.length_priors_m, names)
+        diag = np.hypot(wp[:, 0] + 3 * wp[:, 1], lp[:, 0] + 3 * lp[:, 1])
+        vert = m.vertical
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if isinstance(vert, GroundPlane):
+                hz = np.full(ids.size, vert.horizon_row_px)
+                if "v_h" in m.index and self.ids.size:
+                    pos = {int(t): i for i, t in enumerate(self.ids.tolist())}
+                    rows = np.array([pos.get(int(t), -1) for t in ids.tolist()])
+                    known = rows >= 0
+                    hz[known] = self.x[rows[known], m.index["v_h"]]
+                s3c = vert.inverse_depth(y[:, iv], hz)
+            else:
+                s3c = vert.inverse_depth(y[:, iv])
+            near_bound = w / (m.fx_px * diag)  # the least inverse depth the box width allows
+            hp = self._priors(c.height_priors_m, names)
+            s3h = y[:, ih] / (m.fy_px * (hp[:, 0] + 3 * hp[:, 1]))  # the nearest the box height allows
+            far = has & (~(s3c > 0) | (s3c < near_bound))  # above the horizon, or beyond the width
+            far |= has & valid[:, ih] & (s3h < near_bound)
+        if not far.any():
+            return valid
+        valid = valid.copy()
+        valid[far, iv] = False
+        valid[far, iw] = True
+        valid[far, it] = valid[far, ih]  # the roof row where the top is not cut (the height was valid)
+        valid[far, ih] = False
+        for i in np.flatnonzero(far):
+            log.debug("track %d: its contact row is farther than its box width allows: hidden", ids[i])
+        return valid
 
     def _lateral_offset(
         self, ids: NDArray, x: NDArray, y: NDArray, seen: NDArray, names: list[str]
