@@ -271,6 +271,11 @@ def _positive_definite(P: NDArray, finite: NDArray[np.bool_] | None = None) -> N
     return finite
 
 
+#: Classes whose box is not their footprint's cuboid seen from the camera (limbs, riders): the
+#: width bound of :meth:`TrackEstimatorBank._plausible_contact` does not hold for them.
+_NOT_CUBOIDS = frozenset({"person", "bicycle", "motorcycle"})
+
+
 class TrackEstimatorBank:
     """One estimator state per live track, all stepped in one batched call per frame.
 
@@ -662,7 +667,10 @@ class TrackEstimatorBank:
         far, and a track started there learned its width from it). Such an observation is used as
         a hidden bottom: no contact, no height, the roof row and the width (``top+width``).
         The contact row is inverted with the track's horizon state (the model's row for a new
-        track). Without the width cue's rows nothing changes.
+        track). Without the width cue's rows nothing changes. Not for people and two-wheelers
+        (:data:`_NOT_CUBOIDS`): their silhouette (a stride, a rider's arms) is not their footprint's
+        box, and on KITTI 0000 the rule read its pedestrians and cyclists from their width
+        (detector boxes, geometry 6.6 -> 8.0 %).
         """
         m, c = self.model, self.config
         r = m.rows
@@ -670,7 +678,8 @@ class TrackEstimatorBank:
             return valid
         iv, ih, it, iw, iu = (r.index(k) for k in ("v", "h", "vt", "w", "u"))
         w = y[:, iw]
-        has = valid[:, iv] & valid[:, iu] & np.isfinite(w) & (w > 0)
+        rigid = np.array([n.lower() not in _NOT_CUBOIDS for n in names], dtype=bool)
+        has = valid[:, iv] & valid[:, iu] & np.isfinite(w) & (w > 0) & rigid
         if not has.any():
             return valid
         wp, lp = self._priors(c.width_priors_m, names), self._priors(c.length_priors_m, names)
