@@ -318,6 +318,11 @@ class TrackEstimatorBank:
                          if nearest else None)  # fmt: skip
         self._n_scene = np.zeros(0, dtype=np.int64)
         self._label_of: dict[tuple[bool, ...], str] = {}  # valid-row pattern -> its cue label
+        # the rows of the contact's plausibility check (_plausible_contact), None without the width cue
+        rows_ = self.model.rows
+        self._gate_rows = (tuple(rows_.index(k) for k in ("v", "h", "vt", "w", "u"))
+                           if {"v", "h", "vt", "w", "u"} <= set(rows_) else None)  # fmt: skip
+        self._bounds: dict[str, tuple[float, float]] = {}  # class name -> its _contact_bound
         m, c = self.model, self.config
         n = m.n_x
         self.ids = np.zeros(0, dtype=np.int64)
@@ -654,6 +659,21 @@ class TrackEstimatorBank:
         dx = self._lateral_offset(ids[keep], xf[keep], y[keep], seen[keep], kept)
         return self._estimates(ids[keep], xf[keep], Pf[keep], u, reinit[keep], labels[keep], dx)
 
+    def _contact_bound(self, name: str) -> tuple[float, float]:
+        """``(fx √(W² + L²), fy H)`` of a class at its priors + 3σ (px·m); NaN for :data:`_NOT_CUBOIDS`."""
+        got = self._bounds.get(name)
+        if got is None:
+            c, m = self.config, self.model
+            key = name.lower()
+            if key in _NOT_CUBOIDS:
+                got = (np.nan, np.nan)
+            else:
+                (wm, ws), (lm, ls), (hm, hs) = (t.get(key, t[FALLBACK_CLASS]) for t in (
+                    c.width_priors_m, c.length_priors_m, c.height_priors_m))  # fmt: skip
+                got = (m.fx_px * float(np.hypot(wm + 3 * ws, lm + 3 * ls)), m.fy_px * (hm + 3 * hs))
+            self._bounds[name] = got
+        return got
+
     def _plausible_contact(self, ids: NDArray, y: NDArray, names: list[str], valid: NDArray) -> NDArray:
         """``valid`` with the contact of an observation its box width rules out taken as hidden.
 
@@ -672,20 +692,17 @@ class TrackEstimatorBank:
         box, and on KITTI 0000 the rule read its pedestrians and cyclists from their width
         (detector boxes, geometry 6.6 -> 8.0 %).
         """
-        m, c = self.model, self.config
-        r = m.rows
-        if ids.size == 0 or not {"v", "h", "vt", "w", "u"} <= set(r):
+        m = self.model
+        if self._gate_rows is None or ids.size == 0:
             return valid
-        iv, ih, it, iw, iu = (r.index(k) for k in ("v", "h", "vt", "w", "u"))
+        iv, ih, it, iw, iu = self._gate_rows
+        bound = np.array([self._contact_bound(n) for n in names]).reshape(-1, 2)
         w = y[:, iw]
-        rigid = np.array([n.lower() not in _NOT_CUBOIDS for n in names], dtype=bool)
-        has = valid[:, iv] & valid[:, iu] & np.isfinite(w) & (w > 0) & rigid
-        if not has.any():
-            return valid
-        wp, lp = self._priors(c.width_priors_m, names), self._priors(c.length_priors_m, names)
-        diag = np.hypot(wp[:, 0] + 3 * wp[:, 1], lp[:, 0] + 3 * lp[:, 1])
-        vert = m.vertical
         with np.errstate(invalid="ignore", divide="ignore"):
+            has = valid[:, iv] & valid[:, iu] & np.isfinite(w) & (w > 0) & (bound[:, 0] > 0)  # NaN: no cuboid
+            if not has.any():
+                return valid
+            vert = m.vertical
             if isinstance(vert, GroundPlane):
                 hz = np.full(ids.size, vert.horizon_row_px)
                 if "v_h" in m.index and self.ids.size:
@@ -696,9 +713,8 @@ class TrackEstimatorBank:
                 s3c = vert.inverse_depth(y[:, iv], hz)
             else:
                 s3c = vert.inverse_depth(y[:, iv])
-            near_bound = w / (m.fx_px * diag)  # the least inverse depth the box width allows
-            hp = self._priors(c.height_priors_m, names)
-            s3h = y[:, ih] / (m.fy_px * (hp[:, 0] + 3 * hp[:, 1]))  # the nearest the box height allows
+            near_bound = w / bound[:, 0]  # the least inverse depth the box width allows
+            s3h = y[:, ih] / bound[:, 1]  # the nearest the box height allows
             far = has & (~(s3c > 0) | (s3c < near_bound))  # above the horizon, or beyond the width
             far |= has & valid[:, ih] & (s3h < near_bound)
         if not far.any():
