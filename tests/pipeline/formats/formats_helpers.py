@@ -56,3 +56,11 @@ def table(results: list[FrameResult]) -> dict[str, np.ndarray]:
     """The results' columns (those of ``tracks.csv``), all frames stacked."""
     cols = [r.columns() for r in results]
     return {c: np.concatenate([d[c] for d in cols]) for c in cols[0]}
+
+
+def write_all(writer, results: list[FrameResult]):  # noqa: ANN001, ANN201 - any ResultSink
+    """Feed ``results`` to a results-file ``writer``, close it, return it (its ``n_rows``)."""
+    for r in results:
+        writer.write(r)
+    writer.close()
+    return writer

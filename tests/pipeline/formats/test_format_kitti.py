@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from formats_helpers import CAMERA, random_results, table
+from formats_helpers import CAMERA, random_results, table, write_all
 
 from frontal3d.errors import InputDataError
 from frontal3d.io.kitti import read_labels, read_tracking_results
@@ -13,11 +13,7 @@ from frontal3d.pipeline.formats.kitti_tracking import kitti_tracking_writer, kit
 
 
 def _write(path, results, **kw):
-    w = kitti_tracking_writer(path, camera=CAMERA, **kw)
-    for r in results:
-        w.write(r)
-    w.close()
-    return w
+    return write_all(kitti_tracking_writer(path, camera=CAMERA, **kw), results)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

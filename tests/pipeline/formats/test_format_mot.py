@@ -4,18 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from formats_helpers import CAMERA, random_results, table
+from formats_helpers import CAMERA, random_results, table, write_all
 
 from frontal3d.errors import InputDataError
 from frontal3d.pipeline.formats.motchallenge import MOT_COLUMNS, motchallenge_writer, read_motchallenge
 
 
 def _write(path, results):
-    w = motchallenge_writer(path, camera=CAMERA)
-    for r in results:
-        w.write(r)
-    w.close()
-    return w
+    return write_all(motchallenge_writer(path, camera=CAMERA), results)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
